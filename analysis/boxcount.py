@@ -1,0 +1,79 @@
+"""Box counts and the discriminant of thesis App. C (REFERENCE.md (C.4)-(C.7)).
+
+A grid of boxes over an image; s is the standard deviation of the counts per
+box (C.4, with N - 1). Over D images (trials) the signal m is the mean of the
+s_i (C.5) and the noise their spread (C.6, 1/D as in the thesis, or 1/(D - 1)
+with ``ddof=1``). The discriminant between feeds A and B is
+d = (m_A - m_B) / (noise_A + noise_B) (C.7): large and negative means A is the
+more uniform feed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .patterns import Window, as_points, check_window
+
+
+class Grid(NamedTuple):
+    """Boxes tiling a window exactly: ``nx`` across, ``ny`` along."""
+
+    nx: int
+    ny: int
+
+
+class Signal(NamedTuple):
+    """Signal and noise of the box-count standard deviation over D images."""
+
+    m: float
+    noise: float
+    d_images: int
+
+
+def grid_for(window: Window, box_m: float) -> Grid:
+    """The grid of boxes closest to ``box_m`` on a side that tiles ``window``."""
+    w = check_window(window)
+    if not box_m > 0:
+        raise ValueError(f"box size {box_m!r} must be > 0")
+    if box_m > w.width or box_m > w.height:
+        raise ValueError(f"box size {box_m} is larger than the window ({w.width:g} x {w.height:g})")
+    return Grid(max(1, int(round(w.width / box_m))), max(1, int(round(w.height / box_m))))
+
+
+def box_counts(points: ArrayLike, window: Window, grid: Grid) -> NDArray[np.int64]:
+    """Counts per box, shape (ny, nx); a point on an inner edge goes to the upper box."""
+    p, w = as_points(points, window, min_points=0)
+    if grid.nx < 1 or grid.ny < 1 or grid.nx * grid.ny < 2:
+        raise ValueError(f"grid {tuple(grid)} must have at least two boxes")
+    h, _, _ = np.histogram2d(
+        p[:, 1], p[:, 0], bins=(grid.ny, grid.nx), range=((w.y0, w.y1), (w.x0, w.x1))
+    )
+    return h.astype(np.int64)
+
+
+def box_sd(counts: ArrayLike) -> float:
+    """(C.4): the standard deviation of the counts, with N - 1."""
+    x = np.asarray(counts, dtype=np.float64).ravel()
+    if x.size < 2:
+        raise ValueError(f"need at least two boxes; got {x.size}")
+    return float(np.std(x, ddof=1))
+
+
+def signal(s_values: Sequence[float] | ArrayLike, *, ddof: int = 0) -> Signal:
+    """(C.5)-(C.6): mean and spread of per-image s; ``ddof=0`` is the thesis's 1/D."""
+    s = np.asarray(s_values, dtype=np.float64).ravel()
+    if s.size < 1 + ddof or not np.all(np.isfinite(s)):
+        raise ValueError(f"need at least {1 + ddof} finite per-image values; got {s.tolist()}")
+    return Signal(float(np.mean(s)), float(np.std(s, ddof=ddof)), int(s.size))
+
+
+def discriminant(a: Signal, b: Signal) -> float:
+    """(C.7): d = (m_A - m_B) / (noise_A + noise_B); negative: A more uniform."""
+    noise = a.noise + b.noise
+    if noise == 0:
+        return 0.0 if a.m == b.m else float(np.copysign(np.inf, a.m - b.m))
+    return (a.m - b.m) / noise

@@ -1,0 +1,334 @@
+"""Experiment configuration: frozen, keyword-only dataclasses read from TOML.
+
+Every table and key is checked: an unknown key, a value of the wrong type or
+out of range raises :class:`~sandbox.errors.ConfigError` naming the key, the
+value and what is allowed. :func:`to_toml` writes the fully resolved
+configuration (defaults filled in) so that a run folder's ``config.toml``
+reproduces the run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import tomli_w
+
+from .errors import ConfigError, bad
+from .geometry import CHUTE_KINDS, Chute, thesis_chutes
+
+
+def _check_number(
+    key: str,
+    value: Any,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_open: bool = False,
+    unit: str = "",
+) -> None:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    if ok and lo is not None:
+        ok = value > lo if lo_open else value >= lo
+    if ok and hi is not None:
+        ok = value <= hi
+    if not ok:
+        rng = []
+        if lo is not None:
+            rng.append(f"{'>' if lo_open else '>='} {lo}")
+        if hi is not None:
+            rng.append(f"<= {hi}")
+        raise bad(
+            key,
+            value,
+            "a finite number"
+            + (" " + " and ".join(rng) if rng else "")
+            + (f" ({unit})" if unit else ""),
+        )
+
+
+def _check_int(key: str, value: Any, *, lo: int, hi: int | None = None) -> None:
+    if (
+        not isinstance(value, int)
+        or isinstance(value, bool)
+        or value < lo
+        or (hi is not None and value > hi)
+    ):
+        raise bad(key, value, f"a whole number >= {lo}" + (f" and <= {hi}" if hi else ""))
+
+
+def _check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise bad(key, value, "one of " + ", ".join(repr(c) for c in choices))
+
+
+@dataclass(frozen=True, kw_only=True)
+class PhysicsConfig:
+    """World settings. All contacts are frictionless by default, as in the thesis.
+
+    Restitution is applied per contact on the arbiter (grain-grain and
+    grain-wall separately), exactly as configured.
+    """
+
+    gravity_m_s2: float = 9.81
+    incline_deg: float = 60.0
+    dt_s: float = 2e-5
+    iterations: int = 10
+    restitution_grain_grain: float = 0.4
+    restitution_grain_wall: float = 0.4
+    collision_slop_fraction: float = 0.01
+    t_max_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        _check_number("physics.gravity_m_s2", self.gravity_m_s2, lo=0, unit="m/s^2")
+        _check_number(
+            "physics.incline_deg",
+            self.incline_deg,
+            lo=0,
+            hi=90,
+            lo_open=True,
+            unit="degrees from the horizontal",
+        )
+        _check_number("physics.dt_s", self.dt_s, lo=0, hi=1e-3, lo_open=True, unit="seconds")
+        _check_int("physics.iterations", self.iterations, lo=1, hi=1000)
+        for name in ("restitution_grain_grain", "restitution_grain_wall"):
+            _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=1)
+        _check_number(
+            "physics.collision_slop_fraction",
+            self.collision_slop_fraction,
+            lo=0,
+            hi=0.1,
+            unit="fraction of the grain diameter",
+        )
+        _check_number("physics.t_max_s", self.t_max_s, lo=0, lo_open=True, unit="seconds")
+
+    @property
+    def g_along_m_s2(self) -> float:
+        """Gravity along the chute, g sin(incline)."""
+        return self.gravity_m_s2 * math.sin(math.radians(self.incline_deg))
+
+
+@dataclass(frozen=True, kw_only=True)
+class GrainConfig:
+    """Disks of one diameter, mass from density as a 2-D slab of given thickness."""
+
+    shape: str = "disk"
+    diameter_m: float = 1e-3
+    density_kg_m3: float = 1000.0
+    thickness_m: float = 1e-3
+
+    def __post_init__(self) -> None:
+        _check_choice("grains.shape", self.shape, ("disk",))
+        _check_number(
+            "grains.diameter_m", self.diameter_m, lo=0, hi=0.1, lo_open=True, unit="metres"
+        )
+        _check_number("grains.density_kg_m3", self.density_kg_m3, lo=0, lo_open=True, unit="kg/m^3")
+        _check_number("grains.thickness_m", self.thickness_m, lo=0, lo_open=True, unit="metres")
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+    @property
+    def mass_kg(self) -> float:
+        return self.density_kg_m3 * math.pi * self.radius_m**2 * self.thickness_m
+
+
+@dataclass(frozen=True, kw_only=True)
+class FeedConfig:
+    """Batches of grains on a line across the top of the chute (thesis ch. 3).
+
+    Each batch is a line at depth ``spawn_y_m`` with centres ``spacing_m``
+    apart, centred between the walls. Horizontal speeds are random:
+    uniform on [-A, A] or normal with standard deviation A, A =
+    ``u_fluctuation_m_s``; downward speeds are ``v_mean_m_s`` plus a
+    uniform [0, ``v_fluctuation_m_s``] part (never up the chute).
+    """
+
+    kind: str = "batches"
+    batches: int = 16
+    spacing_m: float = 2e-3
+    delay_s: float = 0.02
+    spawn_y_m: float = 2e-3
+    u_distribution: str = "uniform"
+    u_fluctuation_m_s: float = 0.1
+    v_mean_m_s: float = 0.0
+    v_fluctuation_m_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        _check_choice("feed.kind", self.kind, ("batches",))
+        _check_int("feed.batches", self.batches, lo=1, hi=10_000)
+        _check_number("feed.spacing_m", self.spacing_m, lo=0, lo_open=True, unit="metres")
+        _check_number("feed.delay_s", self.delay_s, lo=0, lo_open=True, unit="seconds")
+        _check_number("feed.spawn_y_m", self.spawn_y_m, lo=0, lo_open=True, unit="metres")
+        _check_choice("feed.u_distribution", self.u_distribution, ("uniform", "normal"))
+        _check_number("feed.u_fluctuation_m_s", self.u_fluctuation_m_s, lo=0, unit="m/s")
+        _check_number("feed.v_mean_m_s", self.v_mean_m_s, lo=0, unit="m/s, down the chute")
+        _check_number("feed.v_fluctuation_m_s", self.v_fluctuation_m_s, lo=0, unit="m/s")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ScoreConfig:
+    """How exit records become line-scan images and scores (REFERENCE.md section 4).
+
+    The recorded time span of each chute is cut into ``frames`` equal images
+    (the thesis's D trials); each image is ``exit width x (scan speed x frame
+    duration)``, with the scan speed the chute's mean exit speed unless
+    ``scan_speed_m_s`` is set. Boxes of about ``box_m`` tile each image exactly.
+    """
+
+    frames: int = 20
+    box_m: float = 0.01
+    scan_speed_m_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_int("score.frames", self.frames, lo=2, hi=10_000)
+        _check_number("score.box_m", self.box_m, lo=0, lo_open=True, unit="metres")
+        _check_number(
+            "score.scan_speed_m_s",
+            self.scan_speed_m_s,
+            lo=0,
+            unit="m/s; 0 means the chute's mean exit speed",
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExperimentConfig:
+    """One experiment: the same grains and feed down each of several chutes.
+
+    Each chute is simulated in its own world with its own random stream,
+    spawned from ``seed`` by ``numpy.random.SeedSequence``.
+    """
+
+    name: str = "default"
+    seed: int = 1
+    snapshot_times_s: tuple[float, ...] = (0.3, 0.6, 0.9)
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    grains: GrainConfig = field(default_factory=GrainConfig)
+    feed: FeedConfig = field(default_factory=FeedConfig)
+    score: ScoreConfig = field(default_factory=ScoreConfig)
+    chutes: tuple[Chute, ...] = field(default_factory=thesis_chutes)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise bad("name", self.name, "a non-empty string")
+        _check_int("seed", self.seed, lo=0, hi=2**63 - 1)
+        if not self.chutes:
+            raise bad("chutes", [], "at least one [[chutes]] table")
+        names = [c.name for c in self.chutes]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise bad("chutes.name", sorted(dup)[0], "unique names, one per chute")
+        for i, t in enumerate(self.snapshot_times_s):
+            _check_number(
+                f"snapshot_times_s[{i}]",
+                t,
+                lo=0,
+                hi=self.physics.t_max_s,
+                unit="seconds, within physics.t_max_s",
+            )
+        from .feed import check_feed  # the feed checks need the geometry
+
+        for chute in self.chutes:
+            check_feed(self, chute)
+
+
+_SECTIONS: dict[str, type] = {
+    "physics": PhysicsConfig,
+    "grains": GrainConfig,
+    "feed": FeedConfig,
+    "score": ScoreConfig,
+}
+
+
+def _build(cls: type, table: Any, where: str, extra: dict[str, Any] | None = None) -> Any:
+    """Make ``cls`` from a TOML table, refusing unknown keys and wrong types."""
+    if not isinstance(table, dict):
+        raise bad(where, table, "a table")
+    names = {f.name: f for f in fields(cls) if f.init}
+    kwargs: dict[str, Any] = dict(extra or {})
+    for key, value in table.items():
+        if key not in names:
+            raise ConfigError(
+                f"{where}.{key} is not a known key (value {value!r}); allowed keys: "
+                + ", ".join(sorted(k for k in names if k not in kwargs))
+            )
+        ftype = names[key].type  # a string: annotations are postponed
+        if ftype == "float" and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+def _chute_from_table(table: Any, i: int) -> Chute:
+    where = f"chutes[{i}]"
+    if not isinstance(table, dict):
+        raise bad(where, table, "a [[chutes]] table")
+    kind = table.get("kind")
+    if kind not in CHUTE_KINDS:
+        raise bad(f"{where}.kind", kind, "one of " + ", ".join(repr(k) for k in CHUTE_KINDS))
+    rest = {k: v for k, v in table.items() if k != "kind"}
+    rest.setdefault("name", kind)
+    return _build(CHUTE_KINDS[kind], rest, where)
+
+
+def from_dict(data: dict[str, Any]) -> ExperimentConfig:
+    """Build and validate an :class:`ExperimentConfig` from parsed TOML."""
+    top = {f.name for f in fields(ExperimentConfig)}
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in top:
+            raise ConfigError(
+                f"{key} is not a known top-level key (value {value!r}); "
+                "allowed: " + ", ".join(sorted(top))
+            )
+        if key in _SECTIONS:
+            kwargs[key] = _build(_SECTIONS[key], value, key)
+        elif key == "chutes":
+            if not isinstance(value, list):
+                raise bad("chutes", value, "a list of [[chutes]] tables")
+            kwargs[key] = tuple(_chute_from_table(t, i) for i, t in enumerate(value))
+        elif key == "snapshot_times_s":
+            if not isinstance(value, list):
+                raise bad(key, value, "a list of times in seconds")
+            kwargs[key] = tuple(
+                float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value
+            )
+        else:
+            kwargs[key] = value
+    return ExperimentConfig(**kwargs)
+
+
+def load(path: str | Path) -> ExperimentConfig:
+    """Read a TOML configuration file."""
+    path = Path(path)
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"configuration file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    return from_dict(data)
+
+
+def to_dict(config: ExperimentConfig) -> dict[str, Any]:
+    """The fully resolved configuration as plain TOML-ready data."""
+    out: dict[str, Any] = {
+        "name": config.name,
+        "seed": config.seed,
+        "snapshot_times_s": list(config.snapshot_times_s),
+    }
+    for key in _SECTIONS:
+        out[key] = dataclasses.asdict(getattr(config, key))
+    out["chutes"] = [{"kind": c.kind, **dataclasses.asdict(c)} for c in config.chutes]
+    return out
+
+
+def to_toml(config: ExperimentConfig) -> str:
+    """TOML text that :func:`load` reads back to an equal configuration."""
+    return tomli_w.dumps(to_dict(config))

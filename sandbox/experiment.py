@@ -1,0 +1,335 @@
+"""A geometry experiment end to end: simulate every chute, record, score, draw.
+
+:func:`run_experiment` writes a run folder (see :mod:`sandbox.results`);
+:func:`score_run` and :func:`render_run` work from a saved folder alone, so
+``chute score`` and ``chute render`` never re-simulate.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import multiprocessing as mp
+import os
+import platform
+import signal
+import sys
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from analysis.boxcount import discriminant
+from analysis.linescan import FeedScore, score_exits
+
+from . import config as cfgmod
+from . import render, results
+from .config import ExperimentConfig
+from .errors import ResultsError
+from .run import ChuteResult, Progress, simulate_chute
+
+STATUS = ("running", "complete", "failed", "interrupted")
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python, this toolkit and its dependencies."""
+    out = {"python": platform.python_version()}
+    for pkg in ("chute-flow", "pymunk", "numpy", "scipy", "matplotlib", "tomli_w"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def chute_streams(seed: int, n: int) -> list[np.random.SeedSequence]:
+    """Independent random streams, one per chute, spawned from the run's seed."""
+    return np.random.SeedSequence(seed).spawn(n)
+
+
+_queue: Any = None
+
+
+def _init_worker(queue: Any) -> None:
+    global _queue
+    _queue = queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+
+
+def _simulate(config: ExperimentConfig, index: int, stream: np.random.SeedSequence) -> ChuteResult:
+    report = _queue.put if _queue is not None else None
+    return simulate_chute(
+        config, config.chutes[index], np.random.default_rng(stream), progress=report
+    )
+
+
+class ProgressLine:
+    """One status line on stderr: per chute, grains out of those planned."""
+
+    def __init__(self, names: Sequence[str], stream: Any = None) -> None:
+        self.stream = stream or sys.stderr
+        self.state = {n: "waiting" for n in names}
+        self.start = time.perf_counter()
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.last = 0.0
+
+    def update(self, p: Progress | None = None, *, force: bool = False) -> None:
+        if p is not None:
+            self.state[p.chute] = f"t={p.t_s:.2f} s, out {p.exited}/{p.planned}"
+        now = time.perf_counter()
+        if not force and now - self.last < (0.5 if self.tty else 10.0):
+            return
+        self.last = now
+        line = f"[{now - self.start:5.0f} s] " + " | ".join(
+            f"{n}: {s}" for n, s in self.state.items()
+        )
+        self.stream.write(("\r" + line + "\x1b[K") if self.tty else line + "\n")
+        self.stream.flush()
+
+    def done(self, name: str) -> None:
+        self.state[name] = "done"
+        self.update(force=True)
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def simulate_all(
+    config: ExperimentConfig, workers: int | None = None, progress: ProgressLine | None = None
+) -> list[ChuteResult]:
+    """Simulate every chute, in parallel processes when ``workers > 1``.
+
+    Each chute's result depends only on the configuration and its own
+    stream, so serial and parallel runs give identical records.
+    """
+    n = len(config.chutes)
+    streams = chute_streams(config.seed, n)
+    workers = min(n, os.cpu_count() or 1) if workers is None else max(1, min(workers, n))
+    if workers == 1:
+        out = []
+        for i in range(n):
+            r = simulate_chute(
+                config,
+                config.chutes[i],
+                np.random.default_rng(streams[i]),
+                progress=progress.update if progress else None,
+            )
+            if progress:
+                progress.done(r.chute)
+            out.append(r)
+        return out
+    ctx = mp.get_context("spawn")
+    queue = ctx.Queue()
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(queue,))
+    try:
+        futures: dict[Future[ChuteResult], int] = {
+            pool.submit(_simulate, config, i, streams[i]): i for i in range(n)
+        }
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            while not queue.empty():
+                msg = queue.get_nowait()
+                if progress:
+                    progress.update(msg)
+            for f in finished:
+                f.result()  # raise a worker's error here
+                if progress:
+                    progress.done(config.chutes[futures[f]].name)
+        return [f.result() for f in sorted(futures, key=futures.__getitem__)]
+    except BaseException:
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        pool.shutdown(wait=True)
+
+
+def score_records(
+    config: ExperimentConfig, exits: dict[str, dict[str, np.ndarray]]
+) -> dict[str, FeedScore]:
+    """Scores per chute: frames and boxes from the run's own configuration."""
+    out = {}
+    for chute in config.chutes:
+        ex = exits.get(chute.name)
+        if ex is None or len(ex["t"]) < 2:
+            raise ResultsError(f"chute {chute.name!r} has fewer than 2 exit records to score")
+        out[chute.name] = score_exits(
+            ex["x"],
+            ex["t"],
+            ex["vy"],
+            chute.exit_width_m,
+            frames=config.score.frames,
+            box_m=config.score.box_m,
+            scan_speed_m_s=config.score.scan_speed_m_s,
+        )
+    return out
+
+
+def load_run(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
+    """The configuration and manifest of a saved run, checked."""
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise ResultsError(f"{run_dir} is not a folder")
+    manifest = results.read_json(run_dir / "manifest.json")
+    results.check_version(manifest, run_dir / "manifest.json")
+    return cfgmod.load(run_dir / "config.toml"), manifest
+
+
+def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, Any]]:
+    """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
+    config, _ = load_run(run_dir)
+    scores = score_records(config, results.read_exits(Path(run_dir) / "exits.csv"))
+    out = {name: s.as_dict() for name, s in scores.items()}
+    if other is not None:
+        config_b, _ = load_run(other)
+        scores_b = score_records(config_b, results.read_exits(Path(other) / "exits.csv"))
+        common = [n for n in scores if n in scores_b]
+        if not common:
+            raise ResultsError(
+                f"{run_dir} and {other} have no chute names in common "
+                f"({sorted(scores)} vs {sorted(scores_b)})"
+            )
+        for name in common:
+            out[name]["d"] = discriminant(scores[name].signal, scores_b[name].signal)
+        out = {n: out[n] for n in common}
+    return out
+
+
+def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
+    """Chutes from most to least uniform by the nearest-neighbour statistic c."""
+    return sorted(scores, key=lambda n: -scores[n]["c"])
+
+
+def render_run(run_dir: Path, dpi: int = 150) -> list[Path]:
+    """Re-draw a saved run's images from its files; returns the paths written."""
+    run_dir = Path(run_dir)
+    config, _ = load_run(run_dir)
+    exits = results.read_exits(run_dir / "exits.csv")
+    scores = score_run(run_dir)
+    written = []
+    snaps = results.read_snapshots(run_dir / "snapshots.npz")
+    p = run_dir / "snapshot.png"
+    if render.snapshot_figure(p, config.chutes, snaps, config.grains.diameter_m, dpi) is not None:
+        written.append(p)
+    for chute in config.chutes:
+        p = run_dir / f"linescan_{chute.name}.png"
+        ex = exits[chute.name]
+        render.linescan_figure(
+            p, chute.name, ex["x"], ex["t"], scores[chute.name], config.grains.diameter_m, dpi
+        )
+        written.append(p)
+    p = run_dir / "scores.png"
+    render.scores_figure(p, scores, dpi)
+    written.append(p)
+    return written
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+class _Terminated(Exception):
+    pass
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    raise _Terminated
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    out_dir: Path,
+    *,
+    argv: Sequence[str] = (),
+    workers: int | None = None,
+    show_progress: bool = True,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Simulate, record, score and draw; returns the summary written to ``summary.json``.
+
+    ``out_dir`` must not exist or be empty, so that no earlier result is
+    overwritten. ``manifest.json`` says ``running`` until the run ends as
+    ``complete``, ``failed`` (with the error) or ``interrupted``.
+    """
+    out_dir = Path(out_dir)
+    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
+        raise ResultsError(
+            f"output folder {out_dir} exists and is not empty: choose another "
+            "--out so that earlier results are kept"
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    say = log or (lambda s: print(s, file=sys.stderr))
+    results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
+    manifest: dict[str, Any] = {
+        "format_version": results.FORMAT_VERSION,
+        "status": "running",
+        "command": list(argv),
+        "seed": config.seed,
+        "versions": versions(),
+        "start": _now(),
+        "end": None,
+        "wall_s": None,
+        "workers": workers,
+    }
+    results.write_json(out_dir / "manifest.json", manifest)
+    start = time.perf_counter()
+    old = signal.signal(signal.SIGTERM, _on_sigterm) if _main_thread() else None
+    progress = ProgressLine([c.name for c in config.chutes]) if show_progress else None
+    status = "failed"
+    try:
+        sims = simulate_all(config, workers, progress)
+        if progress:
+            progress.close()
+        exits = {r.chute: r.exits for r in sims}
+        results.write_atomic(
+            out_dir / "exits.csv",
+            results.exits_csv(config.name, config.grains.shape, ((r.chute, r.exits) for r in sims)),
+        )
+        results.write_snapshots(out_dir / "snapshots.npz", {r.chute: r.snapshots for r in sims})
+        scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
+        summary: dict[str, Any] = {"chutes": {}, "ranking_by_c": ranking(scores)}
+        for r in sims:
+            summary["chutes"][r.chute] = {
+                "entered": r.entered,
+                "exited": r.exited,
+                "remaining": r.remaining,
+                "escaped": r.escaped,
+                "escape_positions": r.escape_positions,
+                "t_end_s": r.t_end_s,
+                "steps": r.steps,
+                "wall_s": round(r.wall_s, 3),
+                "scores": scores[r.chute],
+            }
+        results.write_json(out_dir / "summary.json", summary)
+        written = render_run(out_dir)
+        say("images: " + ", ".join(p.name for p in written))
+        status = "complete"
+        if any(r.escaped for r in sims):
+            status = "failed"
+            manifest["error"] = "grains escaped through a wall: see summary.json"
+        return summary
+    except (KeyboardInterrupt, _Terminated):
+        status = "interrupted"
+        raise KeyboardInterrupt from None
+    except BaseException as exc:
+        status = "failed"
+        manifest["error"] = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+        manifest.update(status=status, end=_now(), wall_s=round(time.perf_counter() - start, 3))
+        results.write_json(out_dir / "manifest.json", manifest)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()

@@ -1,0 +1,106 @@
+"""Where and how grains enter: batches on a line across the top (thesis ch. 3)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import bad
+from .geometry import Chute
+
+if TYPE_CHECKING:
+    from .config import ExperimentConfig, FeedConfig
+
+
+def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.float64]:
+    """Centres of one batch line: ``floor(width / spacing)`` grains ``spacing_m``
+    apart, centred between the walls at depth ``spawn_y_m`` (metres)."""
+    lo = float(chute.left_x(spawn_y_m))
+    width = float(chute.right_x(spawn_y_m)) - lo
+    n = int(math.floor(width / spacing_m + 1e-9))
+    offset = lo + 0.5 * (width - n * spacing_m) + 0.5 * spacing_m
+    return offset + spacing_m * np.arange(n, dtype=np.float64)
+
+
+def batch_velocities(
+    rng: np.random.Generator, n: int, feed: FeedConfig
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Horizontal and downward speeds (m/s) of one batch of ``n`` grains."""
+    a = feed.u_fluctuation_m_s
+    if feed.u_distribution == "uniform":
+        u = rng.uniform(-a, a, n)
+    else:
+        u = rng.normal(0.0, a, n)
+    v = feed.v_mean_m_s + rng.uniform(0.0, feed.v_fluctuation_m_s, n)
+    return u, v
+
+
+def max_speed_m_s(config: ExperimentConfig, chute: Chute) -> float:
+    """An upper bound on grain speed on the chute: the fastest inlet speed plus
+    free fall over the chute's length (collisions only share speed out)."""
+    f = config.feed
+    u_max = f.u_fluctuation_m_s * (1.0 if f.u_distribution == "uniform" else 6.0)
+    v_in = f.v_mean_m_s + f.v_fluctuation_m_s
+    v_out = math.sqrt(v_in**2 + 2.0 * config.physics.g_along_m_s2 * chute.length_m)
+    return math.hypot(u_max, v_out)
+
+
+def check_feed(config: ExperimentConfig, chute: Chute) -> None:
+    """Refuse feeds that cannot work: grains overlapping each other or a wall,
+    batches landing on the previous one, or a step long enough to tunnel."""
+    f, g = config.feed, config.grains
+    where = f"chutes.{chute.name}"
+    if f.spacing_m < g.diameter_m:
+        raise bad(
+            "feed.spacing_m",
+            f.spacing_m,
+            f">= grains.diameter_m ({g.diameter_m}) so that grains do not overlap",
+        )
+    if not g.radius_m <= f.spawn_y_m < chute.length_m:
+        raise bad(
+            "feed.spawn_y_m",
+            f.spawn_y_m,
+            f"between the grain radius ({g.radius_m}) and {where}.length_m ({chute.length_m})",
+        )
+    xs = spawn_x(chute, f.spacing_m, f.spawn_y_m)
+    if xs.size == 0:
+        raise bad(
+            "feed.spacing_m",
+            f.spacing_m,
+            f"at most the inlet width of {where} ({chute.inlet_width_m:g} m)",
+        )
+    # Walls may slope: every grain must clear both walls near the feed line.
+    ys = f.spawn_y_m + np.array([-g.radius_m, 0.0, g.radius_m])
+    gap_left = xs.min() - np.max(chute.left_x(np.clip(ys, 0, None)))
+    gap_right = np.min(chute.right_x(np.clip(ys, 0, None))) - xs.max()
+    if min(gap_left, gap_right) < g.radius_m:
+        raise bad(
+            "feed.spacing_m",
+            f.spacing_m,
+            f"a spacing whose feed line keeps every grain clear of the walls of {where}",
+        )
+    # thesis ch. 3: a batch enters when the previous one has moved on; all
+    # downward speeds are >= v_mean, so the slowest grain has moved this far.
+    moved = f.v_mean_m_s * f.delay_s + 0.5 * config.physics.g_along_m_s2 * f.delay_s**2
+    if f.batches > 1 and moved < 1.05 * g.diameter_m:
+        need = math.sqrt(2.1 * g.diameter_m / config.physics.g_along_m_s2)
+        raise bad(
+            "feed.delay_s",
+            f.delay_s,
+            f"long enough for a batch to clear the next: at least {need:.3g} s "
+            "with feed.v_mean_m_s = 0",
+        )
+    # A zero-thickness wall is tunnelled when a step moves a grain more than
+    # its radius; keep a factor 2 margin.
+    v = max_speed_m_s(config, chute)
+    dt_max = 0.5 * g.radius_m / v
+    if config.physics.dt_s > dt_max:
+        raise bad(
+            "physics.dt_s",
+            config.physics.dt_s,
+            f"at most {dt_max:.3g} s: grains reach {v:.3g} m/s on {where} and must "
+            f"move less than half a radius ({0.5 * g.radius_m:g} m) per step",
+        )

@@ -1,0 +1,249 @@
+"""Chute geometries in the chute plane, in metres; pure geometry, no pymunk.
+
+Coordinates: ``x`` across the chute, ``y`` down the chute (along the incline),
+the inlet at ``y = 0`` and the exit line at ``y = length_m``. Each wall is a
+polyline ``x(y)`` with ``y`` strictly increasing from 0 to ``length_m``, so a
+point's side of a wall is found by interpolation. The shapes follow thesis
+Figs. 3.14-3.16 (REFERENCE.md section 3): straight; widening (narrow inlet,
+wider below: only half as many grains fit at the top); tapered (narrows part
+way down); bent (a dog-leg: both walls shift sideways over a sloped stretch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import bad
+
+Polyline = NDArray[np.float64]
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+        raise bad(name, value, "a finite number > 0 (metres)")
+
+
+def _ordered(
+    prefix: str, start_name: str, start: float, end_name: str, end: float, length: float
+) -> None:
+    if not 0 < start < end < length:
+        raise bad(
+            f"{prefix}.{start_name}",
+            start,
+            f"need 0 < {start_name} < {end_name} ({end}) < length_m ({length})",
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class Chute:
+    """Base class: a chute is its two wall polylines and its exit line.
+
+    Subclasses set ``kind`` and build the walls in :meth:`walls`.
+    """
+
+    kind: ClassVar[str] = ""
+    name: str = ""
+    """Name in outputs; empty means the kind's name."""
+    length_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.name == "":
+            object.__setattr__(self, "name", self.kind)  # unnamed chutes go by their kind
+        plain = self.name.replace("_", "").replace("-", "") if isinstance(self.name, str) else ""
+        if not plain.isalnum():
+            raise bad(
+                f"chutes.{self.kind}.name",
+                self.name,
+                "a non-empty name of letters, digits, '-' and '_'",
+            )
+        _positive(f"chutes.{self.name}.length_m", self.length_m)
+        left, right = self.walls()
+        if np.any(right[:, 0] - np.interp(right[:, 1], left[:, 1], left[:, 0]) <= 0) or np.any(
+            np.interp(left[:, 1], right[:, 1], right[:, 0]) - left[:, 0] <= 0
+        ):
+            raise bad(
+                f"chutes.{self.name}", "walls", "the left wall must stay left of the right wall"
+            )
+
+    @property
+    def _prefix(self) -> str:
+        return f"chutes.{self.name or self.kind}"
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        """Left and right wall polylines, each of shape (k, 2), ``y`` increasing."""
+        raise NotImplementedError
+
+    @property
+    def exit_y(self) -> float:
+        """Position of the exit line down the chute (metres)."""
+        return float(self.length_m)
+
+    def left_x(self, y: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """x of the left wall at depth ``y`` (metres)."""
+        left, _ = self.walls()
+        return np.asarray(np.interp(y, left[:, 1], left[:, 0]))
+
+    def right_x(self, y: NDArray[np.float64] | float) -> NDArray[np.float64]:
+        """x of the right wall at depth ``y`` (metres)."""
+        _, right = self.walls()
+        return np.asarray(np.interp(y, right[:, 1], right[:, 0]))
+
+    @property
+    def inlet(self) -> tuple[float, float]:
+        """x of the left and right walls at the inlet."""
+        return float(self.left_x(0.0)), float(self.right_x(0.0))
+
+    @property
+    def exit(self) -> tuple[float, float]:
+        """x of the left and right walls at the exit line."""
+        return float(self.left_x(self.exit_y)), float(self.right_x(self.exit_y))
+
+    @property
+    def exit_width_m(self) -> float:
+        lo, hi = self.exit
+        return hi - lo
+
+    @property
+    def inlet_width_m(self) -> float:
+        lo, hi = self.inlet
+        return hi - lo
+
+    def min_width_m(self) -> float:
+        """The narrowest gap between the walls, over all wall vertices."""
+        left, right = self.walls()
+        ys = np.union1d(left[:, 1], right[:, 1])
+        return float(np.min(self.right_x(ys) - self.left_x(ys)))
+
+
+@dataclass(frozen=True, kw_only=True)
+class StraightChute(Chute):
+    """Parallel walls ``width_m`` apart."""
+
+    kind: ClassVar[str] = "straight"
+    width_m: float = 0.3
+
+    def __post_init__(self) -> None:
+        _positive(f"{self._prefix}.width_m", self.width_m)
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        y = [0.0, self.length_m]
+        return (
+            np.array([[0.0, y[0]], [0.0, y[1]]]),
+            np.array([[self.width_m, y[0]], [self.width_m, y[1]]]),
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class WideningChute(Chute):
+    """Narrow inlet, widening symmetrically to ``width_m`` between two depths."""
+
+    kind: ClassVar[str] = "widening"
+    top_width_m: float = 0.15
+    width_m: float = 0.3
+    widen_start_m: float = 0.3
+    widen_end_m: float = 0.5
+
+    def __post_init__(self) -> None:
+        p = self._prefix
+        _positive(f"{p}.top_width_m", self.top_width_m)
+        _positive(f"{p}.width_m", self.width_m)
+        if self.top_width_m >= self.width_m:
+            raise bad(
+                f"{p}.top_width_m",
+                self.top_width_m,
+                f"less than width_m ({self.width_m}) for a widening chute",
+            )
+        _ordered(
+            p, "widen_start_m", self.widen_start_m, "widen_end_m", self.widen_end_m, self.length_m
+        )
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        inset = 0.5 * (self.width_m - self.top_width_m)
+        y = [0.0, self.widen_start_m, self.widen_end_m, self.length_m]
+        left = np.array([[inset, y[0]], [inset, y[1]], [0.0, y[2]], [0.0, y[3]]])
+        right = np.column_stack([self.width_m - left[:, 0], y])
+        return left, right
+
+
+@dataclass(frozen=True, kw_only=True)
+class TaperedChute(Chute):
+    """Full-width inlet, narrowing symmetrically to ``outlet_width_m`` part way down."""
+
+    kind: ClassVar[str] = "tapered"
+    width_m: float = 0.3
+    outlet_width_m: float = 0.2
+    taper_start_m: float = 0.3
+    taper_end_m: float = 0.5
+
+    def __post_init__(self) -> None:
+        p = self._prefix
+        _positive(f"{p}.width_m", self.width_m)
+        _positive(f"{p}.outlet_width_m", self.outlet_width_m)
+        if self.outlet_width_m >= self.width_m:
+            raise bad(
+                f"{p}.outlet_width_m",
+                self.outlet_width_m,
+                f"less than width_m ({self.width_m}) for a tapered chute",
+            )
+        _ordered(
+            p, "taper_start_m", self.taper_start_m, "taper_end_m", self.taper_end_m, self.length_m
+        )
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        inset = 0.5 * (self.width_m - self.outlet_width_m)
+        y = [0.0, self.taper_start_m, self.taper_end_m, self.length_m]
+        left = np.array([[0.0, y[0]], [0.0, y[1]], [inset, y[2]], [inset, y[3]]])
+        right = np.column_stack([self.width_m - left[:, 0], y])
+        return left, right
+
+
+@dataclass(frozen=True, kw_only=True)
+class BentChute(Chute):
+    """A dog-leg: both walls shift sideways by ``shift_m`` between two depths.
+
+    A positive shift moves the lower part to the left, so grains falling
+    straight down hit the sloping right-hand wall (thesis Fig. 3.15).
+    """
+
+    kind: ClassVar[str] = "bent"
+    width_m: float = 0.3
+    shift_m: float = 0.15
+    bend_start_m: float = 0.35
+    bend_end_m: float = 0.55
+
+    def __post_init__(self) -> None:
+        p = self._prefix
+        _positive(f"{p}.width_m", self.width_m)
+        if not (
+            isinstance(self.shift_m, (int, float))
+            and np.isfinite(self.shift_m)
+            and self.shift_m != 0
+        ):
+            raise bad(f"{p}.shift_m", self.shift_m, "a finite non-zero number (metres)")
+        _ordered(p, "bend_start_m", self.bend_start_m, "bend_end_m", self.bend_end_m, self.length_m)
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        s = self.shift_m
+        x0 = max(s, 0.0)  # keep x >= 0 everywhere
+        y = [0.0, self.bend_start_m, self.bend_end_m, self.length_m]
+        left = np.array([[x0, y[0]], [x0, y[1]], [x0 - s, y[2]], [x0 - s, y[3]]])
+        right = np.column_stack([left[:, 0] + self.width_m, y])
+        return left, right
+
+
+CHUTE_KINDS: dict[str, type[Chute]] = {
+    c.kind: c for c in (StraightChute, WideningChute, TaperedChute, BentChute)
+}
+
+
+def thesis_chutes() -> tuple[Chute, ...]:
+    """The four chutes of thesis Figs. 3.14-3.16 with their default dimensions."""
+    return tuple(cls(name=kind) for kind, cls in CHUTE_KINDS.items())

@@ -1,0 +1,198 @@
+"""Pictures of a run, drawn headlessly (matplotlib's Agg backend) from saved files.
+
+- ``snapshot.png``: every chute side by side with its grains at one time;
+- ``linescan_<chute>.png``: the Sortex-style line-scan image of the exit
+  (position across against exit time, grains drawn to scale);
+- ``scores.png``: the clustering scores per chute.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from .geometry import Chute  # noqa: E402
+from .results import write_atomic  # noqa: E402
+
+
+def _save(fig: Figure, path: Path, dpi: int) -> None:
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    plt.close(fig)
+    write_atomic(path, buf.getvalue())
+
+
+def _disks(
+    ax: Any,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    d: float,
+    color: str = "tab:brown",
+    min_px: float = 1.6,
+) -> bool:
+    """Disks of diameter ``d`` in data units, drawn at least ``min_px`` pixels wide
+    so that grains stay visible on a whole-chute view. Returns True when enlarged."""
+    fig = ax.figure
+    fig.canvas.draw()  # fix the axes' data-to-pixel scale
+    px_per_m = abs(ax.transData.transform((1.0, 0.0))[0] - ax.transData.transform((0.0, 0.0))[0])
+    size = max(d, min_px / px_per_m) if px_per_m > 0 else d
+    ax.add_collection(
+        EllipseCollection(
+            np.full(x.size, size),
+            np.full(x.size, size),
+            np.zeros(x.size),
+            units="xy",
+            offsets=np.column_stack([x, y]),
+            offset_transform=ax.transData,
+            facecolors=color,
+            edgecolors="none",
+        )
+    )
+    return size > d
+
+
+def snapshot_figure(
+    path: Path,
+    chutes: Sequence[Chute],
+    snaps: dict[str, dict[float, NDArray[np.float64]]],
+    diameter_m: float,
+    dpi: int = 150,
+) -> float | None:
+    """Draw all chutes at the snapshot time when the grains spread furthest."""
+    times = sorted({t for s in snaps.values() for t in s})
+    if not times:
+        return None
+
+    def extent(t: float) -> tuple[float, int]:
+        ys = [s[t][:, 1] for s in snaps.values() if t in s and len(s[t])]
+        return (float(max(y.max() - y.min() for y in ys)) if ys else 0.0, sum(len(y) for y in ys))
+
+    t_best = max(times, key=extent)  # the time the flow spreads furthest down the chutes
+    span = max(
+        max(w[:, 0].max() for w in c.walls()) - min(w[:, 0].min() for w in c.walls())
+        for c in chutes
+    )
+    fig, axes = plt.subplots(
+        1, len(chutes), figsize=(2.6 * len(chutes) + 0.6, 6.8), sharey=True, squeeze=False
+    )
+    fig.suptitle(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", fontsize=10)
+    for ax, chute in zip(axes[0], chutes, strict=True):
+        left, right = chute.walls()
+        for wall in (left, right):
+            ax.plot(wall[:, 0], wall[:, 1], color="k", lw=1.2)
+        ax.axhline(chute.exit_y, color="tab:red", lw=0.8, ls="--")
+        ax.set_aspect("equal")
+        mid = 0.5 * (
+            min(left[:, 0].min(), right[:, 0].min()) + max(left[:, 0].max(), right[:, 0].max())
+        )
+        ax.set_xlim(mid - 0.5 * span - 0.01, mid + 0.5 * span + 0.01)
+        ax.set_xlabel("x across (m)")
+        pos = snaps.get(chute.name, {}).get(t_best)
+        ax.set_title(f"{chute.name}\n{0 if pos is None else len(pos)} grains", fontsize=10)
+    axes[0][0].set_ylim(max(c.length_m for c in chutes) + 0.03, -0.03)
+    axes[0][0].set_ylabel("y down the chute (m)")
+    fig.tight_layout()
+    enlarged = False
+    for ax, chute in zip(axes[0], chutes, strict=True):
+        pos = snaps.get(chute.name, {}).get(t_best)
+        if pos is not None and len(pos):
+            enlarged |= _disks(ax, pos[:, 0], pos[:, 1], diameter_m)
+    if enlarged:
+        fig.text(
+            0.99,
+            0.005,
+            "grains drawn enlarged to stay visible",
+            ha="right",
+            va="bottom",
+            fontsize=8,
+        )
+    _save(fig, path, dpi)
+    return t_best
+
+
+def linescan_figure(
+    path: Path,
+    chute: str,
+    x: NDArray[np.float64],
+    t: NDArray[np.float64],
+    score: dict[str, Any],
+    diameter_m: float,
+    dpi: int = 150,
+) -> None:
+    """The line-scan exit image: x across against y = scan speed x (t - t0).
+
+    Left: the whole recorded span with the frame boundaries; right: the
+    middle frame's left third at true scale, where single grains show.
+    """
+    v, t0, t1 = score["scan_speed_m_s"], score["t0_s"], score["t1_s"]
+    width = score["exit_width_m"]
+    frames = score["frames"]
+    length = v * (t1 - t0)
+    y = v * (t - t0)
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, 8.5), width_ratios=(1, 1.6))
+    ax.set_xlim(0, width)
+    ax.set_ylim(length, 0)
+    ax.set_aspect("equal")
+    for k in range(1, frames):
+        ax.axhline(k * length / frames, color="tab:blue", lw=0.4, alpha=0.5)
+    ax.set_xlabel("x across the exit, from the left wall (m)")
+    ax.set_ylabel(f"scan length  v (t - t0)  (m),  v = {v:.3g} m/s")
+    sec = ax.secondary_yaxis("right", functions=(lambda s: t0 + s / v, lambda s: (s - t0) * v))
+    sec.set_ylabel("exit time t (s)")
+    ax.set_title(
+        f"{chute}: line-scan exit image\n{score['n']} grains, {frames} frames (blue lines)",
+        fontsize=9,
+    )
+    k = frames // 2
+    y0, y1 = k * length / frames, (k + 1) * length / frames
+    zx = min(width, 1.5 * (y1 - y0))
+    az.set_xlim(0, zx)
+    az.set_ylim(y1, y0)
+    az.set_aspect("equal")
+    sel = (y >= y0 - diameter_m) & (y <= y1 + diameter_m) & (x <= zx + diameter_m)
+    az.set_xlabel("x (m)")
+    az.set_ylabel("v (t - t0) (m)")
+    fig.tight_layout()
+    enlarged = _disks(ax, x, y, diameter_m, color="k")
+    zoom_enlarged = _disks(az, x[sel], y[sel], diameter_m, color="k")
+    az.set_title(
+        f"frame {k + 1} of {frames}, x < {zx:.3g} m, grains "
+        + ("enlarged" if zoom_enlarged else "to scale")
+        + f" ({1e3 * diameter_m:g} mm)",
+        fontsize=9,
+    )
+    if enlarged:
+        fig.text(0.01, 0.005, "left: grains drawn enlarged to stay visible", fontsize=8)
+    _save(fig, path, dpi)
+
+
+def scores_figure(path: Path, scores: dict[str, dict[str, Any]], dpi: int = 150) -> None:
+    """Bar charts of c (with its standard error) and the box-count signal m (with noise)."""
+    names = list(scores)
+    pos = np.arange(len(names))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    c = [scores[n]["c"] for n in names]
+    a1.bar(pos, c, yerr=[scores[n]["c_se"] for n in names], color="tab:blue", capsize=4)
+    a1.axhline(0, color="k", lw=0.8)
+    a1.set_ylabel("nearest-neighbour statistic c")
+    a1.set_title("c (C.1): 0 random, 1 lattice, < 0 clustered", fontsize=9)
+    m = [scores[n]["m"] for n in names]
+    a2.bar(pos, m, yerr=[scores[n]["noise"] for n in names], color="tab:orange", capsize=4)
+    a2.set_ylabel("box-count signal m (grains per box)")
+    a2.set_title("m (C.5) with noise (C.6): lower is more uniform", fontsize=9)
+    for ax in (a1, a2):
+        ax.set_xticks(pos, names)
+    fig.tight_layout()
+    _save(fig, path, dpi)

@@ -1,0 +1,161 @@
+"""The run folder: its files, written atomically, and read back with checks.
+
+A run folder holds ``config.toml`` (the resolved configuration),
+``manifest.json`` (versions, seed, times, status), ``exits.csv`` (one row per
+grain leaving a chute), ``summary.json`` (counts and scores per chute),
+``snapshots.npz`` (grain positions at the snapshot times) and PNG images.
+Every file is written to a temporary name in the same folder and renamed
+into place, so a reader never sees a half-written file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import ResultsError
+
+FORMAT_VERSION = 1
+"""Version of the run-folder layout written in ``manifest.json``."""
+
+EXITS_HEADER = (
+    "run",
+    "chute",
+    "grain_id",
+    "batch",
+    "shape",
+    "t",
+    "x",
+    "y",
+    "vx",
+    "vy",
+    "angle",
+    "omega",
+)
+_NUMERIC = ("t", "x", "y", "vx", "vy", "angle", "omega")
+_INTEGER = ("grain_id", "batch")
+
+
+def write_atomic(path: Path, data: bytes | str) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path = Path(path)
+    raw = data.encode() if isinstance(data, str) else data
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(raw)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: Path, obj: Any) -> None:
+    write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
+
+
+def exits_csv(
+    run: str, shape: str, per_chute: Iterable[tuple[str, dict[str, NDArray[Any]]]]
+) -> str:
+    """CSV text of the exit records, floats with 17 significant digits (exact)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(EXITS_HEADER)
+    for chute, ex in per_chute:
+        cols = [ex[c] for c in ("grain_id", "batch", *_NUMERIC)]
+        for row in zip(*cols, strict=True):
+            w.writerow(
+                [run, chute, int(row[0]), int(row[1]), shape, *(repr(float(v)) for v in row[2:])]
+            )
+    return buf.getvalue()
+
+
+def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
+    """Exit records per chute from ``exits.csv``, with clear errors for bad files."""
+    path = Path(path)
+    if not path.is_file():
+        raise ResultsError(f"{path} does not exist: is this a run folder?")
+    with path.open(newline="") as fh:
+        reader = csv.reader(fh)
+        header = next(reader, None)
+        if header is None:
+            raise ResultsError(f"{path} is empty: expected a header row {','.join(EXITS_HEADER)}")
+        missing = [c for c in EXITS_HEADER if c not in header]
+        if missing:
+            raise ResultsError(f"{path}: missing columns {missing}; header is {header}")
+        idx = {c: header.index(c) for c in EXITS_HEADER}
+        rows: dict[str, list[list[float]]] = {}
+        for lineno, row in enumerate(reader, start=2):
+            if len(row) != len(header):
+                raise ResultsError(
+                    f"{path}, line {lineno}: {len(row)} cells, expected {len(header)}"
+                )
+            vals = []
+            for c in (*_INTEGER, *_NUMERIC):
+                cell = row[idx[c]]
+                try:
+                    v = float(cell)
+                except ValueError:
+                    raise ResultsError(
+                        f"{path}, line {lineno}, column {c}: {cell!r} is not a number"
+                    ) from None
+                if not np.isfinite(v):
+                    raise ResultsError(f"{path}, line {lineno}, column {c}: {cell!r} is not finite")
+                vals.append(v)
+            rows.setdefault(row[idx["chute"]], []).append(vals)
+    out: dict[str, dict[str, NDArray[Any]]] = {}
+    for chute, table in rows.items():
+        a = np.array(table)
+        d: dict[str, NDArray[Any]] = {c: a[:, i].astype(np.int64) for i, c in enumerate(_INTEGER)}
+        d.update({c: a[:, len(_INTEGER) + i] for i, c in enumerate(_NUMERIC)})
+        out[chute] = d
+    return out
+
+
+def read_json(path: Path) -> Any:
+    path = Path(path)
+    if not path.is_file():
+        raise ResultsError(f"{path} does not exist: is this a run folder?")
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ResultsError(f"{path} is not valid JSON: {exc}") from None
+
+
+def check_version(manifest: dict[str, Any], where: Path) -> None:
+    v = manifest.get("format_version")
+    if not isinstance(v, int) or v > FORMAT_VERSION:
+        raise ResultsError(
+            f"{where}: run-folder format_version {v!r} is not one this version "
+            f"reads (<= {FORMAT_VERSION}); upgrade the toolkit"
+        )
+
+
+def write_snapshots(path: Path, snapshots: dict[str, dict[float, NDArray[np.float64]]]) -> None:
+    """Positions ``x, y, angle`` per chute and snapshot time, as ``.npz``."""
+    arrays = {f"{chute}@{t!r}": a for chute, snaps in snapshots.items() for t, a in snaps.items()}
+    buf = io.BytesIO()
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
+    out: dict[str, dict[float, NDArray[np.float64]]] = {}
+    if not Path(path).is_file():
+        return out
+    with np.load(path) as z:
+        for key in z.files:
+            chute, t = key.rsplit("@", 1)
+            out.setdefault(chute, {})[float(t)] = z[key]
+    return out

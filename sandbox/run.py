@@ -1,0 +1,187 @@
+"""Simulate the feed down one chute and record every grain that leaves.
+
+The loop order of :func:`simulate_chute`, per time step ``dt``:
+
+1. release a batch on the feed line if one is due (batch ``k`` at ``k * delay``);
+2. ``space.step(dt)``; ``t += dt``;
+3. every ``check_every`` steps (chosen so that no grain moves more than half a
+   diameter in between): read all bodies at once (``pymunk.batch``), then
+   - record grains whose centre is past the exit line, with the crossing
+     interpolated back along the free flight since (exact for ballistic motion),
+   - count grains whose centre is outside a wall as *escaped* (with positions),
+   - remove both from the space;
+4. store a snapshot of the positions at each requested time;
+5. stop when every batch has entered and left, or at ``physics.t_max_s``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import world
+from .config import ExperimentConfig
+from .feed import batch_velocities, max_speed_m_s, spawn_x
+from .geometry import Chute
+
+if TYPE_CHECKING:
+    import pymunk
+
+EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega")
+"""Columns of an exit record, SI units; ``x`` from the left wall at the exit."""
+
+
+class Progress(NamedTuple):
+    """What a running chute reports: simulated time and grain counts."""
+
+    chute: str
+    t_s: float
+    entered: int
+    exited: int
+    planned: int
+
+
+@dataclass
+class ChuteResult:
+    """Everything one chute's run produced (plain arrays, no pymunk)."""
+
+    chute: str
+    exits: dict[str, NDArray[np.float64]]
+    entered: int
+    exited: int
+    remaining: int
+    escaped: int
+    escape_positions: list[tuple[float, float]]
+    t_end_s: float
+    steps: int
+    wall_s: float
+    snapshots: dict[float, NDArray[np.float64]] = field(default_factory=dict)
+
+
+def crossing(
+    state: NDArray[np.float64], line_y: float, accel: float, t: float
+) -> NDArray[np.float64]:
+    """Back-interpolate rows ``x, y, vx, vy, angle, omega`` (past ``line_y``)
+    to the moment each centre crossed ``y = line_y``, under constant
+    acceleration ``accel`` along ``y``. Returns rows ``t, x, y, vx, vy, angle,
+    omega`` at the crossing."""
+    x, y, vx, vy, ang, om = state.T
+    dy = y - line_y
+    if accel > 0:
+        # y(t - tau) = y - vy tau + accel tau^2 / 2 = line_y, smaller root;
+        # written to avoid cancellation when accel * dy << vy^2.
+        disc = np.sqrt(np.maximum(vy**2 - 2.0 * accel * dy, 0.0))
+        tau = 2.0 * dy / (vy + disc)
+    else:
+        tau = dy / vy
+    return np.column_stack(
+        [t - tau, x - vx * tau, np.full_like(y, line_y), vx, vy - accel * tau, ang - om * tau, om]
+    )
+
+
+def simulate_chute(
+    config: ExperimentConfig,
+    chute: Chute,
+    rng: np.random.Generator,
+    progress: Callable[[Progress], None] | None = None,
+    progress_every_s: float = 1.0,
+) -> ChuteResult:
+    """Run the configured feed down ``chute``; see the module docstring for the loop."""
+    ph, gr, fd = config.physics, config.grains, config.feed
+    start = time.perf_counter()
+    xs_line = spawn_x(chute, fd.spacing_m, fd.spawn_y_m)
+    planned = fd.batches * xs_line.size
+    space = world.make_space(ph, gr, n_grains_hint=planned)
+    world.add_walls(space, chute, gr)
+    reader = world.BodyReader()
+
+    dt = ph.dt_s
+    check_every = max(1, int(0.5 * gr.diameter_m / (max_speed_m_s(config, chute) * dt)))
+    release_steps = [int(round(k * fd.delay_s / dt)) for k in range(fd.batches)]
+    snap_steps = {int(round(ts / dt)): ts for ts in config.snapshot_times_s}
+    max_steps = int(math.ceil(ph.t_max_s / dt))
+    wall_left, wall_right = chute.walls()
+    exit_left = chute.exit[0]
+    accel = ph.g_along_m_s2
+
+    # body id -> (grain id, batch, body, shape)
+    grains: dict[int, tuple[int, int, pymunk.Body, pymunk.Circle]] = {}
+    rows: list[NDArray[np.float64]] = []
+    escapes: list[tuple[float, float]] = []
+    snapshots: dict[float, NDArray[np.float64]] = {}
+    entered = exited = 0
+    next_batch = 0
+    step = 0
+    last_report = start
+
+    while step < max_steps:
+        if next_batch < fd.batches and step >= release_steps[next_batch]:
+            u, v = batch_velocities(rng, xs_line.size, fd)
+            for x0, u0, v0 in zip(xs_line, u, v, strict=True):
+                body, shape = world.add_disk(
+                    space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0)
+                )
+                grains[body.id] = (entered, next_batch, body, shape)
+                entered += 1
+            next_batch += 1
+        space.step(dt)
+        step += 1
+        t = step * dt
+        if step % check_every == 0 or step in snap_steps:
+            ids, state = reader.read(space)
+            y = state[:, 1]
+            past = y >= chute.exit_y
+            inside_y = np.clip(y, 0.0, chute.exit_y)
+            out = (~past) & (
+                (state[:, 0] < np.interp(inside_y, wall_left[:, 1], wall_left[:, 0]))
+                | (state[:, 0] > np.interp(inside_y, wall_right[:, 1], wall_right[:, 0]))
+                | (y < -0.05 * chute.length_m)
+            )
+            if past.any():
+                cross = crossing(state[past], chute.exit_y, accel, t)
+                cross[:, 1] -= exit_left
+                for bid, row in zip(ids[past], cross, strict=True):
+                    gid, batch, body, shape = grains.pop(int(bid))
+                    rows.append(np.concatenate([[gid, batch], row]))
+                    world.remove(space, body, shape)
+                    exited += 1
+            for bid, row in zip(ids[out], state[out], strict=True):
+                _, _, body, shape = grains.pop(int(bid))
+                escapes.append((float(row[0]), float(row[1])))
+                world.remove(space, body, shape)
+            if step in snap_steps:
+                keep = ~(past | out)
+                snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
+        if next_batch == fd.batches and not grains:
+            break
+        if progress is not None and step % 512 == 0:
+            now = time.perf_counter()
+            if now - last_report >= progress_every_s:
+                last_report = now
+                progress(Progress(chute.name, t, entered, exited, planned))
+    if progress is not None:
+        progress(Progress(chute.name, step * dt, entered, exited, planned))
+
+    table = np.array(rows) if rows else np.empty((0, len(EXIT_COLUMNS)))
+    order = np.lexsort((table[:, 0], table[:, 2])) if len(table) else np.arange(0)
+    table = table[order]
+    exits = {name: table[:, i] for i, name in enumerate(EXIT_COLUMNS)}
+    return ChuteResult(
+        chute=chute.name,
+        exits=exits,
+        entered=entered,
+        exited=exited,
+        remaining=len(grains),
+        escaped=len(escapes),
+        escape_positions=escapes,
+        t_end_s=step * dt,
+        steps=step,
+        wall_s=time.perf_counter() - start,
+        snapshots=snapshots,
+    )

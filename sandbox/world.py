@@ -1,0 +1,156 @@
+"""The one module that turns geometry and settings into pymunk objects.
+
+SI units throughout (metres, seconds, kilograms), in the chute plane: ``x``
+across, ``y`` down the chute, gravity ``g sin(incline)`` along ``+y``.
+
+Restitution is set per contact on the arbiter in ``pre_solve`` handlers, one
+for grain-grain and one for grain-wall contacts: Chipmunk would otherwise
+use the product of the two shapes' elasticities, which is not what users
+configure. Shapes carry elasticity 0, so a contact that no handler reached
+would show up as a dead stop in the restitution tests.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pymunk
+import pymunk.batch
+from numpy.typing import NDArray
+
+from .config import GrainConfig, PhysicsConfig
+from .geometry import Chute
+
+GRAIN = 1
+"""Collision type of every grain shape."""
+WALL = 2
+"""Collision type of every wall segment."""
+
+
+def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, e: float) -> None:
+    arbiter.restitution = e
+
+
+def make_space(
+    physics: PhysicsConfig, grains: GrainConfig, n_grains_hint: int, *, gravity: bool = True
+) -> pymunk.Space:
+    """A space with a spatial hash sized to the grains and restitution handlers.
+
+    The hash cell is one grain diameter and the table holds about ten cells
+    per grain (pymunk's advice); the default bounding-box tree is orders of
+    magnitude slower for thousands of equal grains at m/s speeds.
+    ``collision_slop`` is a small fraction of the grain size: pymunk's default
+    0.1 would be 10 cm in SI units.
+    """
+    space = pymunk.Space()
+    space.gravity = (0.0, physics.g_along_m_s2 if gravity else 0.0)
+    space.iterations = physics.iterations
+    space.collision_slop = physics.collision_slop_fraction * grains.diameter_m
+    space.use_spatial_hash(grains.diameter_m, max(1000, 10 * n_grains_hint))
+    space.on_collision(
+        GRAIN, GRAIN, pre_solve=_set_restitution, data=physics.restitution_grain_grain
+    )
+    space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=physics.restitution_grain_wall)
+    return space
+
+
+def split_polyline(points: NDArray[np.float64], max_piece_m: float) -> NDArray[np.float64]:
+    """Insert vertices so that no piece is longer than ``max_piece_m``.
+
+    Short pieces keep each static segment's bounding box (and so its share of
+    the spatial hash) small.
+    """
+    out = [points[0]]
+    for a, b in zip(points[:-1], points[1:], strict=True):
+        n = max(1, math.ceil(float(np.hypot(*(b - a))) / max_piece_m))
+        for k in range(1, n + 1):
+            out.append(a + (b - a) * (k / n))
+    return np.array(out)
+
+
+def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[pymunk.Segment]:
+    """Both walls as chains of zero-radius frictionless segments.
+
+    Neighbouring segments are joined with ``Segment.set_neighbors`` so that a
+    grain sliding past a joint does not catch on the crack between pieces.
+    """
+    shapes: list[pymunk.Segment] = []
+    piece = 20.0 * grains.diameter_m
+    for wall in chute.walls():
+        pts = split_polyline(wall, piece)
+        chain = [
+            pymunk.Segment(space.static_body, tuple(a), tuple(b), 0.0)
+            for a, b in zip(pts[:-1], pts[1:], strict=True)
+        ]
+        for i, seg in enumerate(chain):
+            prev_pt = tuple(pts[i - 1]) if i > 0 else tuple(pts[i])
+            next_pt = tuple(pts[i + 2]) if i + 2 < len(pts) else tuple(pts[i + 1])
+            seg.set_neighbors(prev_pt, next_pt)
+            seg.friction = 0.0
+            seg.elasticity = 0.0
+            seg.collision_type = WALL
+        shapes.extend(chain)
+    space.add(*shapes)
+    return shapes
+
+
+def add_disk(
+    space: pymunk.Space, grains: GrainConfig, x: float, y: float, u: float, v: float
+) -> tuple[pymunk.Body, pymunk.Circle]:
+    """One frictionless disk at ``(x, y)`` moving at ``(u, v)`` m/s."""
+    r = grains.radius_m
+    m = grains.mass_kg
+    body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
+    body.position = (x, y)
+    body.velocity = (u, v)
+    shape = pymunk.Circle(body, r)
+    shape.friction = 0.0
+    shape.elasticity = 0.0
+    shape.collision_type = GRAIN
+    space.add(body, shape)
+    return body, shape
+
+
+def remove(space: pymunk.Space, *objects: Any) -> None:
+    """Take bodies and shapes out of the space."""
+    space.remove(*objects)
+
+
+_FIELDS = (
+    pymunk.batch.BodyFields.BODY_ID
+    | pymunk.batch.BodyFields.POSITION
+    | pymunk.batch.BodyFields.VELOCITY
+    | pymunk.batch.BodyFields.ANGLE
+    | pymunk.batch.BodyFields.ANGULAR_VELOCITY
+)
+_LAYOUT = pymunk.batch.get_body_layout(_FIELDS)
+_COLUMNS = [
+    _LAYOUT[pymunk.batch.BodyFields.POSITION][0],
+    _LAYOUT[pymunk.batch.BodyFields.POSITION][0] + 1,
+    _LAYOUT[pymunk.batch.BodyFields.VELOCITY][0],
+    _LAYOUT[pymunk.batch.BodyFields.VELOCITY][0] + 1,
+    _LAYOUT[pymunk.batch.BodyFields.ANGLE][0],
+    _LAYOUT[pymunk.batch.BodyFields.ANGULAR_VELOCITY][0],
+]
+
+
+class BodyReader:
+    """Reads every dynamic body's state in one call through ``pymunk.batch``."""
+
+    def __init__(self) -> None:
+        self._buffer = pymunk.batch.Buffer()
+
+    def read(self, space: pymunk.Space) -> tuple[NDArray[np.uintp], NDArray[np.float64]]:
+        """Ids, shape (n,), and states, shape (n, 6): x, y, vx, vy, angle, omega,
+        of every dynamic body."""
+        self._buffer.clear()
+        pymunk.batch.get_space_bodies(space, _FIELDS, self._buffer)
+        floats = np.frombuffer(self._buffer.float_buf(), dtype=np.float64)
+        ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
+        ids = ids.reshape(-1, _LAYOUT.int_stride)[:, _LAYOUT[pymunk.batch.BodyFields.BODY_ID][0]]
+        states = floats.reshape(-1, _LAYOUT.float_stride)[:, _COLUMNS]
+        # get_space_bodies also lists the static body the walls hang on.
+        dynamic = ids != space.static_body.id
+        return ids[dynamic], states[dynamic]
