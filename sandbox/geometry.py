@@ -138,6 +138,33 @@ class StraightChute(Chute):
         )
 
 
+def _check_change(chute: Chute, narrow: str, wide: str, start: str, end: str, what: str) -> None:
+    """Checks shared by the symmetric chutes: two widths and the depths between
+    which the walls slope from one to the other."""
+    p = chute._prefix
+    _positive(f"{p}.{narrow}", getattr(chute, narrow))
+    _positive(f"{p}.{wide}", getattr(chute, wide))
+    if getattr(chute, narrow) >= getattr(chute, wide):
+        raise bad(
+            f"{p}.{narrow}",
+            getattr(chute, narrow),
+            f"less than {wide} ({getattr(chute, wide)}) for a {what} chute",
+        )
+    _ordered(p, start, getattr(chute, start), end, getattr(chute, end), chute.length_m)
+
+
+def _symmetric_walls(
+    full_width: float, inset_top: float, inset_bottom: float, y1: float, y2: float, length: float
+) -> tuple[Polyline, Polyline]:
+    """Walls symmetric about ``full_width / 2``, inset by ``inset_top`` above ``y1``
+    and ``inset_bottom`` below ``y2``, sloping straight in between."""
+    y = [0.0, y1, y2, length]
+    xl = [inset_top, inset_top, inset_bottom, inset_bottom]
+    left = np.column_stack([xl, y])
+    right = np.column_stack([full_width - left[:, 0], y])
+    return left, right
+
+
 @dataclass(frozen=True, kw_only=True)
 class WideningChute(Chute):
     """Narrow inlet, widening symmetrically to ``width_m`` between two depths."""
@@ -149,26 +176,14 @@ class WideningChute(Chute):
     widen_end_m: float = 0.5
 
     def __post_init__(self) -> None:
-        p = self._prefix
-        _positive(f"{p}.top_width_m", self.top_width_m)
-        _positive(f"{p}.width_m", self.width_m)
-        if self.top_width_m >= self.width_m:
-            raise bad(
-                f"{p}.top_width_m",
-                self.top_width_m,
-                f"less than width_m ({self.width_m}) for a widening chute",
-            )
-        _ordered(
-            p, "widen_start_m", self.widen_start_m, "widen_end_m", self.widen_end_m, self.length_m
-        )
+        _check_change(self, "top_width_m", "width_m", "widen_start_m", "widen_end_m", "widening")
         super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         inset = 0.5 * (self.width_m - self.top_width_m)
-        y = [0.0, self.widen_start_m, self.widen_end_m, self.length_m]
-        left = np.array([[inset, y[0]], [inset, y[1]], [0.0, y[2]], [0.0, y[3]]])
-        right = np.column_stack([self.width_m - left[:, 0], y])
-        return left, right
+        return _symmetric_walls(
+            self.width_m, inset, 0.0, self.widen_start_m, self.widen_end_m, self.length_m
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,26 +197,14 @@ class TaperedChute(Chute):
     taper_end_m: float = 0.5
 
     def __post_init__(self) -> None:
-        p = self._prefix
-        _positive(f"{p}.width_m", self.width_m)
-        _positive(f"{p}.outlet_width_m", self.outlet_width_m)
-        if self.outlet_width_m >= self.width_m:
-            raise bad(
-                f"{p}.outlet_width_m",
-                self.outlet_width_m,
-                f"less than width_m ({self.width_m}) for a tapered chute",
-            )
-        _ordered(
-            p, "taper_start_m", self.taper_start_m, "taper_end_m", self.taper_end_m, self.length_m
-        )
+        _check_change(self, "outlet_width_m", "width_m", "taper_start_m", "taper_end_m", "tapered")
         super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         inset = 0.5 * (self.width_m - self.outlet_width_m)
-        y = [0.0, self.taper_start_m, self.taper_end_m, self.length_m]
-        left = np.array([[0.0, y[0]], [0.0, y[1]], [inset, y[2]], [inset, y[3]]])
-        right = np.column_stack([self.width_m - left[:, 0], y])
-        return left, right
+        return _symmetric_walls(
+            self.width_m, 0.0, inset, self.taper_start_m, self.taper_end_m, self.length_m
+        )
 
 
 @dataclass(frozen=True, kw_only=True)
