@@ -10,13 +10,17 @@ one image ``[0, W] x [0, v (t1 - t0) / D]``.
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import stats
 
 from .boxcount import Signal, box_counts, box_sd, grid_for, signal
-from .nearest import nearest_neighbour
+from .counts import count_stats
+from .ejection import EjectorArray, collateral
+from .nearest import donnelly, nearest_neighbour
 from .patterns import Window
 
 
@@ -33,7 +37,7 @@ class Frames(NamedTuple):
 
 
 class FeedScore(NamedTuple):
-    """The thesis's scores of one feed (one chute of one run)."""
+    """The scores of one feed (one chute of one run): the thesis's and the corrected ones."""
 
     n: int
     """Grains scored."""
@@ -45,9 +49,28 @@ class FeedScore(NamedTuple):
     """Box-count signal (C.5)."""
     noise: float
     """Box-count noise (C.6), 1/D."""
+    c_donnelly: float
+    """Edge-corrected nearest-neighbour statistic r / E[r] - 1 (Donnelly), mean over frames."""
+    c_donnelly_se: float
+    dispersion: float
+    """Index of dispersion of the box counts, mean over frames (1 random)."""
+    dispersion_noise: float
+    """Spread of the per-frame index of dispersion, 1/D like (C.6)."""
+    morisita: float
+    """Morisita's index, mean over frames (1 random)."""
+    chi2_p: float
+    """Upper-tail p-value of the frames' chi-square statistics pooled (small: clustered)."""
+    collateral_hits: float
+    """Good grains hit per defect by the air jets."""
+    collateral_hits_se: float
+    p_no_collateral: float
+    yield_loss: float
+    """Good grains ejected / good grains at the ejector's defect fraction."""
+    collateral_index: float
+    """``collateral_hits`` over its value for a random feed of equal density (1 random)."""
     frames: int
     frames_scored_c: int
-    """Frames with at least two grains (``c`` needs a nearest neighbour)."""
+    """Frames with enough grains for ``c`` (2; 7 for ``c_donnelly``)."""
     grid: tuple[int, int]
     box_size_m: tuple[float, float]
     scan_speed_m_s: float
@@ -58,6 +81,10 @@ class FeedScore(NamedTuple):
     @property
     def signal(self) -> Signal:
         return Signal(self.m, self.noise, self.frames)
+
+    @property
+    def dispersion_signal(self) -> Signal:
+        return Signal(self.dispersion, self.dispersion_noise, self.frames)
 
     def as_dict(self) -> dict[str, Any]:
         """Plain JSON-ready data (the keys of ``chute score --json``)."""
@@ -101,20 +128,60 @@ def frames_from_exits(
     return Frames(pts, window, scan_speed_m_s, t0_s, t1_s)
 
 
-def score_frames(fr: Frames, box_m: float) -> FeedScore:
-    """Nearest-neighbour statistic and box-count signal over the frames."""
+def _mean_se(values: list[float]) -> tuple[float, float]:
+    if not values:
+        return float("nan"), float("nan")
+    se = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else math.nan
+    return float(np.mean(values)), se
+
+
+def score_frames(
+    fr: Frames,
+    box_m: float,
+    radius_m: float,
+    ejector: EjectorArray,
+    rng: np.random.Generator | int | None = 0,
+) -> FeedScore:
+    """All scores over the frames; the collateral figures over the whole span.
+
+    ``rng`` draws the ejector timing errors (seeded by default: a score is a
+    pure function of the records).
+    """
     grid = grid_for(fr.window, box_m)
     cs = [nearest_neighbour(p, fr.window).c for p in fr.points if len(p) >= 2]
     if not cs:
         raise ValueError("no frame holds two grains: too few exits to score")
-    s = signal([box_sd(box_counts(p, fr.window, grid)) for p in fr.points])
-    c_se = float(np.std(cs, ddof=1) / np.sqrt(len(cs))) if len(cs) > 1 else float("nan")
+    cd = [donnelly(p, fr.window).c for p in fr.points if len(p) >= 7]
+    grids = [box_counts(p, fr.window, grid) for p in fr.points]
+    s = signal([box_sd(g) for g in grids])
+    cstats = [count_stats(g) for g in grids if g.sum() >= 2]
+    disp = signal([c.dispersion for c in cstats])
+    dof = sum(c.boxes - 1 for c in cstats)
+    chi2_p = float(stats.chi2.sf(sum(c.chi2 for c in cstats), dof))
+    length = fr.window.height * len(fr.points)
+    whole = Window(0.0, fr.window.width, 0.0, length)
+    offsets = fr.window.height * np.arange(len(fr.points))
+    pts = np.concatenate([p + [0.0, o] for p, o in zip(fr.points, offsets, strict=True)])
+    col = collateral(pts, whole, radius_m, ejector, fr.scan_speed_m_s, rng)
+    c_mean, c_se = _mean_se(cs)
+    cd_mean, cd_se = _mean_se(cd)
     return FeedScore(
         n=int(sum(len(p) for p in fr.points)),
-        c=float(np.mean(cs)),
+        c=c_mean,
         c_se=c_se,
         m=s.m,
         noise=s.noise,
+        c_donnelly=cd_mean,
+        c_donnelly_se=cd_se,
+        dispersion=disp.m,
+        dispersion_noise=disp.noise,
+        morisita=float(np.mean([c.morisita for c in cstats])),
+        chi2_p=chi2_p,
+        collateral_hits=col.mean_hits,
+        collateral_hits_se=col.hits_se,
+        p_no_collateral=col.p_no_collateral,
+        yield_loss=col.yield_loss,
+        collateral_index=col.ratio_to_random,
         frames=len(fr.points),
         frames_scored_c=len(cs),
         grid=(grid.nx, grid.ny),
@@ -134,6 +201,8 @@ def score_exits(
     *,
     frames: int,
     box_m: float,
+    radius_m: float,
+    ejector: EjectorArray | None = None,
     scan_speed_m_s: float = 0.0,
     t0_s: float | None = None,
     t1_s: float | None = None,
@@ -141,7 +210,8 @@ def score_exits(
     """Score one chute's exit records.
 
     The scan speed defaults (``0``) to the mean exit speed ``vy``; the time
-    span defaults to the first and last exit times.
+    span defaults to the first and last exit times; grains are disks of
+    ``radius_m`` for the collateral figures.
     """
     ta = np.asarray(t, dtype=np.float64)
     if ta.size < 2:
@@ -158,4 +228,4 @@ def score_exits(
         t0_s=float(ta.min()) if t0_s is None else t0_s,
         t1_s=float(ta.max()) if t1_s is None else t1_s,
     )
-    return score_frames(fr, box_m)
+    return score_frames(fr, box_m, radius_m, ejector or EjectorArray())

@@ -49,3 +49,46 @@ def nearest_neighbour(points: ArrayLike, window: Window) -> NearestNeighbour:
     # thesis (C.1)
     c = 2.0 * np.sqrt(lam) * (r - 1.0 / (2.0 * np.sqrt(lam)))
     return NearestNeighbour(p.shape[0], lam, r, float(c))
+
+
+class CorrectedNearestNeighbour(NamedTuple):
+    """The statistic against its edge-corrected expectation under complete randomness."""
+
+    n: int
+    mean_distance: float
+    expected: float
+    """E[r] for a Poisson pattern of the same n in the same window."""
+    se: float
+    """Standard error of r for that Poisson pattern."""
+    c: float
+    """r / E[r] - 1: 0 for a random pattern in this window, < 0 clustered."""
+    z: float
+    """(r - E[r]) / se: approximately standard normal for a random pattern."""
+
+
+def donnelly(points: ArrayLike, window: Window) -> CorrectedNearestNeighbour:
+    """Nearest-neighbour statistic with Donnelly's (1978) edge correction.
+
+    For n Poisson points in a rectangle of area A and perimeter P,
+    E[r] = 0.5 sqrt(A/n) + (0.0514 + 0.041/sqrt(n)) P/n and
+    Var[r] = 0.0703 A/n^2 + 0.037 P sqrt(A/n^5): the naive c of (C.1) reads
+    positive for a random feed because points near the edges lose neighbours
+    outside the window. The correction holds for rectangles and n >= 7.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(0)
+    >>> w = Window(0, 1, 0, 1)
+    >>> r = donnelly(rng.uniform(0, 1, (10000, 2)), w)
+    >>> abs(r.z) < 4
+    True
+    """
+    p, w = as_points(points, window, min_points=7)
+    n = p.shape[0]
+    r = nearest_neighbour(p, w).mean_distance
+    area, perim = w.area, 2.0 * (w.width + w.height)
+    expected = 0.5 * np.sqrt(area / n) + (0.0514 + 0.041 / np.sqrt(n)) * perim / n
+    se = np.sqrt(0.0703 * area / n**2 + 0.037 * perim * np.sqrt(area / n**5))
+    return CorrectedNearestNeighbour(
+        n, r, float(expected), float(se), float(r / expected - 1.0), float((r - expected) / se)
+    )

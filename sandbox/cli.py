@@ -114,33 +114,50 @@ def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
 
 
 def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
-    """A readable table of the scores, most uniform (largest c) first."""
-    names = list(ranking) if ranking is not None else sorted(scores, key=lambda n: -scores[n]["c"])
+    """A readable table of the scores, least collateral ejection first."""
+    names = (
+        list(ranking)
+        if ranking is not None
+        else sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
+    )
     has_d = any("d" in scores[n] for n in names)
-    head = f"{'rank':>4}  {'chute':<12}{'n':>7}{'c':>9}{'+-se':>9}{'m':>9}{'noise':>9}"
-    head += f"{'d':>9}" if has_d else ""
+    cols = [
+        ("hits/def", "collateral_hits", 3),
+        ("P(none)", "p_no_collateral", 3),
+        ("loss %", "yield_loss", 3),
+        ("index", "collateral_index", 3),
+        ("c", "c", 3),
+        ("c_corr", "c_donnelly", 3),
+        ("+-se", "c_donnelly_se", 3),
+        ("ID", "dispersion", 3),
+        ("m", "m", 3),
+        ("noise", "noise", 3),
+    ]
+    if has_d:
+        cols += [("d", "d", 2), ("d_ID", "d_id", 2)]
+    head = f"{'rank':>4}  {'chute':<12}{'n':>6}" + "".join(f"{h:>9}" for h, _, _ in cols)
     lines = [head, "-" * len(head)]
     for i, n in enumerate(names, 1):
         sc = scores[n]
-        line = (
-            f"{i:>4}  {n:<12}{sc['n']:>7d}{_fmt(sc['c'])}{_fmt(sc['c_se'])}"
-            f"{_fmt(sc['m'])}{_fmt(sc['noise'])}"
-        )
-        if has_d:
-            line += _fmt(sc.get("d", float("nan")), prec=2)
-        lines.append(line)
-    lines.append(
-        "Ranked by c (nearest-neighbour statistic, C.1): higher is more uniform, 0 is "
-        "a random feed, < 0 clustered."
-    )
-    lines.append(
-        "m: box-count signal (C.5), noise (C.6), in grains per box; lower m is more "
-        "uniform at equal density."
-    )
+        vals = []
+        for _, key, prec in cols:
+            v = sc.get(key, float("nan"))
+            vals.append(_fmt(100 * v if key == "yield_loss" else v, prec=prec))
+        lines.append(f"{i:>4}  {n:<12}{sc['n']:>6d}" + "".join(vals))
+    lines += [
+        "Ranked by yield loss: good grains blown out with defects / good grains, for the "
+        "configured [ejector].",
+        "hits/def: good grains hit per defect; P(none): defects with no collateral; index: "
+        "hits / hits of a random feed (1 random, > 1 clustered).",
+        "c: nearest-neighbour statistic (C.1) as in the thesis, biased up by the image edges; "
+        "c_corr: edge-corrected (Donnelly), 0 random, < 0 clustered.",
+        "ID: index of dispersion of the box counts (1 random, > 1 clustered); m, noise: "
+        "box-count signal (C.5) and noise (C.6), which grow with density too.",
+    ]
     if has_d:
         lines.append(
-            "d (C.7), A = first run: negative means the first run's feed is more "
-            "uniform for that chute, positive the second's."
+            "d (C.7) and d_ID (the same on ID, robust to density), A = first run: "
+            "negative means the first run's feed is the more uniform."
         )
     return "\n".join(lines)
 

@@ -18,6 +18,8 @@ from typing import Any
 
 import tomli_w
 
+from analysis.ejection import EjectorArray
+
 from .errors import ConfigError, bad
 from .geometry import CHUTE_KINDS, Chute, thesis_chutes
 
@@ -211,6 +213,7 @@ class ExperimentConfig:
     grains: GrainConfig = field(default_factory=GrainConfig)
     feed: FeedConfig = field(default_factory=FeedConfig)
     score: ScoreConfig = field(default_factory=ScoreConfig)
+    ejector: EjectorArray = field(default_factory=EjectorArray)
     chutes: tuple[Chute, ...] = field(default_factory=thesis_chutes)
 
     def __post_init__(self) -> None:
@@ -242,6 +245,7 @@ _SECTIONS: dict[str, type] = {
     "grains": GrainConfig,
     "feed": FeedConfig,
     "score": ScoreConfig,
+    "ejector": EjectorArray,
 }
 
 
@@ -261,7 +265,12 @@ def _build(cls: type, table: Any, where: str, extra: dict[str, Any] | None = Non
         if ftype == "float" and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         kwargs[key] = value
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as exc:  # e.g. analysis.EjectorArray's own checks
+        raise ConfigError(str(exc)) from None
 
 
 def _chute_from_table(table: Any, i: int) -> Chute:

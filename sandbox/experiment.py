@@ -167,6 +167,8 @@ def score_records(
             chute.exit_width_m,
             frames=config.score.frames,
             box_m=config.score.box_m,
+            radius_m=config.grains.radius_m,
+            ejector=config.ejector,
             scan_speed_m_s=config.score.scan_speed_m_s,
         )
     return out
@@ -198,13 +200,17 @@ def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, A
             )
         for name in common:
             out[name]["d"] = discriminant(scores[name].signal, scores_b[name].signal)
+            out[name]["d_id"] = discriminant(
+                scores[name].dispersion_signal, scores_b[name].dispersion_signal
+            )
         out = {n: out[n] for n in common}
     return out
 
 
 def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
-    """Chutes from most to least uniform by the nearest-neighbour statistic c."""
-    return sorted(scores, key=lambda n: -scores[n]["c"])
+    """Chutes from least to most yield loss to collateral ejection, the figure a
+    sorter engineer acts on (ties: larger edge-corrected c first)."""
+    return sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
 
 
 def render_run(run_dir: Path, dpi: int = 150) -> list[Path]:
@@ -258,7 +264,23 @@ def run_experiment(
     overwritten. ``manifest.json`` says ``running`` until the run ends as
     ``complete``, ``failed`` (with the error) or ``interrupted``.
     """
-    out_dir = Path(out_dir)
+    # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
+    old = signal.signal(signal.SIGTERM, _on_sigterm) if _main_thread() else None
+    try:
+        return _run_experiment(config, Path(out_dir), argv, workers, show_progress, log)
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
+
+
+def _run_experiment(
+    config: ExperimentConfig,
+    out_dir: Path,
+    argv: Sequence[str],
+    workers: int | None,
+    show_progress: bool,
+    log: Callable[[str], None] | None,
+) -> dict[str, Any]:
     if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
         raise ResultsError(
             f"output folder {out_dir} exists and is not empty: choose another "
@@ -280,7 +302,6 @@ def run_experiment(
     }
     results.write_json(out_dir / "manifest.json", manifest)
     start = time.perf_counter()
-    old = signal.signal(signal.SIGTERM, _on_sigterm) if _main_thread() else None
     progress = ProgressLine([c.name for c in config.chutes]) if show_progress else None
     status = "failed"
     try:
@@ -294,7 +315,7 @@ def run_experiment(
         )
         results.write_snapshots(out_dir / "snapshots.npz", {r.chute: r.snapshots for r in sims})
         scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
-        summary: dict[str, Any] = {"chutes": {}, "ranking_by_c": ranking(scores)}
+        summary: dict[str, Any] = {"chutes": {}, "ranking": ranking(scores)}
         for r in sims:
             summary["chutes"][r.chute] = {
                 "entered": r.entered,
@@ -323,8 +344,6 @@ def run_experiment(
         manifest["error"] = f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
         manifest.update(status=status, end=_now(), wall_s=round(time.perf_counter() - start, 3))
         results.write_json(out_dir / "manifest.json", manifest)
 

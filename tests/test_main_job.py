@@ -34,6 +34,7 @@ def _png_size(path) -> tuple[int, int]:
 def test_counts_are_conserved_and_nothing_escapes(default_run) -> None:
     summary = json.loads((default_run / "summary.json").read_text())
     assert list(summary["chutes"]) == ["straight", "widening", "tapered", "bent"]
+    assert sorted(summary["ranking"]) == sorted(summary["chutes"])
     for name, c in summary["chutes"].items():
         assert c["entered"] == c["exited"] + c["remaining"], name
         assert c["escaped"] == 0, name
@@ -68,7 +69,18 @@ def test_score_json_matches_summary(default_run, capsys) -> None:
     scores = json.loads(capsys.readouterr().out)
     summary = json.loads((default_run / "summary.json").read_text())
     for name, sc in scores.items():
-        assert {"n", "c", "m", "noise"} <= set(sc)
+        assert {
+            "n",
+            "c",
+            "m",
+            "noise",
+            "c_donnelly",
+            "dispersion",
+            "collateral_hits",
+            "p_no_collateral",
+            "yield_loss",
+            "collateral_index",
+        } <= set(sc)
         assert sc == summary["chutes"][name]["scores"]
         assert sc["n"] == summary["chutes"][name]["exited"]
 
@@ -76,7 +88,7 @@ def test_score_json_matches_summary(default_run, capsys) -> None:
 def test_score_against_itself_gives_d_zero(default_run, capsys) -> None:
     assert main(["score", str(default_run), str(default_run), "--json"]) == 0
     scores = json.loads(capsys.readouterr().out)
-    assert all(sc["d"] == 0.0 for sc in scores.values())
+    assert all(sc["d"] == 0.0 and sc["d_id"] == 0.0 for sc in scores.values())
     assert main(["score", str(default_run), str(default_run)]) == 0
     assert "A = first run" in capsys.readouterr().out
 

@@ -1,0 +1,199 @@
+"""Collateral ejection: good grains blown out with a defect by the air jets.
+
+An ejector array spans the exit: valves ``valve_pitch_m`` wide side by side
+from ``x = 0``. For a defect at line-scan position ``(x, y)`` (``y = v t``)
+the ``valves_per_defect`` valves nearest its centre open for ``open_time_s``
+centred on its passage, shifted by a normal timing error of standard
+deviation ``jitter_s``: the jet footprint is the rectangle of those valves
+across by ``v * open_time_s`` along. A good grain is hit when its outline
+(a disk of the grain radius) meets the footprint - not only its centre.
+
+Each grain in turn is taken as the defect, so the figures are expectations
+over defects rather than one random draw:
+
+- ``mean_hits``: good grains hit per defect;
+- ``p_no_collateral``: the fraction of defects that hit no good grain;
+- ``yield_loss``: good grains ejected / good grains when each grain is a
+  defect independently with probability ``defect_fraction``: a grain that
+  ``m`` defects' footprints would reach is lost with probability
+  ``1 - (1 - f)^m``;
+- ``ratio_to_random``: ``mean_hits`` over its value for a random (Poisson) feed of the
+  same density in the same window, computed in closed form from the
+  footprints' dilated areas: 1 random, > 1 clustered (more collateral).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from .patterns import Window, as_points
+
+
+@dataclass(frozen=True, kw_only=True)
+class EjectorArray:
+    """The air-jet array (metres, seconds)."""
+
+    valve_pitch_m: float = 0.005
+    valves_per_defect: int = 1
+    open_time_s: float = 0.002
+    jitter_s: float = 1e-4
+    defect_fraction: float = 0.02
+
+    def __post_init__(self) -> None:
+        for name in ("valve_pitch_m", "open_time_s"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"ejector.{name} = {v!r} is not allowed: a finite number > 0")
+        if not (isinstance(self.jitter_s, (int, float)) and 0 <= self.jitter_s < math.inf):
+            raise ValueError(f"ejector.jitter_s = {self.jitter_s!r} is not allowed: >= 0 seconds")
+        k = self.valves_per_defect
+        if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+            raise ValueError(
+                f"ejector.valves_per_defect = {k!r} is not allowed: a whole number >= 1"
+            )
+        f = self.defect_fraction
+        if not (isinstance(f, (int, float)) and 0 < f < 1):
+            raise ValueError(f"ejector.defect_fraction = {f!r} is not allowed: between 0 and 1")
+
+
+class Collateral(NamedTuple):
+    defects: int
+    mean_hits: float
+    hits_se: float
+    p_no_collateral: float
+    yield_loss: float
+    null_mean_hits: float
+    ratio_to_random: float
+    footprint_m: tuple[float, float]
+    """Footprint across and along (metres), before clipping at the walls."""
+
+
+def footprints(
+    points: NDArray[np.float64],
+    window: Window,
+    ejector: EjectorArray,
+    scan_speed_m_s: float,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """Jet rectangles ``x0, x1, y0, y1`` (shape (n, 4)), one per grain taken as defect."""
+    p = ejector.valve_pitch_m
+    k = ejector.valves_per_defect
+    n_valves = max(k, int(math.ceil(window.width / p - 1e-9)))
+    start = np.clip(np.round(points[:, 0] / p - 0.5 * k), 0, n_valves - k)
+    x0 = np.maximum(start * p, window.x0)
+    x1 = np.minimum((start + k) * p, window.x1)
+    half = 0.5 * scan_speed_m_s * ejector.open_time_s
+    shift = (
+        scan_speed_m_s * rng.normal(0.0, ejector.jitter_s, len(points))
+        if (ejector.jitter_s > 0)
+        else np.zeros(len(points))
+    )
+    yc = points[:, 1] + shift
+    return np.column_stack([x0, x1, yc - half, yc + half])
+
+
+def _quarter_disk_in_rect(
+    r: float, ex: NDArray[np.float64], ey: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Area of the quarter disk of radius r (centre at the origin) inside [0, ex] x [0, ey]."""
+
+    def prim(u: NDArray[np.float64]) -> NDArray[np.float64]:  # integral of sqrt(r^2 - u^2)
+        u = np.clip(u, 0.0, r)
+        return 0.5 * (u * np.sqrt(np.maximum(r * r - u * u, 0.0)) + r * r * np.arcsin(u / r))
+
+    us = np.sqrt(np.maximum(r * r - ey * ey, 0.0))  # where the circle crosses y = ey
+    flat = np.minimum(ex, us) * ey
+    return flat + np.where(ex > us, prim(ex) - prim(us), 0.0)
+
+
+def dilated_area(rects: NDArray[np.float64], r: float, window: Window) -> NDArray[np.float64]:
+    """Exact area of each rectangle grown by a disk of radius ``r``, inside ``window``:
+    the region where a grain centre puts its outline into the footprint."""
+    x0 = np.maximum(rects[:, 0], window.x0)
+    x1 = np.minimum(rects[:, 1], window.x1)
+    y0 = np.maximum(rects[:, 2], window.y0)
+    y1 = np.minimum(rects[:, 3], window.y1)
+    ox0, ox1 = np.maximum(x0 - r, window.x0), np.minimum(x1 + r, window.x1)
+    oy0, oy1 = np.maximum(y0 - r, window.y0), np.minimum(y1 + r, window.y1)
+    area = np.clip(ox1 - ox0, 0, None) * np.clip(oy1 - oy0, 0, None)
+    if r == 0:
+        return area
+    # each corner square, clipped to the window, minus the quarter disk in it
+    for ex, ey in (
+        (x0 - ox0, y0 - oy0),
+        (x0 - ox0, oy1 - y1),
+        (ox1 - x1, y0 - oy0),
+        (ox1 - x1, oy1 - y1),
+    ):
+        area -= ex * ey - _quarter_disk_in_rect(r, ex, ey)
+    return area
+
+
+def collateral(
+    points: ArrayLike,
+    window: Window,
+    radius_m: float,
+    ejector: EjectorArray,
+    scan_speed_m_s: float,
+    rng: np.random.Generator | int | None = None,
+) -> Collateral:
+    """Collateral-ejection figures of a line-scan point pattern (see the module doc).
+
+    ``points`` of shape (n, 2): grain centres ``x`` across, ``y = v t`` along.
+
+    Examples
+    --------
+    Two touching grains end to end along the feed: each blows out the other.
+
+    >>> w = Window(0, 0.01, 0, 0.1)
+    >>> e = EjectorArray(valve_pitch_m=0.01, open_time_s=1e-3, jitter_s=0.0)
+    >>> collateral([[0.005, 0.05], [0.005, 0.051]], w, 5e-4, e, 4.0).mean_hits
+    1.0
+    """
+    pts, w = as_points(points, window)
+    if not (radius_m >= 0 and math.isfinite(radius_m)):
+        raise ValueError(f"grain radius {radius_m!r} must be a finite number >= 0")
+    if not scan_speed_m_s > 0:
+        raise ValueError(f"scan speed {scan_speed_m_s!r} m/s must be > 0")
+    gen = np.random.default_rng(rng)
+    n = len(pts)
+    rects = footprints(pts, w, ejector, scan_speed_m_s, gen)
+    centres = np.column_stack(
+        [0.5 * (rects[:, 0] + rects[:, 1]), 0.5 * (rects[:, 2] + rects[:, 3])]
+    )
+    reach = 0.5 * np.hypot(rects[:, 1] - rects[:, 0], rects[:, 3] - rects[:, 2]) + radius_m
+    tree = cKDTree(pts)
+    cand = tree.query_ball_point(centres, reach * (1 + 1e-12) + 1e-15)
+    sizes = np.fromiter((len(c) for c in cand), dtype=np.int64, count=n)
+    i = np.repeat(np.arange(n), sizes)
+    j = np.fromiter((v for c in cand for v in c), dtype=np.int64, count=int(sizes.sum()))
+    keep = i != j
+    i, j = i[keep], j[keep]
+    dx = np.maximum.reduce([rects[i, 0] - pts[j, 0], np.zeros(i.size), pts[j, 0] - rects[i, 1]])
+    dy = np.maximum.reduce([rects[i, 2] - pts[j, 1], np.zeros(i.size), pts[j, 1] - rects[i, 3]])
+    hit = dx * dx + dy * dy <= radius_m * radius_m
+    i, j = i[hit], j[hit]
+    hits = np.bincount(i, minlength=n).astype(np.float64)
+    reached = np.bincount(j, minlength=n)
+    f = ejector.defect_fraction
+    null = (n - 1) / w.area * dilated_area(rects, radius_m, w)
+    null_mean = float(np.mean(null))
+    return Collateral(
+        defects=n,
+        mean_hits=float(hits.mean()),
+        hits_se=float(hits.std(ddof=1) / math.sqrt(n)),
+        p_no_collateral=float(np.mean(hits == 0)),
+        yield_loss=float(np.mean(1.0 - (1.0 - f) ** reached)),
+        null_mean_hits=null_mean,
+        ratio_to_random=float(hits.mean() / null_mean) if null_mean > 0 else float("nan"),
+        footprint_m=(
+            ejector.valves_per_defect * ejector.valve_pitch_m,
+            scan_speed_m_s * ejector.open_time_s,
+        ),
+    )
