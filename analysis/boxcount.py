@@ -49,10 +49,11 @@ def box_counts(points: ArrayLike, window: Window, grid: Grid) -> NDArray[np.int6
     p, w = as_points(points, window, min_points=0)
     if grid.nx < 1 or grid.ny < 1 or grid.nx * grid.ny < 2:
         raise ValueError(f"grid {tuple(grid)} must have at least two boxes")
-    h, _, _ = np.histogram2d(
-        p[:, 1], p[:, 0], bins=(grid.ny, grid.nx), range=((w.y0, w.y1), (w.x0, w.x1))
-    )
-    return h.astype(np.int64)
+    # integer binning with bincount: an order of magnitude faster than histogram2d
+    ix = np.minimum(((p[:, 0] - w.x0) * (grid.nx / w.width)).astype(np.int64), grid.nx - 1)
+    iy = np.minimum(((p[:, 1] - w.y0) * (grid.ny / w.height)).astype(np.int64), grid.ny - 1)
+    flat = np.bincount(iy * grid.nx + ix, minlength=grid.nx * grid.ny)
+    return flat.reshape(grid.ny, grid.nx).astype(np.int64, copy=False)
 
 
 def box_sd(counts: ArrayLike) -> float:

@@ -43,7 +43,8 @@ def nearest_neighbour(points: ArrayLike, window: Window) -> NearestNeighbour:
     1.0
     """
     p, w = as_points(points, window)
-    dist, _ = cKDTree(p).query(p, k=2)
+    # the query splits over all cores; each point's result is the same either way
+    dist, _ = cKDTree(p, balanced_tree=False, compact_nodes=False).query(p, k=2, workers=-1)
     r = float(np.mean(dist[:, 1]))
     lam = p.shape[0] / w.area
     # thesis (C.1)
@@ -85,7 +86,7 @@ def donnelly(points: ArrayLike, window: Window) -> CorrectedNearestNeighbour:
     """
     p, w = as_points(points, window, min_points=7)
     n = p.shape[0]
-    r = nearest_neighbour(p, w).mean_distance
+    r = nearest_neighbour(p, w).mean_distance  # checks the input again: cheap next to the tree
     area, perim = w.area, 2.0 * (w.width + w.height)
     expected = 0.5 * np.sqrt(area / n) + (0.0514 + 0.041 / np.sqrt(n)) * perim / n
     se = np.sqrt(0.0703 * area / n**2 + 0.037 * perim * np.sqrt(area / n**5))
