@@ -229,3 +229,37 @@ def score_exits(
         t1_s=float(ta.max()) if t1_s is None else t1_s,
     )
     return score_frames(fr, box_m, radius_m, ejector or EjectorArray())
+
+
+class LadderRung(NamedTuple):
+    """Count statistics at one box size, mean and standard error over frames."""
+
+    box_m: float
+    dispersion: float
+    dispersion_se: float
+    morisita: float
+    morisita_se: float
+
+
+def dispersion_ladder(fr: Frames, box_sizes: ArrayLike) -> list[LadderRung]:
+    """Index of dispersion and Morisita's index over a ladder of box sizes.
+
+    Both are 1 for a random feed at every box size; a rise with box size shows
+    clusters of about that size. Box sizes larger than a frame are skipped.
+    """
+    out = []
+    for b in np.asarray(box_sizes, dtype=np.float64).ravel():
+        if b > fr.window.width or b > fr.window.height:
+            continue
+        grid = grid_for(fr.window, float(b))
+        if grid.nx * grid.ny < 2:
+            continue
+        st = [
+            count_stats(c)
+            for c in (box_counts(p, fr.window, grid) for p in fr.points)
+            if c.sum() >= 2
+        ]
+        d_mean, d_se = _mean_se([s.dispersion for s in st])
+        m_mean, m_se = _mean_se([s.morisita for s in st])
+        out.append(LadderRung(float(b), d_mean, d_se, m_mean, m_se))
+    return out

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from analysis.boxcount import discriminant
-from analysis.linescan import FeedScore, score_exits
+from analysis.linescan import FeedScore, dispersion_ladder, frames_from_exits, score_exits
 
 from . import config as cfgmod
 from . import render, results
@@ -32,6 +32,8 @@ from .errors import ResultsError
 from .run import ChuteResult, Progress, simulate_chute
 
 STATUS = ("running", "complete", "failed", "interrupted")
+LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
+"""Box sizes (metres) of the dispersion-against-box-size plot."""
 
 
 def versions() -> dict[str, str]:
@@ -233,6 +235,22 @@ def render_run(run_dir: Path, dpi: int = 150) -> list[Path]:
         written.append(p)
     p = run_dir / "scores.png"
     render.scores_figure(p, scores, dpi)
+    written.append(p)
+    ladders = {}
+    for chute in config.chutes:
+        ex, sc = exits[chute.name], scores[chute.name]
+        fr = frames_from_exits(
+            ex["x"],
+            ex["t"],
+            sc["exit_width_m"],
+            sc["frames"],
+            scan_speed_m_s=sc["scan_speed_m_s"],
+            t0_s=sc["t0_s"],
+            t1_s=sc["t1_s"],
+        )
+        ladders[chute.name] = dispersion_ladder(fr, LADDER_BOX_M)
+    p = run_dir / "dispersion.png"
+    render.dispersion_figure(p, ladders, dpi)
     written.append(p)
     return written
 

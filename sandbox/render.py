@@ -3,7 +3,8 @@
 - ``snapshot.png``: every chute side by side with its grains at one time;
 - ``linescan_<chute>.png``: the Sortex-style line-scan image of the exit
   (position across against exit time, grains drawn to scale);
-- ``scores.png``: the clustering scores per chute.
+- ``scores.png``: the clustering scores per chute;
+- ``dispersion.png``: dispersion and Morisita's index against box size.
 """
 
 from __future__ import annotations
@@ -194,5 +195,47 @@ def scores_figure(path: Path, scores: dict[str, dict[str, Any]], dpi: int = 150)
     a2.set_title("m (C.5) with noise (C.6): lower is more uniform", fontsize=9)
     for ax in (a1, a2):
         ax.set_xticks(pos, names)
+    fig.tight_layout()
+    _save(fig, path, dpi)
+
+
+def dispersion_figure(path: Path, ladders: dict[str, list[Any]], dpi: int = 150) -> None:
+    """Index of dispersion and Morisita's index against box size, per chute."""
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.5, 3.9))
+    for name, rungs in ladders.items():
+        b = 1e3 * np.array([r.box_m for r in rungs])
+        a1.errorbar(
+            b,
+            [r.dispersion for r in rungs],
+            yerr=[r.dispersion_se for r in rungs],
+            marker="o",
+            ms=3,
+            capsize=2,
+            label=name,
+        )
+        a2.errorbar(
+            b,
+            [r.morisita for r in rungs],
+            yerr=[r.morisita_se for r in rungs],
+            marker="o",
+            ms=3,
+            capsize=2,
+            label=name,
+        )
+    for ax, what in ((a1, "index of dispersion (variance / mean)"), (a2, "Morisita's index")):
+        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+        ax.minorticks_off()
+        ax.set_xlabel("box size (mm)")
+        ax.set_ylabel(what)
+        ax.set_title(what.split(" (")[0], fontsize=9)
+    fig.suptitle(
+        "1 for a random feed at every box size (dashes), > 1 clustered; below 1 at "
+        "grain-sized boxes because grains cannot overlap",
+        fontsize=9,
+    )
+    a1.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, path, dpi)

@@ -150,3 +150,18 @@ def test_bad_ejector_is_refused() -> None:
         EjectorArray(valve_pitch_m=0.0)
     with pytest.raises(ValueError, match="ejector.defect_fraction"):
         EjectorArray(defect_fraction=1.5)
+
+
+def test_dispersion_ladder_is_flat_at_one_for_poisson() -> None:
+    from analysis.linescan import dispersion_ladder, frames_from_exits
+
+    rng = np.random.default_rng(21)
+    n = 20000
+    t = rng.uniform(0.0, 1.0, n)
+    x = rng.uniform(0.0, 0.3, n)
+    fr = frames_from_exits(x, t, 0.3, 20, scan_speed_m_s=4.0, t0_s=0.0, t1_s=1.0)
+    rungs = dispersion_ladder(fr, [0.005, 0.01, 0.05, 0.5])
+    assert [r.box_m for r in rungs] == [0.005, 0.01, 0.05]  # 0.5 m exceeds a frame
+    for r in rungs:
+        assert abs(r.dispersion - 1) < 3 * r.dispersion_se
+        assert abs(r.morisita - 1) < 3 * r.morisita_se

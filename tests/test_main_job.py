@@ -58,7 +58,8 @@ def test_run_folder_layout(default_run) -> None:
     straight = [r for r in rows if r["chute"] == "straight"]
     assert all(0 < float(r["x"]) < 0.3 for r in straight)
     assert all(float(r["y"]) == 1.0 for r in straight)
-    for name in ["snapshot.png", "scores.png", *(f"linescan_{c}.png" for c in summary["chutes"])]:
+    pngs = ["snapshot.png", "scores.png", "dispersion.png"]
+    for name in [*pngs, *(f"linescan_{c}.png" for c in summary["chutes"])]:
         w, h = _png_size(default_run / name)
         assert w >= 600 and h >= 400, name
     assert not list(default_run.glob(".*.tmp"))  # no leftovers of atomic writes
