@@ -39,8 +39,10 @@ def batch_velocities(
 
 
 def max_speed_m_s(config: ExperimentConfig, chute: Chute) -> float:
-    """An upper bound on grain speed on the chute: the fastest inlet speed plus
-    free fall over the chute's length (collisions only share speed out)."""
+    """The nominal top speed on the chute: the fastest inlet speed plus free fall
+    over the chute's length. Collisions can push a few grains past it (oblique
+    impacts pass transverse speed on: 4.7 m/s against 4.1 m/s seen at the bent
+    chute's exit), so the step bound below keeps a factor 2 margin."""
     f = config.feed
     u_max = f.u_fluctuation_m_s * (1.0 if f.u_distribution == "uniform" else 6.0)
     v_in = f.v_mean_m_s + f.v_fluctuation_m_s
