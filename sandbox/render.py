@@ -204,24 +204,16 @@ def dispersion_figure(path: Path, ladders: dict[str, list[Any]], dpi: int = 150)
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.5, 3.9))
     for name, rungs in ladders.items():
         b = 1e3 * np.array([r.box_m for r in rungs])
-        a1.errorbar(
-            b,
-            [r.dispersion for r in rungs],
-            yerr=[r.dispersion_se for r in rungs],
-            marker="o",
-            ms=3,
-            capsize=2,
-            label=name,
-        )
-        a2.errorbar(
-            b,
-            [r.morisita for r in rungs],
-            yerr=[r.morisita_se for r in rungs],
-            marker="o",
-            ms=3,
-            capsize=2,
-            label=name,
-        )
+        for ax, key in ((a1, "dispersion"), (a2, "morisita")):
+            ax.errorbar(
+                b,
+                [getattr(r, key) for r in rungs],
+                yerr=[getattr(r, f"{key}_se") for r in rungs],
+                marker="o",
+                ms=3,
+                capsize=2,
+                label=name,
+            )
     for ax, what in ((a1, "index of dispersion (variance / mean)"), (a2, "Morisita's index")):
         ax.axhline(1.0, color="k", lw=0.8, ls="--")
         ax.set_xscale("log")
