@@ -215,12 +215,19 @@ def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
     return sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
 
 
-def render_run(run_dir: Path, dpi: int = 150) -> list[Path]:
-    """Re-draw a saved run's images from its files; returns the paths written."""
+def render_run(
+    run_dir: Path, dpi: int = 150, scores: dict[str, dict[str, Any]] | None = None
+) -> list[Path]:
+    """Re-draw a saved run's images from its files; returns the paths written.
+
+    ``scores`` (as in ``summary.json``) saves scoring the records again when the
+    caller has just computed them.
+    """
     run_dir = Path(run_dir)
     config, _ = load_run(run_dir)
     exits = results.read_exits(run_dir / "exits.csv")
-    scores = score_run(run_dir)
+    if scores is None:
+        scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
     written = []
     snaps = results.read_snapshots(run_dir / "snapshots.npz")
     p = run_dir / "snapshot.png"
@@ -347,7 +354,7 @@ def _run_experiment(
                 "scores": scores[r.chute],
             }
         results.write_json(out_dir / "summary.json", summary)
-        written = render_run(out_dir)
+        written = render_run(out_dir, scores=scores)
         say("images: " + ", ".join(p.name for p in written))
         status = "complete"
         if any(r.escaped for r in sims):
