@@ -115,11 +115,9 @@ def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
 
 def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
     """A readable table of the scores, least collateral ejection first."""
-    names = (
-        list(ranking)
-        if ranking is not None
-        else sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
-    )
+    from .experiment import ranking as rank_chutes
+
+    names = list(ranking) if ranking is not None else rank_chutes(scores)
     has_d = any("d" in scores[n] for n in names)
     cols = [
         ("hits/def", "collateral_hits", 3),
