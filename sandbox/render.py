@@ -110,14 +110,11 @@ def snapshot_figure(
         pos = snaps.get(chute.name, {}).get(t_best)
         if pos is not None and len(pos):
             enlarged |= _disks(ax, pos[:, 0], pos[:, 1], diameter_m)
-    if enlarged:
-        fig.text(
-            0.99,
-            0.005,
+    if enlarged:  # said in the title: a footnote would sit on the last x label
+        fig.suptitle(
+            f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
             "grains drawn enlarged to stay visible",
-            ha="right",
-            va="bottom",
-            fontsize=8,
+            fontsize=10,
         )
     _save(fig, path, dpi)
     return t_best
