@@ -1,0 +1,173 @@
+"""When and what to keep: march a problem to its output times.
+
+:func:`march` takes CFL-controlled steps (shortened to land on each output
+time), retries a step whose Courant number turned out too large with half the
+step, and checks every new state: NaN, or a density outside [0, rho_max] by
+more than round-off, raises :class:`~continuum.errors.StateError` naming the
+time and the place. Mass and the mass that entered through the ends are kept
+at every output time, so conservation is checked, not assumed.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import CFLError, ContinuumError, StateError
+from .grid import State
+from .schemes import Problem, Scheme
+
+Array = NDArray[np.float64]
+
+#: Densities this far (relative to rho_max, or to the largest density of an open
+#: diagram) outside the allowed range are round-off and are clipped.
+ROUNDOFF = 1e-10
+MAX_HALVINGS = 30
+
+
+@dataclass(frozen=True)
+class MarchResult:
+    """Profiles at the output times.
+
+    ``rho`` and ``branch`` have shape (len(times), cells); ``mass[k]`` is the
+    integral of rho at ``times[k]``, ``mass0`` that of the initial state and
+    ``entered[k]`` the mass that came in through the ends since t0 (so
+    ``mass - mass0 - entered`` is the scheme's conservation error).
+    """
+
+    times: Array
+    x: Array
+    rho: Array
+    branch: NDArray[np.int8]
+    mass: Array
+    mass0: float
+    entered: Array
+    steps: int
+    retries: int
+    wall_s: float
+    scheme: str
+
+    @property
+    def mass_error(self) -> Array:
+        """Relative conservation error at each output time."""
+        scale = max(abs(self.mass0), float(np.max(np.abs(self.mass))), 1e-300)
+        return (self.mass - self.mass0 - self.entered) / scale
+
+
+def initial_state(problem: Problem, rho: ArrayLike, branch: ArrayLike | int = 1) -> State:
+    """Check and package an initial condition: densities in range, labels +-1."""
+    n = problem.grid.cells
+    r = np.broadcast_to(np.asarray(rho, dtype=float), (n,)).copy()
+    problem.diagram.check_density(r, "initial rho")
+    b = np.broadcast_to(np.asarray(branch), (n,)).astype(np.int8)
+    if not np.all((b == 1) | (b == -1)):
+        raise ContinuumError("initial branch labels must all be +1 or -1")
+    return State(r, b.copy(), 0.0)
+
+
+def _check(problem: Problem, st: State) -> State:
+    rho = st.rho
+    top = problem.diagram.rho_max
+    scale = top if math.isfinite(top) else max(float(np.max(np.abs(rho))), 1.0)
+    tol = ROUNDOFF * scale
+    x = problem.grid.centres
+    bad = ~np.isfinite(rho)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise StateError(f"density became NaN/inf at t = {st.t:.6g}, x = {x[i]:.6g}")
+    low, high = rho < -tol, rho > top + tol
+    if low.any() or high.any():
+        i = int(np.flatnonzero(low | high)[0])
+        raise StateError(
+            f"density {rho[i]:.6g} left [0, {top:g}] at t = {st.t:.6g}, x = {x[i]:.6g}: "
+            "the scheme is unstable here (lower the CFL number or refine the grid)"
+        )
+    st.rho = np.clip(rho, 0.0, top)
+    return st
+
+
+def march(
+    problem: Problem,
+    scheme: Scheme,
+    state: State,
+    times: Sequence[float],
+    dt_max: float | None = None,
+    progress: Callable[[float, float], None] | None = None,
+) -> MarchResult:
+    """March ``state`` to each of ``times`` (increasing, >= state.t) with ``scheme``.
+
+    Examples
+    --------
+    A closed box conserves mass to round-off:
+
+    >>> from continuum.diagrams import thesis_piecewise
+    >>> from continuum.grid import Grid, Wall
+    >>> from continuum.schemes import GodunovScheme
+    >>> p = Problem(thesis_piecewise(), Grid(x_left=0, x_right=1, cells=50), 1e-3, Wall(), Wall())
+    >>> s0 = initial_state(p, 5 + 4 * np.sin(6 * p.grid.centres))
+    >>> res = march(p, GodunovScheme(), s0, [0.0, 0.01])
+    >>> bool(abs(res.mass_error[-1]) < 1e-12)
+    True
+    """
+    out_t = np.asarray(times, dtype=float)
+    if out_t.ndim != 1 or out_t.size == 0 or np.any(np.diff(out_t) < 0) or out_t[0] < state.t:
+        raise ContinuumError(
+            f"times = {list(out_t)!r} is not allowed: an increasing list starting at or after "
+            f"t0 = {state.t}"
+        )
+    if dt_max is not None and not (dt_max > 0):
+        raise ContinuumError(f"dt_max = {dt_max!r} is not allowed: must be > 0")
+    dx = problem.grid.dx
+    st = scheme.prepare(problem, state.copy())
+    mass0 = float(np.sum(st.rho) * dx)
+    rhos, brs, mass, entered = [], [], [], []
+    total_in = 0.0
+    steps = retries = 0
+    t0 = _time.perf_counter()
+    for target in out_t:
+        while st.t < target - 1e-14 * max(1.0, abs(target)):
+            dt = min(scheme.max_dt(problem, st), target - st.t, dt_max or math.inf)
+            for _ in range(MAX_HALVINGS):
+                new, came = scheme.step(problem, st, dt)
+                if not scheme.explicit:
+                    break
+                # the step is accepted if the new state's Courant number is within 1
+                limit = scheme.max_dt(problem, new) / scheme.cfl
+                if dt <= limit * (1 + 1e-12) or not math.isfinite(limit):
+                    break
+                dt *= 0.5
+                retries += 1
+            else:
+                raise CFLError(
+                    f"at t = {st.t:.6g} no step down to dt = {dt:.3g} kept the Courant number "
+                    f"below 1 (dx = {dx:.3g})"
+                )
+            st = _check(problem, new)
+            if abs(target - st.t) < 1e-12 * max(1.0, abs(target)):
+                st.t = float(target)
+            total_in += came
+            steps += 1
+            if progress is not None:
+                progress(st.t, float(out_t[-1]))
+        rhos.append(st.rho.copy())
+        brs.append(st.branch.copy())
+        mass.append(float(np.sum(st.rho) * dx))
+        entered.append(total_in)
+    return MarchResult(
+        times=out_t,
+        x=problem.grid.centres,
+        rho=np.array(rhos),
+        branch=np.array(brs, dtype=np.int8),
+        mass=np.array(mass),
+        mass0=mass0,
+        entered=np.array(entered),
+        steps=steps,
+        retries=retries,
+        wall_s=_time.perf_counter() - t0,
+        scheme=scheme.name,
+    )
