@@ -166,7 +166,7 @@ class FundamentalDiagram:
         r = np.asarray(rho, dtype=float)
         bad = ~np.isfinite(r) | (r < 0) | (r > self.rho_max)
         if bad.any():
-            value = r[bad].flat[0]
+            value = float(r[bad].flat[0])
             raise DiagramError(
                 f"{where} = {value!r} is not allowed: densities must lie in "
                 f"[0, {self.rho_max:g}] for the diagram {self.name!r}"

@@ -46,6 +46,7 @@ Array = NDArray[np.float64]
 CUSP_TOL = 1e-6
 LIMITERS = ("minmod", "mc")
 DIFFUSION = ("backward-euler", "crank-nicolson")
+TIME_STEPPING = ("hancock", "ssp-rk2")
 
 
 @dataclass(frozen=True)
@@ -155,11 +156,15 @@ class GodunovScheme:
     ----------
     order : 1 or 2
         1: piecewise-constant states, forward Euler, viscosity after
-        (Lie splitting). 2: MUSCL slopes with ``limiter``, SSP-RK2 (Heun),
+        (Lie splitting). 2: MUSCL slopes with ``limiter``, ``time`` stepping,
         Strang splitting of the viscous half steps.
     limiter : "minmod" or "mc"
     diffusion : "backward-euler" or "crank-nicolson"
         Default: backward Euler for order 1, Crank-Nicolson for order 2.
+    time : "hancock" or "ssp-rk2"
+        Second-order time stepping: MUSCL-Hancock (one Riemann solve per step:
+        each cell's edge values move half a step first) or the two-stage
+        SSP Runge-Kutta (Heun).
     cfl : float
         Courant number for the explicit part, in (0, 1].
     positivity : bool
@@ -172,6 +177,7 @@ class GodunovScheme:
     diffusion: str | None = None
     cfl: float = 0.5
     positivity: bool = True
+    time: str = "hancock"
     name: str = "godunov"
     explicit = True
 
@@ -184,6 +190,8 @@ class GodunovScheme:
             raise bad("scheme.diffusion", self.diffusion, f"one of {', '.join(DIFFUSION)}")
         if not (0 < self.cfl <= 1):
             raise bad("scheme.cfl", self.cfl, "a Courant number in (0, 1]")
+        if self.time not in TIME_STEPPING:
+            raise bad("scheme.time", self.time, f"one of {', '.join(TIME_STEPPING)}")
 
     @property
     def theta(self) -> float:
@@ -208,53 +216,94 @@ class GodunovScheme:
     def _cusp(self, problem: Problem, rho: Array) -> NDArray[np.bool_]:
         return self._empty(problem, rho) | self._jammed(problem, rho)
 
-    def _face_states(
-        self, problem: Problem, st: State
-    ) -> tuple[Array, Array, NDArray[np.int8], NDArray[np.int8]]:
-        """Left/right density and branch at each of the n+1 faces."""
-        rho, br = st.rho, st.branch
-        n = rho.size
-        gl, bl = _ghost(problem.left, rho[0], int(br[0]))
-        gr, bgr = _ghost(problem.right, rho[-1], int(br[-1]))
-        if self.order == 2:
-            slope = np.zeros(n)
-            a = rho[1:-1] - rho[:-2]
-            b = rho[2:] - rho[1:-1]
-            if self.limiter == "minmod":
-                s = np.where(a * b > 0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
-            else:  # monotonised central
-                s = np.where(
-                    a * b > 0,
-                    np.sign(a)
-                    * np.minimum(np.minimum(2 * np.abs(a), 2 * np.abs(b)), 0.5 * np.abs(a + b)),
-                    0.0,
-                )
-            same = (br[:-2] == br[1:-1]) & (br[1:-1] == br[2:])
-            slope[1:-1] = np.where(same, s, 0.0)
-            east, west = rho + 0.5 * slope, rho - 0.5 * slope
-        else:
-            east = west = rho
-        rl = np.concatenate(([gl], east))
-        rr = np.concatenate((west, [gr]))
-        bleft = np.concatenate(([bl], br)).astype(np.int8)
-        bright = np.concatenate((br, [bgr])).astype(np.int8)
-        return rl, rr, bleft, bright
+    def _one_branch(self, problem: Problem, st: State) -> int:
+        """The common branch of every cell and ghost state, or 0 if they differ."""
+        br = st.branch
+        b = int(br[0])
+        if br.min() != br.max():
+            return 0
+        for bc in (problem.left, problem.right):
+            if isinstance(bc, Dirichlet) and bc.branch != b:
+                return 0
+        return b
 
-    def fluxes(self, problem: Problem, st: State) -> Array:
-        """Advective flux at the n+1 faces (positive to the right)."""
-        d = problem.diagram
-        rl, rr, bl, br = self._face_states(problem, st)
+    def _face_states(
+        self, problem: Problem, st: State, dt: float | None = None
+    ) -> tuple[Array, Array]:
+        """Density left and right of each of the n+1 faces (MUSCL slopes for order 2).
+
+        With ``dt`` (MUSCL-Hancock) the two edge values of each cell are first
+        moved half a step by the cell's own flux difference.
+        """
+        rho = st.rho
+        n = rho.size
+        rl = np.empty(n + 1)
+        rr = np.empty(n + 1)
+        rl[0] = _ghost(problem.left, rho[0], 1)[0]
+        rr[-1] = _ghost(problem.right, rho[-1], 1)[0]
+        if self.order == 2:
+            d = np.diff(rho)
+            a, b = d[:-1], d[1:]
+            if self.limiter == "minmod":  # minmod(a, b) without branches
+                s = np.maximum(0.0, np.minimum(a, b)) + np.minimum(0.0, np.maximum(a, b))
+            else:  # monotonised central: minmod(2a, 2b, (a + b)/2)
+                c = 0.5 * (a + b)
+                lo = np.minimum(np.minimum(2 * a, 2 * b), c)
+                hi = np.maximum(np.maximum(2 * a, 2 * b), c)
+                s = np.maximum(0.0, lo) + np.minimum(0.0, hi)
+            br = st.branch
+            if br.min() != br.max():  # no slope across a branch switch
+                s = np.where((br[:-2] == br[1:-1]) & (br[1:-1] == br[2:]), s, 0.0)
+            half = 0.5 * s
+            east = rho[1:-1] + half
+            west = rho[1:-1] - half
+            if dt is not None:
+                d_ = problem.diagram
+                k = 0.5 * dt / problem.grid.dx
+                move = k * st.branch[1:-1] * (d_.q(east) - d_.q(west))
+                top = d_.rho_max
+                east = np.minimum(np.maximum(east - move, 0.0), top)
+                west = np.minimum(np.maximum(west - move, 0.0), top)
+            rl[1] = rho[0]
+            rl[2:-1] = east
+            rl[-1] = rho[-1]
+            rr[0] = rho[0]
+            rr[1:-2] = west
+            rr[-2] = rho[-1]
+        else:
+            rl[1:] = rho
+            rr[:-1] = rho
+        return rl, rr
+
+    def _face_branches(
+        self, problem: Problem, st: State, rl: Array, rr: Array
+    ) -> tuple[NDArray[np.int8], NDArray[np.int8]]:
+        br = st.branch
+        bl = np.empty(br.size + 1, dtype=np.int8)
+        bR = np.empty(br.size + 1, dtype=np.int8)
+        bl[1:] = br
+        bR[:-1] = br
+        bl[0] = _ghost(problem.left, 0.0, int(br[0]))[1]
+        bR[-1] = _ghost(problem.right, 0.0, int(br[-1]))[1]
         # an empty side holds no grains, so its label means nothing: take the other's;
         # then a jammed side (zero speed, on both branches) takes the other's
         for at in (self._empty, self._jammed):
             cl, cr = at(problem, rl), at(problem, rr)
-            bl, br = np.where(cl & ~cr, br, bl), np.where(cr & ~cl, bl, br)
-        up = d.godunov(rl, rr, 1)
-        if np.any(bl == -1):
+            bl, bR = np.where(cl & ~cr, bR, bl), np.where(cr & ~cl, bl, bR)
+        return bl, bR
+
+    def fluxes(self, problem: Problem, st: State, dt: float | None = None) -> Array:
+        """Advective flux at the n+1 faces (positive to the right)."""
+        d = problem.diagram
+        rl, rr = self._face_states(problem, st, dt)
+        one = self._one_branch(problem, st)
+        if one:  # the common case: one branch everywhere
+            f = d.godunov(rl, rr, one)
+        else:
+            bl, br = self._face_branches(problem, st, rl, rr)
+            up = d.godunov(rl, rr, 1)
             down = d.godunov(rl, rr, -1)
             f = np.where(bl == br, np.where(bl == 1, up, down), 0.0)
-        else:
-            f = np.where(br == 1, up, 0.0)
         if isinstance(problem.left, Wall):
             f[0] = 0.0
         elif isinstance(problem.left, Flux):
@@ -306,18 +355,24 @@ class GodunovScheme:
 
     def _advect(self, problem: Problem, st: State, dt: float) -> tuple[Array, Array]:
         """One forward-Euler advective update; returns new rho and the face fluxes."""
-        f = self.fluxes(problem, st)
-        if self.positivity:
+        hancock = self.order == 2 and self.time == "hancock"
+        f = self.fluxes(problem, st, dt if hancock else None)
+        # for a Lipschitz Q the monotone Godunov update keeps the bounds under the CFL
+        # condition by itself; only unbounded cusp slopes need the limiter
+        if self.positivity and problem.diagram.infinite_cusp_slope:
             f = self._limit(problem, st.rho, f, dt)
         return st.rho - (dt / problem.grid.dx) * (f[1:] - f[:-1]), f
 
     def max_dt(self, problem: Problem, state: State) -> float:
-        rl, rr, _, _ = self._face_states(problem, state)
+        rl, rr = self._face_states(problem, state)
         s = float(np.max(problem.diagram.max_speed(rl, rr)))
         return math.inf if s == 0 else self.cfl * problem.grid.dx / s
 
     def step(self, problem: Problem, state: State, dt: float) -> tuple[State, float]:
-        cusp0 = self._cusp(problem, state.rho)
+        d = problem.diagram
+        tol = CUSP_TOL * d.rho_max if math.isfinite(d.rho_max) else 0.0
+        near = state.rho.min() <= tol or state.rho.max() >= d.rho_max - tol
+        cusp0 = self._cusp(problem, state.rho) if near else None
         theta = self.theta
         entered = 0.0
         rho = state.rho
@@ -326,7 +381,7 @@ class GodunovScheme:
             entered += m
         work = State(rho, state.branch, state.t)
         r1, f1 = self._advect(problem, work, dt)
-        if self.order == 2:
+        if self.order == 2 and self.time == "ssp-rk2":
             r2, f2 = self._advect(problem, State(r1, state.branch, state.t + dt), dt)
             rho = 0.5 * (rho + r2)
             f = 0.5 * (f1 + f2)
@@ -336,7 +391,7 @@ class GodunovScheme:
         rho, m = diffuse(problem, rho, 0.5 * dt if self.order == 2 else dt, theta)
         entered += m
         branch = state.branch
-        if cusp0.any():
+        if cusp0 is not None and cusp0.any():
             push = np.sign(f[:-1] + f[1:]).astype(np.int8)
             branch = np.where(cusp0 & (push != 0), push, branch).astype(np.int8)
         return State(rho, branch, state.t + dt), entered

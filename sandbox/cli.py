@@ -106,6 +106,49 @@ def _parser() -> argparse.ArgumentParser:
         metavar="N",
         help="image resolution in dots per inch (default 150)",
     )
+
+    k = sub.add_parser(
+        "riemann",
+        help="exact solution of a Riemann problem of the continuum model",
+        description="The exact entropy solution of rho_t + q(rho)_x = 0 for a jump from "
+        "LEFT to RIGHT at x = 0 (REFERENCE.md section 5): its waves (shocks with their "
+        "Rankine-Hugoniot speed, fans with their range of speeds) left to right. A state is "
+        "a density with a branch sign: 4+ moves right (upper branch, q = +Q), 13- moves "
+        "left (q = -Q). Opposite branches clash through rho_max (right-moving left state) or "
+        "separate through 0.",
+    )
+    k.add_argument(
+        "--diagram",
+        default="thesis",
+        metavar="{thesis,gamma,circle,FILE}",
+        help="fundamental diagram: thesis (6.10, rho_max 15, rho_T 6), gamma (6.11), circle "
+        "(7.98) or a CSV file with columns rho,q (default thesis)",
+    )
+    k.add_argument("--rho-max", type=float, metavar="R", help="jamming density of the circle")
+    k.add_argument("--rho-t", type=float, default=6.0, metavar="R", help="rho_T of (6.10)")
+    k.add_argument("--left", required=True, metavar="RHO[+|-]", help="left state, e.g. 5+")
+    k.add_argument("--right", required=True, metavar="RHO[+|-]", help="right state, e.g. 4-")
+    k.add_argument("--t", type=float, default=1.0, metavar="T", help="time of the profile")
+    k.add_argument("--json", action="store_true", help="print the waves as one JSON object")
+    k.add_argument("--plot", type=Path, metavar="FILE.png", help="x-t diagram and profile")
+
+    c = sub.add_parser(
+        "continuum",
+        help="run a viscous continuum case (diagram, scheme, grid, conditions)",
+        description="March rho_t + q_x = nu rho_xx from a case file (see "
+        "examples/continuum_*.toml and the continuum.case docstring) and write "
+        "config.toml, profiles.npz (x, times, rho, branch), summary.json (mass balance, "
+        "steps) and profiles.png to the output folder.",
+    )
+    c.add_argument("config", type=Path, metavar="CONFIG.toml", help="case file")
+    c.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="output folder, which must not exist or be empty "
+        "(default: runs/continuum-<name>-<UTC time>)",
+    )
+    c.add_argument("--quiet", action="store_true", help="no progress line")
     return p
 
 
@@ -219,6 +262,135 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_riemann(args: argparse.Namespace) -> int:
+    from continuum import diagrams, riemann
+
+    d = diagrams.named(args.diagram, args.rho_max, args.rho_t)
+    sol = riemann.solve(d, riemann.parse_state(args.left), riemann.parse_state(args.right))
+    problems = sol.verify()
+    if args.json:
+        print(json.dumps(sol.to_dict(), indent=2))
+    else:
+        print(f"diagram {d.name}: {sol.left.label()} | {sol.right.label()}")
+        print(f"{'wave':<7}{'speed(s)':>26}   left -> right")
+        for w in sol.waves:
+            lo, hi = w.speed_range
+            sp = f"{lo:.6g}" if w.kind == "shock" else f"{lo:.6g} .. {hi:.6g}"
+            via = f"  (through {w.through})" if w.through else ""
+            print(f"{w.kind:<7}{sp:>26}   {w.left.label()} -> {w.right.label()}{via}")
+        if not sol.waves:
+            print("(no wave: the states are equal)")
+    if args.plot:
+        if not (args.t > 0):
+            raise ValueError(f"--t = {args.t} is not allowed: must be > 0")
+        from continuum.plots import riemann_figure
+
+        from .render import save_figure
+
+        save_figure(riemann_figure(sol, args.t), args.plot, 150)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if problems:
+        print("error: the solution failed its own checks: " + "; ".join(problems), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _cmd_continuum(args: argparse.Namespace) -> int:
+    import shutil
+
+    import numpy as np
+
+    from continuum import case as casemod
+    from continuum.plots import march_figure
+
+    from .render import save_figure
+    from .results import write_atomic, write_json
+
+    case = casemod.load(args.config)
+    out = args.out
+    if out is None:
+        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+        out = Path("runs") / f"continuum-{case.name}-{stamp}"
+    out = Path(out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ResultsError(f"--out = {str(out)!r} is not allowed: it exists and is not empty")
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(args.config, out / "config.toml")
+    p = case.problem
+    print(
+        f"chute continuum: {case.name!r}, {p.diagram.name}, {case.scheme.name} scheme, "
+        f"{p.grid.cells} cells, nu = {p.nu:g} -> {out}",
+        file=sys.stderr,
+    )
+    bar = None if args.quiet else _Progress()
+    try:
+        result = casemod.run(case, bar)
+    except (ArithmeticError, ValueError, KeyboardInterrupt) as exc:
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+        write_json(out / "summary.json", {"format_version": 1, "status": status, "error": str(exc)})
+        raise
+    finally:
+        if bar is not None:
+            bar.done()
+    import io
+
+    buf = io.BytesIO()
+    np.savez_compressed(buf, x=result.x, times=result.times, rho=result.rho, branch=result.branch)
+    write_atomic(out / "profiles.npz", buf.getvalue())
+    summary = {
+        "format_version": 1,
+        "status": "complete",
+        "name": case.name,
+        "diagram": p.diagram.name,
+        "scheme": case.scheme.name,
+        "cells": p.grid.cells,
+        "nu": p.nu,
+        "times": result.times.tolist(),
+        "mass": result.mass.tolist(),
+        "mass0": result.mass0,
+        "entered": result.entered.tolist(),
+        "mass_error": result.mass_error.tolist(),
+        "steps": result.steps,
+        "retries": result.retries,
+        "wall_s": result.wall_s,
+    }
+    write_json(out / "summary.json", summary)
+    save_figure(march_figure(result, p.diagram, case.name), out / "profiles.png", 150)
+    err = float(np.max(np.abs(result.mass_error)))
+    print(f"{result.steps} steps in {result.wall_s:.2f} s; max relative mass error {err:.2e}")
+    print(f"results in {out}")
+    return 0
+
+
+class _Progress:
+    """A one-line progress display on stderr (only when it is a terminal)."""
+
+    def __init__(self) -> None:
+        import time
+
+        self._t0 = time.perf_counter()
+        self._last = 0.0
+        self._tty = sys.stderr.isatty()
+
+    def __call__(self, t: float, t_end: float) -> None:
+        import time
+
+        now = time.perf_counter()
+        if not self._tty or now - self._last < 0.2:
+            return
+        self._last = now
+        frac = t / t_end if t_end > 0 else 1.0
+        print(
+            f"\r  t = {t:.4g} / {t_end:.4g} ({100 * frac:5.1f}%), {now - self._t0:.1f} s",
+            end="",
+            file=sys.stderr,
+        )
+
+    def done(self) -> None:
+        if self._tty:
+            print(file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = _parser()
@@ -230,9 +402,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_score(args)
         if args.command == "render":
             return _cmd_render(args)
+        if args.command == "riemann":
+            return _cmd_riemann(args)
+        if args.command == "continuum":
+            return _cmd_continuum(args)
         parser.print_help()
         return 2
-    except (ConfigError, ResultsError, ValueError) as exc:
+    except (ConfigError, ResultsError, ValueError, ArithmeticError) as exc:
         print(f"chute {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

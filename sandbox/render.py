@@ -26,7 +26,8 @@ from .geometry import Chute  # noqa: E402
 from .results import write_atomic  # noqa: E402
 
 
-def _save(fig: Figure, path: Path, dpi: int) -> None:
+def save_figure(fig: Figure, path: Path, dpi: int) -> None:
+    """Save a figure as PNG atomically (temporary file + rename) and close it."""
     import io
 
     buf = io.BytesIO()
@@ -116,7 +117,7 @@ def snapshot_figure(
             "grains drawn enlarged to stay visible",
             fontsize=10,
         )
-    _save(fig, path, dpi)
+    save_figure(fig, path, dpi)
     return t_best
 
 
@@ -173,7 +174,7 @@ def linescan_figure(
     )
     if enlarged:
         fig.text(0.01, 0.005, "left: grains drawn enlarged to stay visible", fontsize=8)
-    _save(fig, path, dpi)
+    save_figure(fig, path, dpi)
 
 
 def scores_figure(path: Path, scores: dict[str, dict[str, Any]], dpi: int = 150) -> None:
@@ -193,7 +194,7 @@ def scores_figure(path: Path, scores: dict[str, dict[str, Any]], dpi: int = 150)
     for ax in (a1, a2):
         ax.set_xticks(pos, names)
     fig.tight_layout()
-    _save(fig, path, dpi)
+    save_figure(fig, path, dpi)
 
 
 def dispersion_figure(path: Path, ladders: dict[str, list[Any]], dpi: int = 150) -> None:
@@ -227,4 +228,4 @@ def dispersion_figure(path: Path, ladders: dict[str, list[Any]], dpi: int = 150)
     )
     a1.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, path, dpi)
+    save_figure(fig, path, dpi)

@@ -1,4 +1,5 @@
-"""Every example configuration loads."""
+"""Every example configuration loads: experiments with sandbox.config, continuum cases
+(``continuum_*.toml``) with continuum.case."""
 
 from __future__ import annotations
 
@@ -6,12 +7,21 @@ from pathlib import Path
 
 import pytest
 
+from continuum import case as casemod
 from sandbox import config as cfgmod
 
-EXAMPLES = sorted((Path(__file__).parent.parent / "examples").glob("*.toml"))
+FOLDER = Path(__file__).parent.parent / "examples"
+EXAMPLES = sorted(p for p in FOLDER.glob("*.toml") if not p.name.startswith("continuum_"))
+CASES = sorted(FOLDER.glob("continuum_*.toml"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_example_loads(path: Path) -> None:
     cfg = cfgmod.load(path)
     assert cfg.chutes
+
+
+@pytest.mark.parametrize("path", CASES, ids=[p.name for p in CASES])
+def test_continuum_case_loads(path: Path) -> None:
+    case = casemod.load(path)
+    assert case.times and case.problem.grid.cells >= 3
