@@ -516,6 +516,18 @@ class PolarScheme:
         a = 0.5 * problem.diagram.rho_max
         cos = np.clip(state.rho / a - 1.0, -1.0, 1.0)
         theta = np.unwrap(state.branch * np.arccos(cos))
+        # (7.101): where sin(theta) changes sign inside the chute, theta_x = -1/nu
+        k = np.flatnonzero(np.diff(np.floor(theta / math.pi)) != 0)
+        if k.size:
+            slope = (theta[k + 1] - theta[k]) / problem.grid.dx
+            worst = float(np.max(np.abs(slope * problem.nu + 1.0)))
+            if worst > 0.2:
+                x = problem.grid.centres[k[int(np.argmax(np.abs(slope * problem.nu + 1.0)))]]
+                raise ContinuumError(
+                    f"initial state is not allowed for the polar scheme: at the branch switch "
+                    f"near x = {x:.6g}, nu * theta_x = {worst - 1.0:+.3g} - 1 differs from -1 "
+                    "(7.101 needs theta_x = -1/nu where the density reaches 0 or rho_max)"
+                )
         out = state.copy()
         out.extra["theta"] = theta
         return out

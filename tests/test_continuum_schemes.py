@@ -246,11 +246,24 @@ def test_kinked_two_way_state_relaxes_to_the_sinusoid() -> None:
     # (its grid-level steady state, within O(dx) of (7.107) for first order)
     p, ss, br, kink = _box(100)
     times = [0.0, 1.0, 10.0, 30.0]
-    res = march(p, FIRST, initial_state(p, kink, br), times)
-    ref = march(p, FIRST, initial_state(p, ss, br), times)
-    dist = [np.sum(np.abs(r - s)) * p.grid.dx for r, s in zip(res.rho, ref.rho, strict=True)]
-    assert all(b < a for a, b in zip(dist[:-1], dist[1:], strict=True))
-    assert dist[-1] < 0.1 * dist[0]
+    for scheme in (FIRST, PolarScheme(dt=1e-2)):
+        res = march(p, scheme, initial_state(p, kink, br), times)
+        ref = march(p, scheme, initial_state(p, ss, br), times)
+        dist = [np.sum(np.abs(r - s)) * p.grid.dx for r, s in zip(res.rho, ref.rho, strict=True)]
+        assert all(b < a for a, b in zip(dist[:-1], dist[1:], strict=True))
+        assert dist[-1] < 0.1 * dist[0]
+
+
+def test_polar_scheme_refuses_a_switch_without_the_7_101_slope() -> None:
+    p, ss, br, _ = _box(100)
+    steep = 2.0 * (1 + np.cos(2 * p.grid.centres)) / 2  # theta_x = -2/nu at the switches
+    with pytest.raises(ContinuumError, match="7.101"):
+        march(
+            p,
+            PolarScheme(dt=1e-2),
+            initial_state(p, steep, np.where(np.sin(2 * p.grid.centres) > 0, -1, 1)),
+            [0.1],
+        )
 
 
 @pytest.mark.parametrize(
