@@ -45,12 +45,22 @@ _NUMERIC = ("t", "x", "y", "vx", "vy", "angle", "omega")
 _INTEGER = ("grain_id", "batch")
 
 
+def _umask() -> int:
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+_UMASK = _umask()
+
+
 def write_atomic(path: Path, data: bytes | str) -> None:
     """Write ``data`` to ``path`` through a temporary file and a rename."""
     path = Path(path)
     raw = data.encode() if isinstance(data, str) else data
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; results are for reading
         with os.fdopen(fd, "wb") as fh:
             fh.write(raw)
             fh.flush()
@@ -148,6 +158,42 @@ def write_snapshots(path: Path, snapshots: dict[str, dict[float, NDArray[np.floa
     buf = io.BytesIO()
     np.savez_compressed(buf, allow_pickle=False, **arrays)
     write_atomic(path, buf.getvalue())
+
+
+def write_trajectories(path: Path, trajectories: dict[str, dict[str, NDArray[np.float64]]]) -> None:
+    """Trajectory columns per chute (``<chute>@<column>``), ids as int32, values as float32."""
+    arrays: dict[str, NDArray[Any]] = {}
+    for chute, cols in trajectories.items():
+        for name, col in cols.items():
+            kind = np.int32 if name in ("grain_id", "batch") else np.float32
+            arrays[f"{chute}@{name}"] = np.asarray(col).astype(kind)
+    buf = io.BytesIO()
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
+def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
+    """Read ``trajectories.npz``; raises ResultsError if it is missing or malformed."""
+    from .run import TRAJECTORY_COLUMNS
+
+    if not Path(path).is_file():
+        raise ResultsError(
+            f"{path} does not exist: the run recorded no trajectories "
+            "(set trajectory_interval_s > 0 and run again)"
+        )
+    out: dict[str, dict[str, NDArray[np.float64]]] = {}
+    try:
+        with np.load(path) as z:
+            for key in z.files:
+                chute, name = key.rsplit("@", 1)
+                out.setdefault(chute, {})[name] = z[key].astype(float)
+    except (OSError, ValueError) as exc:
+        raise ResultsError(f"{path} could not be read: {exc}") from None
+    for chute, cols in out.items():
+        missing = [c for c in TRAJECTORY_COLUMNS if c not in cols]
+        if missing:
+            raise ResultsError(f"{path}: chute {chute!r} lacks columns {missing}")
+    return out
 
 
 def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
