@@ -209,6 +209,9 @@ class ExperimentConfig:
     name: str = "default"
     seed: int = 1
     snapshot_times_s: tuple[float, ...] = (0.3, 0.6, 0.9)
+    #: Every grain's position and velocity is recorded at this interval (s) for the
+    #: coarse-grained fields of ``chute compare``; 0 records none.
+    trajectory_interval_s: float = 0.02
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     grains: GrainConfig = field(default_factory=GrainConfig)
     feed: FeedConfig = field(default_factory=FeedConfig)
@@ -233,6 +236,19 @@ class ExperimentConfig:
                 lo=0,
                 hi=self.physics.t_max_s,
                 unit="seconds, within physics.t_max_s",
+            )
+        _check_number(
+            "trajectory_interval_s",
+            self.trajectory_interval_s,
+            lo=0,
+            hi=self.physics.t_max_s,
+            unit="seconds (0 records no trajectories)",
+        )
+        if 0 < self.trajectory_interval_s < self.physics.dt_s:
+            raise bad(
+                "trajectory_interval_s",
+                self.trajectory_interval_s,
+                f"0, or at least one time step (physics.dt_s = {self.physics.dt_s})",
             )
         from .feed import check_feed  # the feed checks need the geometry
 
@@ -307,6 +323,12 @@ def from_dict(data: dict[str, Any]) -> ExperimentConfig:
             kwargs[key] = tuple(
                 float(v) if isinstance(v, int) and not isinstance(v, bool) else v for v in value
             )
+        elif (
+            key == "trajectory_interval_s"
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+        ):
+            kwargs[key] = float(value)
         else:
             kwargs[key] = value
     return ExperimentConfig(**kwargs)
@@ -331,6 +353,7 @@ def to_dict(config: ExperimentConfig) -> dict[str, Any]:
         "name": config.name,
         "seed": config.seed,
         "snapshot_times_s": list(config.snapshot_times_s),
+        "trajectory_interval_s": config.trajectory_interval_s,
     }
     for key in _SECTIONS:
         out[key] = dataclasses.asdict(getattr(config, key))

@@ -339,6 +339,10 @@ def _run_experiment(
             results.exits_csv(config.name, config.grains.shape, ((r.chute, r.exits) for r in sims)),
         )
         results.write_snapshots(out_dir / "snapshots.npz", {r.chute: r.snapshots for r in sims})
+        if config.trajectory_interval_s > 0:
+            results.write_trajectories(
+                out_dir / "trajectories.npz", {r.chute: r.trajectories for r in sims}
+            )
         scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
         summary: dict[str, Any] = {"chutes": {}, "ranking": ranking(scores)}
         for r in sims:

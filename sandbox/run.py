@@ -10,7 +10,8 @@ The loop order of :func:`simulate_chute`, per time step ``dt``:
      interpolated back along the free flight since (exact for ballistic motion),
    - count grains whose centre is outside a wall as *escaped* (with positions),
    - remove both from the space;
-4. store a snapshot of the positions at each requested time;
+4. store a snapshot of the positions at each requested time, and every grain's
+   position and velocity every ``trajectory_interval_s`` (the trajectories);
 5. stop when every batch has entered and left, or at ``physics.t_max_s``.
 """
 
@@ -35,6 +36,9 @@ if TYPE_CHECKING:
 
 EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega")
 """Columns of an exit record, SI units; ``x`` from the left wall at the exit."""
+
+TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
+"""Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
 
 
 class Progress(NamedTuple):
@@ -62,6 +66,7 @@ class ChuteResult:
     steps: int
     wall_s: float
     snapshots: dict[float, NDArray[np.float64]] = field(default_factory=dict)
+    trajectories: dict[str, NDArray[np.float64]] = field(default_factory=dict)
 
 
 def crossing(
@@ -105,6 +110,10 @@ def simulate_chute(
     check_every = max(1, int(0.5 * gr.diameter_m / (max_speed_m_s(config, chute) * dt)))
     release_steps = [int(round(k * fd.delay_s / dt)) for k in range(fd.batches)]
     snap_steps = {int(round(ts / dt)): ts for ts in config.snapshot_times_s}
+    traj_every = (
+        int(round(config.trajectory_interval_s / dt)) if config.trajectory_interval_s else 0
+    )
+    traj: list[NDArray[np.float64]] = []
     max_steps = int(math.ceil(ph.t_max_s / dt))
     wall_left, wall_right = chute.walls()
     exit_left = chute.exit[0]
@@ -133,7 +142,8 @@ def simulate_chute(
         space.step(dt)
         step += 1
         t = step * dt
-        if step % check_every == 0 or step in snap_steps:
+        record = traj_every > 0 and step % traj_every == 0
+        if step % check_every == 0 or step in snap_steps or record:
             ids, state = reader.read(space)
             y = state[:, 1]
             past = y >= chute.exit_y
@@ -158,6 +168,13 @@ def simulate_chute(
             if step in snap_steps:
                 keep = ~(past | out)
                 snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
+            if record:
+                keep = ~(past | out)
+                tags = np.array([grains[int(b)][:2] for b in ids[keep]], dtype=float).reshape(-1, 2)
+                s = state[keep]
+                traj.append(
+                    np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]])
+                )
         if next_batch == fd.batches and not grains:
             break
         if progress is not None and step % 512 == 0:
@@ -184,4 +201,10 @@ def simulate_chute(
         steps=step,
         wall_s=time.perf_counter() - start,
         snapshots=snapshots,
+        trajectories=_columns(traj),
     )
+
+
+def _columns(frames: list[NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+    table = np.concatenate(frames) if frames else np.empty((0, len(TRAJECTORY_COLUMNS)))
+    return {name: table[:, i] for i, name in enumerate(TRAJECTORY_COLUMNS)}
