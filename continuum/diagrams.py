@@ -88,6 +88,10 @@ class FundamentalDiagram:
         self._check_top = float(top)
         self.rho_t, self.q_max = self._check_shape()
         self.inflexions = self._find_inflexions()
+        self._inflexion_array = np.array(self.inflexions, dtype=float)
+        self._inflexion_speeds = (
+            np.abs(self.dq(self._inflexion_array)) if self.inflexions else np.zeros(0)
+        )
         ends = np.abs(self.dq(np.array([0.0, self._check_top])))
         #: True if |Q'| is unbounded at a cusp (e.g. the circle): speeds are then
         #: evaluated a little inside the cusps, see :meth:`max_speed`.
@@ -155,10 +159,10 @@ class FundamentalDiagram:
             lo = np.clip(lo, eps, self._check_top - eps)
             hi = np.clip(hi, eps, self._check_top - eps)
         s = np.maximum(np.abs(self.dq(lo)), np.abs(self.dq(hi)))
-        for p in self.inflexions:
-            inside = (lo < p) & (p < hi)
-            if inside.any():
-                s = np.where(inside, np.maximum(s, abs(float(self.dq(np.array([p]))[0]))), s)
+        if self._inflexion_speeds.size:
+            p = self._inflexion_array
+            inside = (lo[..., None] < p) & (p < hi[..., None])
+            s = np.maximum(s, np.max(np.where(inside, self._inflexion_speeds, 0.0), axis=-1))
         return s
 
     def check_density(self, rho: ArrayLike, where: str) -> Array:
@@ -413,11 +417,11 @@ def from_table(rho: ArrayLike, q: ArrayLike, name: str = "table") -> Fundamental
         raise DiagramError(
             f"table rho = {r.tolist()!r} is not allowed: must start at 0 and increase strictly"
         )
-    f = PchipInterpolator(r, v, extrapolate=False)
+    f = PchipInterpolator(r, v)
     f1, f2 = f.derivative(1), f.derivative(2)
 
     def wrap(g: PchipInterpolator) -> Curve:
-        return lambda x: np.nan_to_num(g(np.clip(x, r[0], r[-1])))
+        return lambda x: g(np.clip(x, r[0], r[-1]))
 
     return FundamentalDiagram(wrap(f), wrap(f1), wrap(f2), float(r[-1]), name, kind="table")
 

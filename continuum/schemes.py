@@ -71,9 +71,14 @@ class Problem:
 class Scheme(Protocol):
     """The interface the march drives."""
 
-    name: str
-    cfl: float
-    explicit: bool
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def cfl(self) -> float: ...
+
+    @property
+    def explicit(self) -> bool: ...
 
     def max_dt(self, problem: Problem, state: State) -> float: ...
 

@@ -149,6 +149,29 @@ def _parser() -> argparse.ArgumentParser:
         "(default: runs/continuum-<name>-<UTC time>)",
     )
     c.add_argument("--quiet", action="store_true", help="no progress line")
+
+    m = sub.add_parser(
+        "compare",
+        help="check a run's flow against the continuum model",
+        description="For each chute of constant width in a run folder: coarse-grain every "
+        "batch's across-chute density and flux from trajectories.npz, fit a closed "
+        "fundamental diagram to them, start the continuum model from each batch's profile "
+        "at TAU0 and compare its predictions with the simulation at the later frames (L1 "
+        "distance / mass, against a constant-density baseline), and check the thesis's "
+        "cluster and void positions (App. B). Writes compare.json and compare_<chute>.png "
+        "into the run folder. See sandbox/compare.py for the rules (nu is fitted on the "
+        "first frame after TAU0 only).",
+    )
+    m.add_argument("run_dir", type=Path, metavar="DIR", help="run folder")
+    m.add_argument("--json", action="store_true", help="print the comparison as JSON")
+    m.add_argument("--cells", type=int, default=150, metavar="N", help="cells across (150)")
+    m.add_argument(
+        "--width-m", type=float, default=0.002, metavar="W", help="kernel width, metres (0.002)"
+    )
+    m.add_argument("--kernel", default="gaussian", choices=("gaussian", "lucy"))
+    m.add_argument(
+        "--tau0", type=float, default=0.04, metavar="S", help="start, s after release (0.04)"
+    )
     return p
 
 
@@ -391,6 +414,49 @@ class _Progress:
             print(file=sys.stderr)
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import CompareSettings, compare_run, public
+    from .render import compare_figure, save_figure
+    from .results import read_trajectories, write_json
+
+    run_dir = Path(args.run_dir)
+    config = cfgmod.load(run_dir / "config.toml")
+    traj = read_trajectories(run_dir / "trajectories.npz")
+    settings = CompareSettings(
+        cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
+    )
+    results = compare_run(config, traj, settings)
+    out = {name: public(r) for name, r in results.items()}
+    summary = {"format_version": 1, "settings": dataclasses.asdict(settings), "chutes": out}
+    write_json(run_dir / "compare.json", summary)
+    for name, r in results.items():
+        if "skipped" not in r:
+            save_figure(compare_figure(name, r), run_dir / f"compare_{name}.png", 150)
+    if args.json:
+        print(json.dumps(out, indent=2, allow_nan=True))
+        return 0
+    print(f"{'chute':<10}{'nu m2/s':>10}{'batches':>8}   L1/mass at tau (s): continuum | constant")
+    for name, r in out.items():
+        if "skipped" in r:
+            print(f"{name:<10}  skipped: {r['skipped']}")
+            continue
+        pts = "  ".join(
+            f"{t:.2f}: {a:.3f}|{b:.3f}"
+            for t, a, b in list(zip(r["times"], r["l1"], r["l1_baseline"], strict=True))[1::3]
+        )
+        print(f"{name:<10}{r['nu_m2_s']:>10.2e}{r['batches']:>8}   {pts}")
+        c, v = r["clusters"], r["voids"]
+        print(
+            f"{'':<10}clusters: {c['predicted_per_batch']:.1f} predicted, "
+            f"{c['observed_per_batch']:.1f} observed per batch, "
+            f"{100 * c['matched_fraction']:.0f}% of predictions matched; voids: "
+            f"{v['predicted_per_batch']:.1f} / {v['observed_per_batch']:.1f}, "
+            f"{100 * v['matched_fraction']:.0f}%"
+        )
+    print(f"\nwritten: {run_dir / 'compare.json'} and compare_<chute>.png")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = _parser()
@@ -406,6 +472,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_riemann(args)
         if args.command == "continuum":
             return _cmd_continuum(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
         parser.print_help()
         return 2
     except (ConfigError, ResultsError, ValueError, ArithmeticError) as exc:
