@@ -170,6 +170,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     m.add_argument("--kernel", default="gaussian", choices=("gaussian", "lucy"))
     m.add_argument(
+        "--diagram",
+        metavar="{thesis,gamma,circle,FILE}",
+        help="use this diagram (in its own units: densities and fluxes are scaled to its "
+        "rho_max and Q_max) instead of the one fitted to the run",
+    )
+    m.add_argument(
         "--tau0", type=float, default=0.04, metavar="S", help="start, s after release (0.04)"
     )
     return p
@@ -425,7 +431,14 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     settings = CompareSettings(
         cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
     )
-    results = compare_run(config, traj, settings)
+    diagram = None
+    if args.diagram:
+        from continuum import diagrams as dg
+
+        diagram = dg.named(args.diagram)
+        if not diagram.closed:
+            raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
+    results = compare_run(config, traj, settings, diagram)
     out = {name: public(r) for name, r in results.items()}
     summary = {"format_version": 1, "settings": dataclasses.asdict(settings), "chutes": out}
     write_json(run_dir / "compare.json", summary)

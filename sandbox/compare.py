@@ -173,11 +173,18 @@ def compare_fields(
     settings: CompareSettings,
     diagram: diagrams.FundamentalDiagram | None = None,
     nu: float | None = None,
+    scale: bool = False,
 ) -> dict[str, Any]:
     """The check itself, on fields of any origin (simulation or synthetic).
 
     ``diagram`` defaults to the one fitted to the fields; ``nu`` to the fit on
-    the first frame after tau0 (see the module docstring).
+    the first frame after tau0 (see the module docstring). With ``scale`` the
+    diagram is in its own units (e.g. the thesis's rho_max = 15): densities are
+    scaled by ``a = rho_max(diagram) / rho_max(measured)``, fluxes by
+    ``b = Q_max(diagram) / Q_max(fitted)``, so time is ``t' = (a / b) t`` and
+    ``nu' = (b / a) nu`` in those units; results come back in the
+    measured units (grains per metre, seconds, m^2/s). The shape of the diagram
+    is then what is tested.
     """
     if not fields:
         raise ConfigError("no batch has enough frames on the chute to compare")
@@ -198,8 +205,19 @@ def compare_fields(
     if not usable:
         raise ConfigError(f"no batch has two frames after tau0 = {settings.tau0_s} s")
 
+    a = b = 1.0
+    if scale:
+        a = diag.rho_max / rho_max
+        b = diag.q_max / max(float(md.q_fit.max()), 1e-300)
+
     def predict(f: BatchFields, k0: int, nu_: float) -> Array:
-        return continuum_prediction(diag, width, nu_, f.density[k0], f.flux[k0], f.tau[k0:])
+        # rho_t + q_x = nu rho_xx with rho' = a rho, q' = b q holds for t' = (a/b) t
+        # and nu' = (b/a) nu
+        taus = f.tau[k0:] * (a / b)
+        rho = continuum_prediction(
+            diag, width, nu_ * b / a, a * f.density[k0], b * f.flux[k0], taus
+        )
+        return rho / a
 
     if nu is None:
 
@@ -218,7 +236,9 @@ def compare_fields(
     taus = usable[0][0].tau[usable[0][1] : usable[0][1] + n_t]
     curves, base, first_pred = [], [], None
     clusters_pred, clusters_obs, voids_pred, voids_obs = [], [], [], []
-    hits_c, hits_v = [], []
+    example: dict[str, Any] = {}
+    hits_c: list[float] = []
+    hits_v: list[float] = []
     x = (np.arange(settings.cells) + 0.5) * dx
     for f, k0 in usable:
         pr = predict(f, k0, nu)[:n_t]
@@ -227,11 +247,22 @@ def compare_fields(
         base.append(l1(np.full_like(sim, f.grains / width), sim, dx, f.grains))
         if first_pred is None:
             first_pred = (sim, pr)
+            example.update(batch=f.batch, tau_s=float(f.tau[k0 + n_t - 1]))
         with np.errstate(invalid="ignore", divide="ignore"):
             rho0 = f.density[k0]
             u0 = np.where(rho0 > 0.2 * rho0.mean(), f.flux[k0] / rho0, np.nan)
         pred = velocity_roots(x, u0)
         obs = density_extrema(x, sim[-1], prominence=0.3 * float(sim[-1].mean()))
+        if len(hits_c) == 0:
+            cont = density_extrema(x, pr[-1], prominence=0.3 * float(pr[-1].mean()))
+            example.update(
+                clusters_predicted_m=pred.clusters.tolist(),
+                clusters_observed_m=obs.clusters.tolist(),
+                clusters_continuum_m=cont.clusters.tolist(),
+                voids_predicted_m=pred.voids.tolist(),
+                voids_observed_m=obs.voids.tolist(),
+                voids_continuum_m=cont.voids.tolist(),
+            )
         tol = 2 * settings.width_m
         hits_c.append(match_fraction(pred.clusters, obs.clusters, tol))
         hits_v.append(match_fraction(pred.voids, obs.voids, tol))
@@ -258,6 +289,9 @@ def compare_fields(
         "l1_baseline": bas.mean(axis=0).tolist(),
         "l1_baseline_se": se(bas),
         "nu_m2_s": nu,
+        "diagram_used": diag.name,
+        "scale_density": a,
+        "scale_flux": b,
         "rho_max": rho_max,
         "width_m": width,
         "batches": nb,
@@ -280,13 +314,17 @@ def compare_fields(
             "observed_per_batch": float(np.mean(voids_obs)),
             "matched_fraction": nanmean(hits_v),
         },
+        "positions_first_batch": example,
         "_example": first_pred,
         "_measured": md,
     }
 
 
 def compare_run(
-    config: ExperimentConfig, trajectories: dict[str, dict[str, Array]], settings: CompareSettings
+    config: ExperimentConfig,
+    trajectories: dict[str, dict[str, Array]],
+    settings: CompareSettings,
+    diagram: diagrams.FundamentalDiagram | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Per chute: the comparison, or ``{"skipped": reason}``."""
     out: dict[str, dict[str, Any]] = {}
@@ -301,7 +339,9 @@ def compare_run(
             out[chute.name] = {"skipped": "no trajectories recorded for this chute"}
             continue
         fields = batch_fields(trajectories[chute.name], chute, config, settings)
-        out[chute.name] = compare_fields(fields, width, settings)
+        out[chute.name] = compare_fields(
+            fields, width, settings, diagram, scale=diagram is not None
+        )
     return out
 
 

@@ -171,3 +171,28 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
         assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
     saved = json.loads((default_run / "compare.json").read_text())
     assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
+
+
+def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
+    # the same LWR flow, given the diagram in units where rho_max = 2 and Q_max = 7:
+    # with scaling, the prediction is the one in measured units (same L1)
+    width, rho_max, speed = 1.0, 500.0, 1.0
+    fields = [_follow_the_leader(0, width, rho_max, speed)]
+    settings = CompareSettings(cells=100, width_m=0.01, tau0_s=0.0)
+    measured = max(float(f.density.max()) for f in fields) * 1.05
+
+    def lwr(r_max: float, q_max: float) -> diagrams.FundamentalDiagram:
+        return diagrams.from_formula(
+            lambda r: 4 * q_max * (r / r_max) * (1 - r / r_max),
+            r_max,
+            dq=lambda r: 4 * q_max / r_max * (1 - 2 * r / r_max),
+            d2q=lambda r: -8 * q_max / r_max**2 + 0 * r,
+        )
+
+    # in measured units the fitted Q_max sets b, so build the reference with the same shape
+    plain = compare_fields(
+        fields, width, settings, diagram=lwr(measured, 125.0), nu=1e-6, scale=True
+    )
+    scaled = compare_fields(fields, width, settings, diagram=lwr(2.0, 7.0), nu=1e-6, scale=True)
+    np.testing.assert_allclose(scaled["l1"], plain["l1"], rtol=1e-6, atol=1e-9)
+    assert scaled["scale_density"] == pytest.approx(2.0 / measured)
