@@ -11,6 +11,7 @@ one image ``[0, W] x [0, v (t1 - t0) / D]``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -20,8 +21,12 @@ from scipy import stats
 from .boxcount import Signal, box_counts, box_sd, grid_for, signal
 from .counts import count_stats
 from .ejection import EjectorArray, collateral
-from .nearest import donnelly, nearest_neighbour
+from .nearest import donnelly, guard_corrected, kaplan_meier, nearest_neighbour
+from .nulls import hard_core_null
 from .patterns import Window
+
+#: Hard-core null patterns drawn per frame for ``c_km_null``.
+NULL_TRIALS = 10
 
 
 class Frames(NamedTuple):
@@ -52,6 +57,18 @@ class FeedScore(NamedTuple):
     c_donnelly: float
     """Edge-corrected nearest-neighbour statistic r / E[r] - 1 (Donnelly), mean over frames."""
     c_donnelly_se: float
+    c_guard: float
+    """Border (guard area) form of c, mean over frames (nan where a frame is too narrow)."""
+    c_guard_se: float
+    c_km: float
+    """Kaplan-Meier form of c, mean over frames."""
+    c_km_se: float
+    c_km_null: float
+    """``c_km`` expected of random non-overlapping grains at the same coverage (hard-core null)."""
+    c_km_null_sd: float
+    """Spread of that null's frame mean."""
+    c_km_z: float
+    """(c_km - c_km_null) / c_km_null_sd: 0 for a random feed of real grains, < 0 clustered."""
     dispersion: float
     """Index of dispersion of the box counts, mean over frames (1 random)."""
     dispersion_noise: float
@@ -135,6 +152,16 @@ def _mean_se(values: list[float]) -> tuple[float, float]:
     return float(np.mean(values)), se
 
 
+def _or_nan(
+    f: Callable[[NDArray[np.float64], Window], Any], points: NDArray[np.float64], window: Window
+) -> float:
+    """An edge-corrected c, or nan where the frame cannot support it (too narrow)."""
+    try:
+        return float(f(points, window).c)
+    except ValueError:
+        return float("nan")
+
+
 def score_frames(
     fr: Frames,
     box_m: float,
@@ -152,6 +179,23 @@ def score_frames(
     if not cs:
         raise ValueError("no frame holds two grains: too few exits to score")
     cd = [donnelly(p, fr.window).c for p in fr.points if len(p) >= 7]
+    cg = [_or_nan(guard_corrected, p, fr.window) for p in fr.points if len(p) >= 7]
+    ck = [_or_nan(kaplan_meier, p, fr.window) for p in fr.points if len(p) >= 7]
+    # a child stream: the null draws leave the ejector timing draws below unchanged
+    gen = np.random.default_rng(rng).spawn(1)[0]
+    null_means, null_vars = [], []
+    for p in fr.points:
+        if len(p) >= 7:
+            h = hard_core_null(
+                p,
+                fr.window,
+                2 * radius_m,
+                lambda q, w: _or_nan(kaplan_meier, q, w),
+                NULL_TRIALS,
+                gen,
+            )
+            null_means.append(h.null_mean)
+            null_vars.append(h.null_sd**2)
     grids = [box_counts(p, fr.window, grid) for p in fr.points]
     s = signal([box_sd(g) for g in grids])
     cstats = [count_stats(g) for g in grids if g.sum() >= 2]
@@ -165,6 +209,10 @@ def score_frames(
     col = collateral(pts, whole, radius_m, ejector, fr.scan_speed_m_s, rng)
     c_mean, c_se = _mean_se(cs)
     cd_mean, cd_se = _mean_se(cd)
+    cg_mean, cg_se = _mean_se([v for v in cg if np.isfinite(v)])
+    ck_mean, ck_se = _mean_se([v for v in ck if np.isfinite(v)])
+    kn = float(np.nanmean(null_means)) if null_means else math.nan
+    kn_sd = float(np.sqrt(np.nanmean(null_vars) / len(null_vars))) if null_vars else math.nan
     return FeedScore(
         n=int(sum(len(p) for p in fr.points)),
         c=c_mean,
@@ -173,6 +221,13 @@ def score_frames(
         noise=s.noise,
         c_donnelly=cd_mean,
         c_donnelly_se=cd_se,
+        c_guard=cg_mean,
+        c_guard_se=cg_se,
+        c_km=ck_mean,
+        c_km_se=ck_se,
+        c_km_null=kn,
+        c_km_null_sd=kn_sd,
+        c_km_z=(ck_mean - kn) / kn_sd if kn_sd > 0 else math.nan,
         dispersion=disp.m,
         dispersion_noise=disp.noise,
         morisita=float(np.mean([c.morisita for c in cstats])),

@@ -93,3 +93,97 @@ def donnelly(points: ArrayLike, window: Window) -> CorrectedNearestNeighbour:
     return CorrectedNearestNeighbour(
         n, r, float(expected), float(se), float(r / expected - 1.0), float((r - expected) / se)
     )
+
+
+class EdgeCorrected(NamedTuple):
+    """A nearest-neighbour statistic whose edge bias is removed by the data alone."""
+
+    n: int
+    used: int
+    """Points that enter the estimate (inner points, or uncensored distances)."""
+    mean_distance: float
+    c: float
+    """2 sqrt(N_A) r - 1 as in (C.1), r from the corrected estimate."""
+    se: float
+    """Standard error of c for a Poisson pattern: 0.5227 / sqrt(used) (Clark-Evans)."""
+
+
+# Clark & Evans (1954): sd of the mean NN distance of n Poisson points is 0.26136 / sqrt(n lam)
+_CE_SD = 2 * 0.26136
+
+
+def _distances(p: np.ndarray, w: Window) -> tuple[np.ndarray, np.ndarray]:
+    dist, _ = cKDTree(p, balanced_tree=False, compact_nodes=False).query(p, k=2, workers=-1)
+    edge = np.minimum.reduce([p[:, 0] - w.x0, w.x1 - p[:, 0], p[:, 1] - w.y0, w.y1 - p[:, 1]])
+    return dist[:, 1], edge
+
+
+def guard_corrected(points: ArrayLike, window: Window, guard: float | None = None) -> EdgeCorrected:
+    """The border ("guard area", minus-sampling) form of c.
+
+    Only points at least ``guard`` from every edge are reference points; their
+    nearest neighbours are searched among all points. The default guard is the
+    distance a Poisson point's nearest neighbour exceeds with probability 1e-3,
+    ``sqrt(ln 1000 / (pi N_A))``, so an inner point's neighbour is almost never
+    outside the window. N_A is the whole window's intensity.
+
+    Examples
+    --------
+    >>> g = (np.arange(20) + 0.5) / 20
+    >>> pts = np.column_stack([np.repeat(g, 20), np.tile(g, 20)])
+    >>> round(guard_corrected(pts, Window(0, 1, 0, 1)).c, 12)
+    1.0
+    """
+    p, w = as_points(points, window)
+    lam = p.shape[0] / w.area
+    g = float(np.sqrt(np.log(1000.0) / (np.pi * lam))) if guard is None else float(guard)
+    if not (g >= 0):
+        raise ValueError(f"guard = {guard!r} is not allowed: a distance >= 0")
+    d, edge = _distances(p, w)
+    inner = edge >= g
+    m = int(inner.sum())
+    if m == 0:
+        raise ValueError(
+            f"no point lies {g:.3g} or more from the edges of window {tuple(w)}: "
+            "the window is too narrow for a guard correction"
+        )
+    r = float(d[inner].mean())
+    c = 2.0 * np.sqrt(lam) * r - 1.0
+    return EdgeCorrected(p.shape[0], m, r, float(c), _CE_SD / np.sqrt(m))
+
+
+def kaplan_meier(points: ArrayLike, window: Window) -> EdgeCorrected:
+    """The Kaplan-Meier form of c (Baddeley & Gill 1997).
+
+    Each point's nearest-neighbour distance is observed if it is no larger than
+    the point's distance to the edge, and right-censored at that distance
+    otherwise; the distribution G of the distance is the Kaplan-Meier estimate
+    (``scipy.stats.ecdf`` on ``CensoredData``), and r its mean, the integral of
+    1 - G up to the largest observation.
+
+    Examples
+    --------
+    >>> g = (np.arange(20) + 0.5) / 20
+    >>> pts = np.column_stack([np.repeat(g, 20), np.tile(g, 20)])
+    >>> round(kaplan_meier(pts, Window(0, 1, 0, 1)).c, 12)
+    1.0
+    """
+    from scipy import stats
+
+    p, w = as_points(points, window)
+    lam = p.shape[0] / w.area
+    d, edge = _distances(p, w)
+    seen = d <= edge
+    m = int(seen.sum())
+    if m == 0:
+        raise ValueError("every nearest-neighbour distance is censored by the window edge")
+    data = stats.CensoredData(uncensored=d[seen], right=edge[~seen])
+    sf = stats.ecdf(data).sf
+    q = np.asarray(sf.quantiles, dtype=float)
+    s = np.asarray(sf.probabilities, dtype=float)
+    # r = int_0^max S(t) dt for the right-continuous step function S
+    knots = np.concatenate([[0.0], q])
+    levels = np.concatenate([[1.0], s[:-1]])
+    r = float(np.sum(levels * np.diff(knots)))
+    c = 2.0 * np.sqrt(lam) * r - 1.0
+    return EdgeCorrected(p.shape[0], m, r, float(c), _CE_SD / np.sqrt(m))

@@ -1,0 +1,128 @@
+"""Null models for finite grains: random placements that respect the grains' size.
+
+A random (Poisson) feed of points is the null of the thesis's measures, but
+real grains cannot overlap: a random non-overlapping feed has its nearest
+neighbours pushed out to at least one diameter, so c rises above 0 with the
+area coverage, and box counts at boxes of a few diameters are more even than
+Poisson (Morisita's index below 1). :func:`hard_core_null` simulates random
+non-overlapping placements of the same number of grains in the same window
+(random sequential adsorption of disks of the grains' diameter) and reports
+a statistic's mean and spread over them, so an observed value can be read
+against what finite grains give by chance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .patterns import Window, as_points, check_window
+
+#: Random sequential adsorption jams near 55% coverage in 2-D; beyond this it is refused.
+MAX_COVERAGE = 0.45
+
+
+def hard_core_pattern(
+    n: int, window: Window, diameter: float, rng: np.random.Generator | int | None = None
+) -> NDArray[np.float64]:
+    """``n`` disk centres placed uniformly at random, no two closer than ``diameter``.
+
+    Random sequential adsorption: each proposal is uniform in the window and
+    kept if it overlaps no kept disk (checked on a grid of cells one diameter
+    wide, so the cost is O(n)).
+
+    Examples
+    --------
+    >>> p = hard_core_pattern(200, Window(0, 0.1, 0, 0.1), 0.002, rng=1)
+    >>> from scipy.spatial.distance import pdist
+    >>> bool(pdist(p).min() >= 0.002)
+    True
+    """
+    w = check_window(window)
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
+        raise ValueError(f"n = {n!r} is not allowed: a whole number >= 0")
+    if not (diameter > 0 and math.isfinite(diameter)):
+        raise ValueError(f"diameter = {diameter!r} is not allowed: > 0 (metres)")
+    coverage = n * math.pi * diameter**2 / 4 / w.area
+    if coverage > MAX_COVERAGE:
+        raise ValueError(
+            f"{n} disks of {diameter} m cover {coverage:.0%} of the window: random "
+            f"sequential adsorption cannot place them (at most {MAX_COVERAGE:.0%})"
+        )
+    gen = np.random.default_rng(rng)
+    cells: dict[tuple[int, int], list[int]] = {}
+    pts = np.empty((n, 2))
+    d2 = diameter * diameter
+    placed = tries = 0
+    limit = 1000 * max(n, 1)
+    while placed < n:
+        batch = gen.uniform((w.x0, w.y0), (w.x1, w.y1), size=(max(16, n - placed), 2))
+        for x, y in batch:
+            tries += 1
+            if tries > limit:
+                raise ValueError(f"could not place {n} disks in {limit} tries")
+            i, j = int((x - w.x0) // diameter), int((y - w.y0) // diameter)
+            ok = True
+            for di in (-1, 0, 1):
+                for dj in (-1, 0, 1):
+                    for k in cells.get((i + di, j + dj), ()):
+                        if (pts[k, 0] - x) ** 2 + (pts[k, 1] - y) ** 2 < d2:
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if not ok:
+                    break
+            if ok:
+                pts[placed] = (x, y)
+                cells.setdefault((i, j), []).append(placed)
+                placed += 1
+                if placed == n:
+                    break
+    return pts
+
+
+class NullSummary(NamedTuple):
+    """A statistic against its hard-core null."""
+
+    observed: float
+    null_mean: float
+    null_sd: float
+    z: float
+    """(observed - null_mean) / null_sd."""
+    trials: int
+
+
+def hard_core_null(
+    points: ArrayLike,
+    window: Window,
+    diameter: float,
+    statistic: Callable[[NDArray[np.float64], Window], float],
+    trials: int = 50,
+    rng: np.random.Generator | int | None = 0,
+) -> NullSummary:
+    """``statistic`` of ``points`` against random non-overlapping placements of as many.
+
+    Examples
+    --------
+    >>> from analysis.nearest import kaplan_meier
+    >>> w = Window(0, 0.05, 0, 0.05)
+    >>> obs = hard_core_pattern(300, w, 0.002, rng=5)
+    >>> s = hard_core_null(obs, w, 0.002, lambda p, w: kaplan_meier(p, w).c, trials=30)
+    >>> s.null_mean > 0.1 and abs(s.z) < 4
+    True
+    """
+    p, w = as_points(points, window)
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
+        raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
+    gen = np.random.default_rng(rng)
+    vals = np.array(
+        [statistic(hard_core_pattern(p.shape[0], w, diameter, gen), w) for _ in range(trials)]
+    )
+    obs = float(statistic(p, w))
+    mean, sd = float(vals.mean()), float(vals.std(ddof=1))
+    return NullSummary(obs, mean, sd, (obs - mean) / sd if sd > 0 else math.nan, trials)
