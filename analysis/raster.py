@@ -1,0 +1,128 @@
+"""The line-scan camera emulated: exit records to a binary raster, and its blobs.
+
+A Sortex camera images one line across the exit at a fixed line rate and
+stacks the lines into an image (x across, time along). A disk of radius r
+crossing the scan line at speed v at time t_i covers, at time t, the chord
+``|x - x_i| <= sqrt(r^2 - (v (t - t_i))^2)``. With the line rate set to
+``v / pixel`` the pixels are square, so the raster is the exit feed as the
+camera sees it: touching grains merge into one blob, as they do for the
+ejector's vision system. Blob statistics (``scipy.ndimage.label``) and box
+counts of blob centroids can then run on the raster, the engineers' path,
+next to the point-pattern path of :mod:`analysis.linescan`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
+
+
+class Raster(NamedTuple):
+    """A binary line-scan image: ``image[row, col]``, row = time, col = x."""
+
+    image: NDArray[np.bool_]
+    pixel_m: float
+    line_rate_hz: float
+    t0_s: float
+    speed_m_s: float
+
+    @property
+    def length_m(self) -> float:
+        """Along-scan extent in metres (rows times pixel)."""
+        return self.image.shape[0] * self.pixel_m
+
+
+def rasterise(
+    x: ArrayLike,
+    t: ArrayLike,
+    radius_m: float,
+    width_m: float,
+    pixel_m: float,
+    speed_m_s: float,
+    t0_s: float | None = None,
+    t1_s: float | None = None,
+) -> Raster:
+    """The raster of disks crossing the scan line at (x, t), all at ``speed_m_s``.
+
+    Examples
+    --------
+    One 1 mm disk, 0.1 mm pixels: about pi r^2 / pixel^2 = 78.5 pixels.
+
+    >>> r = rasterise([0.005], [0.01], 0.0005, 0.01, 1e-4, 4.0, 0.0, 0.02)
+    >>> 70 < int(r.image.sum()) < 87
+    True
+    """
+    xs = np.asarray(x, dtype=float).ravel()
+    ts = np.asarray(t, dtype=float).ravel()
+    if xs.shape != ts.shape:
+        raise ValueError(f"x {xs.shape} and t {ts.shape} must have the same shape")
+    for name, v in (
+        ("radius_m", radius_m),
+        ("width_m", width_m),
+        ("pixel_m", pixel_m),
+        ("speed_m_s", speed_m_s),
+    ):
+        if not (v > 0 and np.isfinite(v)):
+            raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    if pixel_m > radius_m:
+        raise ValueError(
+            f"pixel_m = {pixel_m!r} is not allowed: pixels must be smaller than the grain "
+            f"radius ({radius_m}) to resolve grains"
+        )
+    rate = speed_m_s / pixel_m
+    start = float(ts.min() - radius_m / speed_m_s) if t0_s is None and ts.size else (t0_s or 0.0)
+    stop = float(ts.max() + radius_m / speed_m_s) if t1_s is None and ts.size else (t1_s or start)
+    rows = max(1, int(np.ceil((stop - start) * rate)))
+    cols = max(1, int(np.ceil(width_m / pixel_m)))
+    img = np.zeros((rows, cols), dtype=bool)
+    col_x = (np.arange(cols) + 0.5) * pixel_m
+    reach = int(np.ceil(radius_m / pixel_m)) + 1
+    for xi, ti in zip(xs, ts, strict=True):
+        k = (ti - start) * rate  # row (fractional) of the grain centre
+        r_lo, r_hi = max(0, int(k) - reach), min(rows, int(k) + reach + 1)
+        if r_lo >= r_hi:
+            continue
+        row_t = start + (np.arange(r_lo, r_hi) + 0.5) / rate
+        half = np.sqrt(np.maximum(radius_m**2 - (speed_m_s * (row_t - ti)) ** 2, 0.0))
+        c_lo = max(0, int((xi - radius_m) / pixel_m) - 1)
+        c_hi = min(cols, int((xi + radius_m) / pixel_m) + 2)
+        on = np.abs(col_x[None, c_lo:c_hi] - xi) <= half[:, None]
+        on &= half[:, None] > 0
+        img[r_lo:r_hi, c_lo:c_hi] |= on
+    return Raster(img, float(pixel_m), float(rate), start, float(speed_m_s))
+
+
+class Blobs(NamedTuple):
+    """Connected groups of lit pixels (8-connected), in physical units."""
+
+    count: int
+    x_m: NDArray[np.float64]
+    """Centroid across the exit."""
+    y_m: NDArray[np.float64]
+    """Centroid along the scan, metres from the raster's first line."""
+    area_m2: NDArray[np.float64]
+
+
+def blobs(raster: Raster) -> Blobs:
+    """Label the raster's blobs and return their centroids and areas.
+
+    Examples
+    --------
+    >>> r = rasterise([0.002, 0.008], [0.01, 0.01], 0.0005, 0.01, 1e-4, 4.0, 0.0, 0.02)
+    >>> blobs(r).count
+    2
+    """
+    lab, n = ndimage.label(raster.image, structure=np.ones((3, 3), dtype=bool))
+    if n == 0:
+        z = np.zeros(0)
+        return Blobs(0, z, z.copy(), z.copy())
+    idx = np.arange(1, n + 1)
+    cy, cx = (
+        np.asarray(v, dtype=float)
+        for v in zip(*ndimage.center_of_mass(raster.image, lab, idx), strict=True)
+    )
+    area = np.asarray(ndimage.sum_labels(raster.image, lab, idx), dtype=float) * raster.pixel_m**2
+    return Blobs(int(n), (cx + 0.5) * raster.pixel_m, (cy + 0.5) * raster.pixel_m, area)
