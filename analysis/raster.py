@@ -98,7 +98,7 @@ def rasterise(
 class Blobs(NamedTuple):
     """Connected groups of lit pixels (8-connected), in physical units."""
 
-    count: int
+    n: int
     x_m: NDArray[np.float64]
     """Centroid across the exit."""
     y_m: NDArray[np.float64]
@@ -112,7 +112,7 @@ def blobs(raster: Raster) -> Blobs:
     Examples
     --------
     >>> r = rasterise([0.002, 0.008], [0.01, 0.01], 0.0005, 0.01, 1e-4, 4.0, 0.0, 0.02)
-    >>> blobs(r).count
+    >>> blobs(r).n
     2
     """
     lab, n = ndimage.label(raster.image, structure=np.ones((3, 3), dtype=bool))

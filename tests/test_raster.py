@@ -17,7 +17,7 @@ R, PIX, V = 0.0005, 5e-5, 4.0  # 1 mm grains, 0.05 mm pixels, 4 m/s
 def test_single_disk_area_and_centre() -> None:
     r = rasterise([0.0031], [0.0102], R, 0.01, PIX, V, 0.0, 0.02)
     b = blobs(r)
-    assert b.count == 1
+    assert b.n == 1
     # a digitised disk's area is within one pixel's width times its perimeter of pi r^2
     assert abs(b.area_m2[0] - math.pi * R**2) <= 2 * math.pi * R * PIX
     assert b.x_m[0] == pytest.approx(0.0031, abs=0.5 * PIX)
@@ -33,7 +33,7 @@ def test_separated_grains_give_the_same_box_counts_on_both_paths() -> None:
     t = pts[:, 1] / V  # exit times that put the grains at y = v t along the scan
     r = rasterise(pts[:, 0], t, R, 0.1, PIX, V, 0.0, 0.04 / V)
     b = blobs(r)
-    assert b.count == len(pts)
+    assert b.n == len(pts)
     window = Window(0.0, 0.1, 0.0, 0.04)
     grid = grid_for(window, box)
     from_points = box_counts(pts, window, grid)
@@ -45,7 +45,7 @@ def test_touching_grains_merge_into_one_blob() -> None:
     # what the camera sees and the point pattern does not: a cluster is one object
     r = rasterise([0.004, 0.004 + 1.8 * R], [0.01, 0.01], R, 0.01, PIX, V, 0.0, 0.02)
     b = blobs(r)
-    assert b.count == 1
+    assert b.n == 1
     assert b.area_m2[0] == pytest.approx(2 * math.pi * R**2, rel=0.15)  # minus the overlap
 
 
