@@ -16,13 +16,16 @@ if TYPE_CHECKING:
 
 
 def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.float64]:
-    """Centres of one batch line: ``floor(width / spacing)`` grains ``spacing_m``
-    apart, centred between the walls at depth ``spawn_y_m`` (metres)."""
-    lo = float(chute.left_x(spawn_y_m))
-    width = float(chute.right_x(spawn_y_m)) - lo
-    n = int(math.floor(width / spacing_m + 1e-9))
-    offset = lo + 0.5 * (width - n * spacing_m) + 0.5 * spacing_m
-    return offset + spacing_m * np.arange(n, dtype=np.float64)
+    """Centres of one batch line at depth ``spawn_y_m`` (metres): in each lane (the
+    whole width, or each channel between ridges) ``floor(lane / spacing)`` grains
+    ``spacing_m`` apart, centred in the lane."""
+    out = []
+    for lo, hi in chute.lanes(spawn_y_m):
+        width = hi - lo
+        n = int(math.floor(width / spacing_m + 1e-9))
+        offset = lo + 0.5 * (width - n * spacing_m) + 0.5 * spacing_m
+        out.append(offset + spacing_m * np.arange(n, dtype=np.float64))
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def batch_velocities(
@@ -83,6 +86,21 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
             "feed.spacing_m",
             f.spacing_m,
             f"a spacing whose feed line keeps every grain clear of the walls of {where}",
+        )
+    for lo, hi in chute.lanes(f.spawn_y_m):
+        if hi - lo < g.diameter_m:
+            raise bad(
+                f"{where}",
+                chute.name,
+                f"a lane of {hi - lo:g} m at the feed line is narrower than a grain "
+                f"({g.diameter_m} m)",
+            )
+    if chute.min_width_m() < g.diameter_m:
+        raise bad(
+            f"{where}",
+            chute.name,
+            f"a chute whose narrowest gap ({chute.min_width_m():g} m) lets a grain "
+            f"({g.diameter_m} m) reach the exit",
         )
     # thesis ch. 3: a batch enters when the previous one has moved on; all
     # downward speeds are >= v_mean, so the slowest grain has moved this far.

@@ -77,6 +77,16 @@ class Chute:
         """Left and right wall polylines, each of shape (k, 2), ``y`` increasing."""
         raise NotImplementedError
 
+    def ridges(self) -> tuple[Polyline, ...]:
+        """Thin internal walls (polylines, ``y`` increasing) dividing the chute; none here."""
+        return ()
+
+    def lanes(self, y: float) -> list[tuple[float, float]]:
+        """The open intervals of x at depth ``y``: between the walls, split by ridges."""
+        cuts = [float(np.interp(y, r[:, 1], r[:, 0])) for r in self.ridges() if r[0, 1] <= y]
+        edges = [float(self.left_x(y)), *sorted(cuts), float(self.right_x(y))]
+        return list(zip(edges[:-1], edges[1:], strict=True))
+
     @property
     def exit_y(self) -> float:
         """Position of the exit line down the chute (metres)."""
@@ -242,11 +252,113 @@ class BentChute(Chute):
         return left, right
 
 
+@dataclass(frozen=True, kw_only=True)
+class ChannelledChute(Chute):
+    """A straight chute divided by thin longitudinal ridges into ``channels`` lanes.
+
+    The industrial alternative the thesis mentions (ch. 1): grains line up
+    with the ejectors, at the cost of throughput. The ridges run from
+    ``ridge_start_m`` (0: the inlet) to the exit, equally spaced.
+    """
+
+    kind: ClassVar[str] = "channelled"
+    width_m: float = 0.3
+    channels: int = 10
+    ridge_start_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        p = self._prefix
+        _positive(f"{p}.width_m", self.width_m)
+        if (
+            isinstance(self.channels, bool)
+            or not isinstance(self.channels, int)
+            or self.channels < 1
+        ):
+            raise bad(f"{p}.channels", self.channels, "a whole number >= 1")
+        if not (
+            isinstance(self.ridge_start_m, (int, float)) and 0 <= self.ridge_start_m < self.length_m
+        ):
+            raise bad(
+                f"{p}.ridge_start_m", self.ridge_start_m, f"in [0, length_m = {self.length_m})"
+            )
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        y = [0.0, self.length_m]
+        return (
+            np.array([[0.0, y[0]], [0.0, y[1]]]),
+            np.array([[self.width_m, y[0]], [self.width_m, y[1]]]),
+        )
+
+    def ridges(self) -> tuple[Polyline, ...]:
+        pitch = self.width_m / self.channels
+        return tuple(
+            np.array([[k * pitch, self.ridge_start_m], [k * pitch, self.length_m]])
+            for k in range(1, self.channels)
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolylineChute(Chute):
+    """Any chute: its left and right walls as lists of ``[x, y]`` points (metres).
+
+    Each wall must start at ``y = 0``, end at ``y = length_m`` with ``y``
+    strictly increasing, and the right wall must stay right of the left one
+    (walls that touch or cross are refused, with the depth where they do).
+    """
+
+    kind: ClassVar[str] = "polyline"
+    left: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 1.0))
+    right: tuple[tuple[float, float], ...] = ((0.3, 0.0), (0.3, 1.0))
+
+    def __post_init__(self) -> None:
+        p = self._prefix
+        for side in ("left", "right"):
+            pts = getattr(self, side)
+            try:
+                arr = np.asarray(pts, dtype=float)
+            except (TypeError, ValueError):
+                raise bad(f"{p}.{side}", pts, "a list of [x, y] pairs of numbers") from None
+            if (
+                arr.ndim != 2
+                or arr.shape[1] != 2
+                or arr.shape[0] < 2
+                or not np.all(np.isfinite(arr))
+            ):
+                raise bad(f"{p}.{side}", pts, "a list of at least two finite [x, y] pairs")
+            if arr[0, 1] != 0.0 or abs(arr[-1, 1] - self.length_m) > 1e-12:
+                raise bad(
+                    f"{p}.{side}", pts, f"must run from y = 0 to y = length_m ({self.length_m})"
+                )
+            if np.any(np.diff(arr[:, 1]) <= 0):
+                raise bad(f"{p}.{side}", pts, "y must increase strictly down the chute")
+            object.__setattr__(self, side, tuple((float(a), float(b)) for a, b in arr))
+        left, right = self.walls()
+        ys = np.union1d(left[:, 1], right[:, 1])
+        gap = self.right_x(ys) - self.left_x(ys)
+        if np.any(gap <= 0):
+            y_bad = float(ys[np.argmax(gap <= 0)])
+            raise bad(
+                f"{p}.right",
+                self.right,
+                f"the walls touch or cross at y = {y_bad:g} m: the right wall must stay right "
+                "of the left one",
+            )
+        super().__post_init__()
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        return np.array(self.left, dtype=float), np.array(self.right, dtype=float)
+
+
 CHUTE_KINDS: dict[str, type[Chute]] = {
-    c.kind: c for c in (StraightChute, WideningChute, TaperedChute, BentChute)
+    c.kind: c
+    for c in (StraightChute, WideningChute, TaperedChute, BentChute, ChannelledChute, PolylineChute)
 }
 
 
 def thesis_chutes() -> tuple[Chute, ...]:
     """The four chutes of thesis Figs. 3.14-3.16 with their default dimensions."""
-    return tuple(cls(name=kind) for kind, cls in CHUTE_KINDS.items())
+    return tuple(cls(name=kind) for kind, cls in CHUTE_KINDS.items() if kind in THESIS_KINDS)
+
+
+THESIS_KINDS = ("straight", "widening", "tapered", "bent")

@@ -71,14 +71,14 @@ def split_polyline(points: NDArray[np.float64], max_piece_m: float) -> NDArray[n
 
 
 def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[pymunk.Segment]:
-    """Both walls as chains of zero-radius frictionless segments.
+    """Both walls, and any ridges, as chains of zero-radius frictionless segments.
 
     Neighbouring segments are joined with ``Segment.set_neighbors`` so that a
     grain sliding past a joint does not catch on the crack between pieces.
     """
     shapes: list[pymunk.Segment] = []
     piece = 20.0 * grains.diameter_m
-    for wall in chute.walls():
+    for wall in (*chute.walls(), *chute.ridges()):
         pts = split_polyline(wall, piece)
         chain = [
             pymunk.Segment(space.static_body, tuple(a), tuple(b), 0.0)
