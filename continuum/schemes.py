@@ -259,16 +259,22 @@ class GodunovScheme:
             br = st.branch
             if br.min() != br.max():  # no slope across a branch switch
                 s = np.where((br[:-2] == br[1:-1]) & (br[1:-1] == br[2:]), s, 0.0)
-            half = 0.5 * s
-            east = rho[1:-1] + half
-            west = rho[1:-1] - half
+            s *= 0.5
+            east = rho[1:-1] + s
+            west = rho[1:-1] - s
             if dt is not None:
                 d_ = problem.diagram
                 k = 0.5 * dt / problem.grid.dx
-                move = k * st.branch[1:-1] * (d_.q(east) - d_.q(west))
+                br_ = st.branch
+                sign = float(br_[0]) if br_.min() == br_.max() else br_[1:-1]
+                move = d_.q(east)
+                move -= d_.q(west)
+                move *= k * sign
                 top = d_.rho_max
-                east = np.minimum(np.maximum(east - move, 0.0), top)
-                west = np.minimum(np.maximum(west - move, 0.0), top)
+                east -= move
+                west -= move
+                np.clip(east, 0.0, top, out=east)
+                np.clip(west, 0.0, top, out=west)
             rl[1] = rho[0]
             rl[2:-1] = east
             rl[-1] = rho[-1]
