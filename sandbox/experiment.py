@@ -352,6 +352,7 @@ def _run_experiment(
                 "remaining": r.remaining,
                 "escaped": r.escaped,
                 "escape_positions": r.escape_positions,
+                "invariants": r.invariants,
                 "t_end_s": r.t_end_s,
                 "steps": r.steps,
                 "wall_s": round(r.wall_s, 3),

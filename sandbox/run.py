@@ -21,7 +21,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -67,6 +67,7 @@ class ChuteResult:
     wall_s: float
     snapshots: dict[float, NDArray[np.float64]] = field(default_factory=dict)
     trajectories: dict[str, NDArray[np.float64]] = field(default_factory=dict)
+    invariants: dict[str, float] = field(default_factory=dict)
 
 
 def crossing(
@@ -114,6 +115,12 @@ def simulate_chute(
         int(round(config.trajectory_interval_s / dt)) if config.trajectory_interval_s else 0
     )
     traj: list[NDArray[np.float64]] = []
+    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read:
+    # between reads the grains present at both may only lose it (no friction, e <= 1)
+    prev_ids: NDArray[Any] = np.zeros(0, dtype=np.int64)
+    prev_e = np.zeros(0)
+    energy_gain = 0.0  # the largest rise of the summed e between two reads (J/kg)
+    energy_scale = 0.0  # the summed kinetic part at that read, for a relative figure
     max_steps = int(math.ceil(ph.t_max_s / dt))
     wall_left, wall_right = chute.walls()
     exit_left = chute.exit[0]
@@ -145,6 +152,13 @@ def simulate_chute(
         record = traj_every > 0 and step % traj_every == 0
         if step % check_every == 0 or step in snap_steps or record:
             ids, state = reader.read(space)
+            e_now = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2) - accel * state[:, 1]
+            common, ia, ib = np.intersect1d(ids, prev_ids, assume_unique=True, return_indices=True)
+            if common.size:
+                gain = float(np.sum(e_now[ia]) - np.sum(prev_e[ib]))
+                if gain > energy_gain:
+                    energy_gain = gain
+                    energy_scale = float(np.sum(0.5 * (state[ia, 2] ** 2 + state[ia, 3] ** 2)))
             y = state[:, 1]
             past = y >= chute.exit_y
             inside_y = np.clip(y, 0.0, chute.exit_y)
@@ -168,6 +182,8 @@ def simulate_chute(
             if step in snap_steps:
                 keep = ~(past | out)
                 snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
+            keep_now = ~(past | out)
+            prev_ids, prev_e = ids[keep_now], e_now[keep_now]
             if record:
                 keep = ~(past | out)
                 tags = np.array([grains[int(b)][:2] for b in ids[keep]], dtype=float).reshape(-1, 2)
@@ -202,6 +218,14 @@ def simulate_chute(
         wall_s=time.perf_counter() - start,
         snapshots=snapshots,
         trajectories=_columns(traj),
+        invariants={
+            "max_overlap_fraction": max(
+                (log.max_depth_m for log in world.contact_logs(space)), default=0.0
+            )
+            / gr.diameter_m,
+            "energy_gain_max_j_per_kg": energy_gain,
+            "energy_gain_relative": energy_gain / energy_scale if energy_scale > 0 else 0.0,
+        },
     )
 
 

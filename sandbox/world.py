@@ -29,8 +29,25 @@ WALL = 2
 """Collision type of every wall segment."""
 
 
-def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, e: float) -> None:
-    arbiter.restitution = e
+class Contacts:
+    """What the restitution handlers saw: the deepest overlap of any contact (metres).
+
+    The handlers run only for touching pairs (a few thousand calls in a default
+    run), so reading the contact depths there is nearly free.
+    """
+
+    def __init__(self, e: float) -> None:
+        self.e = e
+        self.max_depth_m = 0.0
+        self.calls = 0
+
+
+def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
+    arbiter.restitution = log.e
+    log.calls += 1
+    for p in arbiter.contact_point_set.points:
+        if -p.distance > log.max_depth_m:
+            log.max_depth_m = -p.distance
 
 
 def make_space(
@@ -49,11 +66,16 @@ def make_space(
     space.iterations = physics.iterations
     space.collision_slop = physics.collision_slop_fraction * grains.diameter_m
     space.use_spatial_hash(grains.diameter_m, max(1000, 10 * n_grains_hint))
-    space.on_collision(
-        GRAIN, GRAIN, pre_solve=_set_restitution, data=physics.restitution_grain_grain
-    )
-    space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=physics.restitution_grain_wall)
+    logs = (Contacts(physics.restitution_grain_grain), Contacts(physics.restitution_grain_wall))
+    space.on_collision(GRAIN, GRAIN, pre_solve=_set_restitution, data=logs[0])
+    space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=logs[1])
+    space.contact_logs = logs  # type: ignore[attr-defined]  # read back by the run
     return space
+
+
+def contact_logs(space: pymunk.Space) -> tuple[Contacts, ...]:
+    """The handlers' logs of a space made by :func:`make_space` (grain-grain, grain-wall)."""
+    return tuple(getattr(space, "contact_logs", ()))
 
 
 def split_polyline(points: NDArray[np.float64], max_piece_m: float) -> NDArray[np.float64]:

@@ -1,0 +1,79 @@
+"""Invariants every run reports: energy, overlaps, grain accounting."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from sandbox import world
+from sandbox.config import GrainConfig, PhysicsConfig
+from sandbox.geometry import StraightChute
+from sandbox.run import simulate_chute
+
+from .conftest import small_config
+
+GRAINS = GrainConfig()
+
+
+def _gas(e: float, steps: int = 20000) -> tuple[float, float, float]:
+    """Kinetic energy before and after many collisions of 60 disks in a closed box."""
+    physics = dataclasses.replace(
+        PhysicsConfig(), restitution_grain_grain=e, restitution_grain_wall=e
+    )
+    space = world.make_space(physics, GRAINS, 60, gravity=False)
+    # a closed box: the chute's walls plus a top and a bottom wall
+    world.add_walls(space, StraightChute(name="box", width_m=0.03, length_m=0.03), GRAINS)
+    for a, b in (((0.0, 0.0), (0.03, 0.0)), ((0.0, 0.03), (0.03, 0.03))):
+        seg = world.pymunk.Segment(space.static_body, a, b, 0.0)
+        seg.collision_type = world.WALL
+        seg.elasticity = 0.0
+        space.add(seg)
+    rng = np.random.default_rng(2)
+    bodies = []
+    g = (np.arange(6) + 0.5) * 0.005
+    for x in g:
+        for y in g[:5] + 0.001:
+            u, v = rng.normal(0, 0.2, 2)
+            bodies.append(world.add_disk(space, GRAINS, float(x), float(y), float(u), float(v))[0])
+    bodies = bodies[:60]
+
+    def ke() -> float:
+        return float(sum(b.mass * (b.velocity.x**2 + b.velocity.y**2) / 2 for b in bodies))
+
+    k0 = ke()
+    least = k0
+    for _ in range(steps // 100):
+        for _ in range(100):
+            space.step(2e-5)
+        least = min(least, ke())
+    calls = sum(log.calls for log in world.contact_logs(space))
+    assert calls > 100  # collisions did happen
+    return k0, ke(), least
+
+
+def test_elastic_collisions_conserve_kinetic_energy() -> None:
+    k0, k1, _ = _gas(1.0)
+    # restitution set on each arbiter to exactly 1 keeps the kinetic energy of thousands of
+    # contacts to round-off (measured 2e-16); the tolerance leaves room for other platforms
+    assert k1 == pytest.approx(k0, rel=1e-9)
+
+
+def test_inelastic_collisions_only_lose_energy() -> None:
+    k0, k1, least = _gas(0.4)
+    assert k1 < k0
+    assert k1 <= least * (1 + 1e-3)  # never rises again above the lowest seen, beyond noise
+
+
+def test_every_run_reports_its_invariants() -> None:
+    cfg = small_config()
+    for chute in cfg.chutes:
+        r = simulate_chute(cfg, chute, np.random.default_rng(1))
+        inv = r.invariants
+        assert r.entered == r.exited + r.remaining + r.escaped and r.escaped == 0
+        # overlaps stay below 5% of the diameter (collision slop is 1%); measured ~0.2%
+        assert 0 < inv["max_overlap_fraction"] < 0.05
+        # mechanical energy v^2/2 - g y of the grains present never rises between reads
+        # beyond the solver's overlap correction: measured ~1e-7 relative
+        assert inv["energy_gain_relative"] < 1e-5
