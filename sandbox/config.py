@@ -145,8 +145,10 @@ class FeedConfig:
     """Batches of grains on a line across the top of the chute (thesis ch. 3).
 
     Each batch is a line at depth ``spawn_y_m`` with centres ``spacing_m``
-    apart, centred between the walls. Horizontal speeds are random:
-    uniform on [-A, A] or normal with standard deviation A, A =
+    apart, centred between the walls. Horizontal speeds are random
+    (``uniform`` on [-A, A], ``normal`` with standard deviation A) or periodic
+    (``cosine``: A cos(2 pi x / ``u_wavelength_m``), x from the line's first
+    grain, thesis App. B; ``thesis``: (-1)^i A sin(x_i), thesis ch. 3), A =
     ``u_fluctuation_m_s``; downward speeds are ``v_mean_m_s`` plus a
     uniform [0, ``v_fluctuation_m_s``] part (never up the chute).
     """
@@ -158,6 +160,8 @@ class FeedConfig:
     spawn_y_m: float = 2e-3
     u_distribution: str = "uniform"
     u_fluctuation_m_s: float = 0.1
+    u_wavelength_m: float = 0.004
+    """Wavelength of the ``cosine`` feed (thesis App. B: m grain spacings)."""
     v_mean_m_s: float = 0.0
     v_fluctuation_m_s: float = 0.1
 
@@ -167,7 +171,10 @@ class FeedConfig:
         _check_number("feed.spacing_m", self.spacing_m, lo=0, lo_open=True, unit="metres")
         _check_number("feed.delay_s", self.delay_s, lo=0, lo_open=True, unit="seconds")
         _check_number("feed.spawn_y_m", self.spawn_y_m, lo=0, lo_open=True, unit="metres")
-        _check_choice("feed.u_distribution", self.u_distribution, ("uniform", "normal"))
+        _check_choice(
+            "feed.u_distribution", self.u_distribution, ("uniform", "normal", "cosine", "thesis")
+        )
+        _check_number("feed.u_wavelength_m", self.u_wavelength_m, lo=0, lo_open=True, unit="metres")
         _check_number("feed.u_fluctuation_m_s", self.u_fluctuation_m_s, lo=0, unit="m/s")
         _check_number("feed.v_mean_m_s", self.v_mean_m_s, lo=0, unit="m/s, down the chute")
         _check_number("feed.v_fluctuation_m_s", self.v_fluctuation_m_s, lo=0, unit="m/s")

@@ -29,14 +29,28 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
 
 
 def batch_velocities(
-    rng: np.random.Generator, n: int, feed: FeedConfig
+    rng: np.random.Generator, n: int, feed: FeedConfig, x: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Horizontal and downward speeds (m/s) of one batch of ``n`` grains."""
+    """Horizontal and downward speeds (m/s) of one batch of ``n`` grains.
+
+    ``x`` (metres from the first grain of the line, as the thesis's x_i) is
+    needed by the periodic feeds: ``cosine`` is u = A cos(2 pi x / wavelength)
+    (thesis App. B), ``thesis`` is the thesis's u_i = (-1)^i A sin(x_i / 1 m)
+    (ch. 3). The random feeds
+    ignore it. The downward speeds are drawn in every case, so the stream of
+    random numbers does not depend on the feed's kind.
+    """
     a = feed.u_fluctuation_m_s
+    if feed.u_distribution in ("cosine", "thesis") and (x is None or len(x) != n):
+        raise ValueError(f"feed.u_distribution = {feed.u_distribution!r} needs the n positions x")
     if feed.u_distribution == "uniform":
         u = rng.uniform(-a, a, n)
-    else:
+    elif feed.u_distribution == "normal":
         u = rng.normal(0.0, a, n)
+    elif feed.u_distribution == "cosine":
+        u = a * np.cos(2 * np.pi * np.asarray(x) / feed.u_wavelength_m)
+    else:
+        u = a * (-1.0) ** np.arange(n) * np.sin(np.asarray(x))
     v = feed.v_mean_m_s + rng.uniform(0.0, feed.v_fluctuation_m_s, n)
     return u, v
 

@@ -138,7 +138,7 @@ def simulate_chute(
 
     while step < max_steps:
         if next_batch < fd.batches and step >= release_steps[next_batch]:
-            u, v = batch_velocities(rng, xs_line.size, fd)
+            u, v = batch_velocities(rng, xs_line.size, fd, xs_line - xs_line[0])
             for x0, u0, v0 in zip(xs_line, u, v, strict=True):
                 body, shape = world.add_disk(
                     space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0)
