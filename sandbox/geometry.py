@@ -253,7 +253,7 @@ class BentChute(Chute):
 
 
 @dataclass(frozen=True, kw_only=True)
-class ChannelledChute(Chute):
+class ChannelledChute(StraightChute):
     """A straight chute divided by thin longitudinal ridges into ``channels`` lanes.
 
     The industrial alternative the thesis mentions (ch. 1): grains line up
@@ -262,13 +262,11 @@ class ChannelledChute(Chute):
     """
 
     kind: ClassVar[str] = "channelled"
-    width_m: float = 0.3
     channels: int = 10
     ridge_start_m: float = 0.0
 
     def __post_init__(self) -> None:
         p = self._prefix
-        _positive(f"{p}.width_m", self.width_m)
         if (
             isinstance(self.channels, bool)
             or not isinstance(self.channels, int)
@@ -282,13 +280,6 @@ class ChannelledChute(Chute):
                 f"{p}.ridge_start_m", self.ridge_start_m, f"in [0, length_m = {self.length_m})"
             )
         super().__post_init__()
-
-    def walls(self) -> tuple[Polyline, Polyline]:
-        y = [0.0, self.length_m]
-        return (
-            np.array([[0.0, y[0]], [0.0, y[1]]]),
-            np.array([[self.width_m, y[0]], [self.width_m, y[1]]]),
-        )
 
     def ridges(self) -> tuple[Polyline, ...]:
         pitch = self.width_m / self.channels
