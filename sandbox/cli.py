@@ -232,6 +232,12 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
     return "\n".join(lines)
 
 
+def _default_out(name: str) -> Path:
+    """``runs/<name>-<UTC time>``: the default output folder of every command that makes one."""
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{name}-{stamp}"
+
+
 def _cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .experiment import ranking, run_experiment
 
@@ -240,10 +246,7 @@ def _cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         config = dataclasses.replace(config, seed=args.seed)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
-    out = args.out
-    if out is None:
-        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
-        out = Path("runs") / f"{config.name}-{stamp}"
+    out = args.out or _default_out(config.name)
     print(
         f"chute run: experiment {config.name!r}, seed {config.seed}, "
         f"{len(config.chutes)} chutes -> {out}",
@@ -333,17 +336,10 @@ def _cmd_continuum(args: argparse.Namespace) -> int:
     from continuum.plots import march_figure
 
     from .render import save_figure
-    from .results import write_atomic, write_json
+    from .results import new_output_folder, write_json, write_npz
 
     case = casemod.load(args.config)
-    out = args.out
-    if out is None:
-        stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
-        out = Path("runs") / f"continuum-{case.name}-{stamp}"
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise ResultsError(f"--out = {str(out)!r} is not allowed: it exists and is not empty")
-    out.mkdir(parents=True, exist_ok=True)
+    out = new_output_folder(args.out or _default_out(f"continuum-{case.name}"))
     shutil.copyfile(args.config, out / "config.toml")
     p = case.problem
     print(
@@ -361,11 +357,13 @@ def _cmd_continuum(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.done()
-    import io
-
-    buf = io.BytesIO()
-    np.savez_compressed(buf, x=result.x, times=result.times, rho=result.rho, branch=result.branch)
-    write_atomic(out / "profiles.npz", buf.getvalue())
+    arrays: dict[str, Any] = {
+        "x": result.x,
+        "times": result.times,
+        "rho": result.rho,
+        "branch": result.branch,
+    }
+    write_npz(out / "profiles.npz", arrays)
     summary = {
         "format_version": 1,
         "status": "complete",

@@ -306,12 +306,7 @@ def _run_experiment(
     show_progress: bool,
     log: Callable[[str], None] | None,
 ) -> dict[str, Any]:
-    if out_dir.exists() and (not out_dir.is_dir() or any(out_dir.iterdir())):
-        raise ResultsError(
-            f"output folder {out_dir} exists and is not empty: choose another "
-            "--out so that earlier results are kept"
-        )
-    out_dir.mkdir(parents=True, exist_ok=True)
+    results.new_output_folder(out_dir)
     say = log or (lambda s: print(s, file=sys.stderr))
     results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
     manifest: dict[str, Any] = {

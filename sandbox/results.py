@@ -71,6 +71,29 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         raise
 
 
+def new_output_folder(path: Path) -> Path:
+    """Create ``path`` for new results, refusing a folder that exists and is not empty.
+
+    Earlier results are never overwritten: every command that writes a run
+    folder goes through here.
+    """
+    path = Path(path)
+    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        raise ResultsError(
+            f"output folder {path} exists and is not empty: choose another "
+            "--out so that earlier results are kept"
+        )
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def write_npz(path: Path, arrays: dict[str, NDArray[Any]]) -> None:
+    """Compressed ``.npz`` of named arrays, written atomically, no pickles."""
+    buf = io.BytesIO()
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
+    write_atomic(path, buf.getvalue())
+
+
 def write_json(path: Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
 
@@ -155,9 +178,7 @@ def check_version(manifest: dict[str, Any], where: Path) -> None:
 def write_snapshots(path: Path, snapshots: dict[str, dict[float, NDArray[np.float64]]]) -> None:
     """Positions ``x, y, angle`` per chute and snapshot time, as ``.npz``."""
     arrays = {f"{chute}@{t!r}": a for chute, snaps in snapshots.items() for t, a in snaps.items()}
-    buf = io.BytesIO()
-    np.savez_compressed(buf, allow_pickle=False, **arrays)
-    write_atomic(path, buf.getvalue())
+    write_npz(path, arrays)
 
 
 def write_trajectories(path: Path, trajectories: dict[str, dict[str, NDArray[np.float64]]]) -> None:
@@ -167,9 +188,7 @@ def write_trajectories(path: Path, trajectories: dict[str, dict[str, NDArray[np.
         for name, col in cols.items():
             kind = np.int32 if name in ("grain_id", "batch") else np.float32
             arrays[f"{chute}@{name}"] = np.asarray(col).astype(kind)
-    buf = io.BytesIO()
-    np.savez_compressed(buf, allow_pickle=False, **arrays)
-    write_atomic(path, buf.getvalue())
+    write_npz(path, arrays)
 
 
 def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
