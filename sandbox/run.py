@@ -152,13 +152,14 @@ def simulate_chute(
         record = traj_every > 0 and step % traj_every == 0
         if step % check_every == 0 or step in snap_steps or record:
             ids, state = reader.read(space)
-            e_now = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2) - accel * state[:, 1]
+            kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
+            e_now = kinetic - accel * state[:, 1]
             common, ia, ib = np.intersect1d(ids, prev_ids, assume_unique=True, return_indices=True)
             if common.size:
                 gain = float(np.sum(e_now[ia]) - np.sum(prev_e[ib]))
                 if gain > energy_gain:
                     energy_gain = gain
-                    energy_scale = float(np.sum(0.5 * (state[ia, 2] ** 2 + state[ia, 3] ** 2)))
+                    energy_scale = float(np.sum(kinetic[ia]))
             y = state[:, 1]
             past = y >= chute.exit_y
             inside_y = np.clip(y, 0.0, chute.exit_y)
@@ -179,13 +180,11 @@ def simulate_chute(
                 _, _, body, shape = grains.pop(int(bid))
                 escapes.append((float(row[0]), float(row[1])))
                 world.remove(space, body, shape)
+            keep = ~(past | out)  # the grains still on the chute
+            prev_ids, prev_e = ids[keep], e_now[keep]
             if step in snap_steps:
-                keep = ~(past | out)
                 snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
-            keep_now = ~(past | out)
-            prev_ids, prev_e = ids[keep_now], e_now[keep_now]
             if record:
-                keep = ~(past | out)
                 tags = np.array([grains[int(b)][:2] for b in ids[keep]], dtype=float).reshape(-1, 2)
                 s = state[keep]
                 traj.append(
