@@ -70,7 +70,11 @@ def initial_state(problem: Problem, rho: ArrayLike, branch: ArrayLike | int = 1)
     return State(r, b.copy(), 0.0)
 
 
-def _check(problem: Problem, st: State) -> State:
+def _check(problem: Problem, st: State) -> tuple[State, bool]:
+    """Raise on NaN or densities out of range beyond round-off; clip round-off.
+
+    Returns the state and whether clipping changed it.
+    """
     rho = st.rho
     top = problem.diagram.rho_max
     scale = top if math.isfinite(top) else max(float(np.max(np.abs(rho))), 1.0)
@@ -87,8 +91,10 @@ def _check(problem: Problem, st: State) -> State:
             f"density {rho[i]:.6g} left [0, {top:g}] at t = {st.t:.6g}, x = {x[i]:.6g}: "
             "the scheme is unstable here (lower the CFL number or refine the grid)"
         )
-    st.rho = np.clip(rho, 0.0, top)
-    return st
+    if rho.min() < 0.0 or rho.max() > top:
+        st.rho = np.clip(rho, 0.0, top)
+        return st, True
+    return st, False
 
 
 def march(
@@ -129,15 +135,19 @@ def march(
     total_in = 0.0
     steps = retries = 0
     t0 = _time.perf_counter()
+    known: float | None = None  # max_dt of st, when the last step's check computed it
     for target in out_t:
         while st.t < target - 1e-14 * max(1.0, abs(target)):
-            dt = min(scheme.max_dt(problem, st), target - st.t, dt_max or math.inf)
+            allowed = scheme.max_dt(problem, st) if known is None else known
+            dt = min(allowed, target - st.t, dt_max or math.inf)
+            known = None
             for _ in range(MAX_HALVINGS):
                 new, came = scheme.step(problem, st, dt)
                 if not scheme.explicit:
                     break
                 # the step is accepted if the new state's Courant number is within 1
-                limit = scheme.max_dt(problem, new) / scheme.cfl
+                new_allowed = scheme.max_dt(problem, new)
+                limit = new_allowed / scheme.cfl
                 if dt <= limit * (1 + 1e-12) or not math.isfinite(limit):
                     break
                 dt *= 0.5
@@ -147,7 +157,9 @@ def march(
                     f"at t = {st.t:.6g} no step down to dt = {dt:.3g} kept the Courant number "
                     f"below 1 (dx = {dx:.3g})"
                 )
-            st = _check(problem, new)
+            st, clipped = _check(problem, new)
+            if scheme.explicit and not clipped:
+                known = new_allowed  # the accepted state is the one just measured
             if abs(target - st.t) < 1e-12 * max(1.0, abs(target)):
                 st.t = float(target)
             total_in += came

@@ -380,9 +380,9 @@ class GodunovScheme:
         return math.inf if s == 0 else self.cfl * problem.grid.dx / s
 
     def step(self, problem: Problem, state: State, dt: float) -> tuple[State, float]:
-        d = problem.diagram
-        tol = CUSP_TOL * d.rho_max if math.isfinite(d.rho_max) else 0.0
-        near = state.rho.min() <= tol or state.rho.max() >= d.rho_max - tol
+        # the cell masks are only built when some density is at a cusp at all
+        extremes = np.array([state.rho.min(), state.rho.max()])
+        near = bool(self._empty(problem, extremes)[0] or self._jammed(problem, extremes)[1])
         cusp0 = self._cusp(problem, state.rho) if near else None
         theta = self.theta
         entered = 0.0
