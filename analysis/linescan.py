@@ -180,10 +180,10 @@ def score_frames(
         raise ValueError("no frame holds two grains: too few exits to score")
     cd = [donnelly(p, fr.window).c for p in fr.points if len(p) >= 7]
     cg = [_or_nan(guard_corrected, p, fr.window) for p in fr.points if len(p) >= 7]
-    ck = [_or_nan(kaplan_meier, p, fr.window) for p in fr.points if len(p) >= 7]
-    # a child stream: the null draws leave the ejector timing draws below unchanged
+    # c_km and its hard-core null in one pass: hard_core_null measures the frame too.
+    # A child stream: the null draws leave the ejector timing draws below unchanged.
     gen = np.random.default_rng(rng).spawn(1)[0]
-    null_means, null_vars = [], []
+    ck, null_means, null_vars = [], [], []
     for p in fr.points:
         if len(p) >= 7:
             h = hard_core_null(
@@ -194,6 +194,7 @@ def score_frames(
                 NULL_TRIALS,
                 gen,
             )
+            ck.append(h.observed)
             null_means.append(h.null_mean)
             null_vars.append(h.null_sd**2)
     grids = [box_counts(p, fr.window, grid) for p in fr.points]
