@@ -140,7 +140,7 @@ def march_figure(result: MarchResult, diagram: FundamentalDiagram, title: str = 
             interpolation="nearest",
         )
         fig.colorbar(im, ax=bx, label="rho")
-        if np.unique(result.branch).size > 1 and n >= 2:
+        if np.unique(result.branch).size > 1:
             bx.contour(
                 result.x,
                 result.times,
