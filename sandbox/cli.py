@@ -102,9 +102,74 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--dpi",
         type=int,
-        default=150,
         metavar="N",
-        help="image resolution in dots per inch (default 150)",
+        help="resolution in dots per inch (default 150 for images, 60 for animations)",
+    )
+    d.add_argument(
+        "--animate",
+        type=Path,
+        metavar="FILE.gif|FILE.mp4",
+        help="instead of the images, write an animation of the flow down every chute from "
+        "the stored trajectories (GIF through Pillow; MP4 needs ffmpeg on the PATH)",
+    )
+    d.add_argument(
+        "--fps", type=int, default=20, metavar="N", help="animation frames per second (20)"
+    )
+    d.add_argument(
+        "--every",
+        type=int,
+        default=1,
+        metavar="K",
+        help="animate every K-th stored trajectory frame (default 1: all)",
+    )
+
+    w = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep: many experiments, in parallel, resumable",
+        description="Run every point of a sweep file (a base configuration and the axes to "
+        "vary, or a list of points; see examples/sweep_*.toml and the sandbox.sweep "
+        "docstring). Each run goes to DIR/runs/<hash of its resolved configuration>/ with "
+        "the layout of chute run; DIR/table.csv lists every run and chute with its "
+        "parameters, status, wall time and scores. Re-running the same sweep into the same "
+        "DIR skips completed runs and redoes failed or interrupted ones. Runs go to a "
+        "process pool on this machine, or to a Dask cluster with --scheduler.",
+    )
+    w.add_argument("sweep", type=Path, metavar="SWEEP.toml", help="sweep file")
+    w.add_argument(
+        "--out",
+        type=Path,
+        metavar="DIR",
+        help="sweep folder (default: sweeps/<name>); re-running into it resumes the sweep",
+    )
+    w.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="runs in parallel (default: one per core); results do not depend on it",
+    )
+    w.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run on this Dask distributed scheduler (needs the 'dask' extra; default: "
+        "the CHUTE_SCHEDULER environment variable, else a local process pool); the "
+        "workers must see DIR at the same path",
+    )
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+    w.add_argument("--verbose", action="store_true", help="also each run's own progress (debug)")
+
+    e = sub.add_parser(
+        "report",
+        help="write an HTML report of a sweep (or of one run)",
+        description="A self-contained HTML report (images inline; open it in any browser) of "
+        "a sweep folder or a run folder: scores per chute and setting with replicate means "
+        "and 95%% confidence intervals, collateral-ejection figures, the discriminant "
+        "between every pair of chutes, line-scan images side by side, scores against each "
+        "swept parameter, and a plain-language ranking. Also writes report.json with the "
+        "same numbers.",
+    )
+    e.add_argument("dir", type=Path, metavar="DIR", help="sweep folder or run folder")
+    e.add_argument(
+        "--out", type=Path, metavar="FILE.html", help="report file (default DIR/report.html)"
     )
 
     k = sub.add_parser(
@@ -287,10 +352,66 @@ def _cmd_score(args: argparse.Namespace) -> int:
 def _cmd_render(args: argparse.Namespace) -> int:
     from .experiment import render_run
 
-    if args.dpi < 10 or args.dpi > 1200:
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
         raise ConfigError(f"--dpi = {args.dpi} is not allowed: a whole number from 10 to 1200")
-    for p in render_run(args.run_dir, dpi=args.dpi):
+    if args.animate is not None:
+        from .animate import animate_run
+
+        print(animate_run(args.run_dir, args.animate, fps=args.fps, dpi=args.dpi, every=args.every))
+        return 0
+    for p in render_run(args.run_dir, dpi=args.dpi or 150):
         print(p)
+    return 0
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+
+    from . import sweep as sw
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
+    spec = sw.load(args.sweep)
+    out = args.out or Path("sweeps") / spec.name
+    address = args.scheduler or os.environ.get(sw.SCHEDULER_ENV)
+    n = len(spec.settings) * spec.replicates
+    where = f"Dask scheduler {address}" if address else "local processes"
+    print(f"chute sweep: {spec.name!r}, {n} runs on {where} -> {out}", file=sys.stderr)
+    client = None
+    executor = None
+    if address:
+        executor, client = sw.dask_executor(address)
+    try:
+        done = sw.run_sweep(
+            spec,
+            out,
+            workers=args.workers,
+            executor=executor,
+            progress=not args.quiet,
+            verbose=args.verbose,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    print(
+        f"{done.total} runs: {done.complete} complete ({done.skipped} from before), "
+        f"{done.failed} failed, {done.interrupted} interrupted; {done.wall_s:.1f} s"
+    )
+    print(f"table: {done.table}")
+    if done.failed or done.interrupted:
+        print(
+            "error: some runs did not complete (see the status and error columns); "
+            "run the same command again to redo them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    print(write_report(args.dir, args.out))
     return 0
 
 
@@ -485,6 +606,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_continuum(args)
         if args.command == "compare":
             return _cmd_compare(args)
+        if args.command == "sweep":
+            return _cmd_sweep(args)
+        if args.command == "report":
+            return _cmd_report(args)
         parser.print_help()
         return 2
     except (ConfigError, ResultsError, ValueError, ArithmeticError) as exc:

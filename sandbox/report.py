@@ -1,0 +1,465 @@
+"""``chute report``: one self-contained HTML page about a sweep (or one run).
+
+The numbers come from each complete run's ``summary.json`` (the scores that
+``chute score`` computes from the same ``exits.csv``) and are written to
+``report.json`` beside the page. Runs are grouped by their *setting* (the
+swept values other than the chutes and the seed) and *chute*; the replicates of
+a group give a mean and a 95% confidence interval (Student's t on the
+replicate values; none with one replicate). Differences between chutes at one
+setting are paired by replicate: replicate ``r`` of every point has the same
+seed, so the paired difference cancels the shared part of the noise.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from scipy import stats
+
+from analysis.boxcount import Signal, discriminant
+
+from . import results, sweep
+from .errors import ResultsError
+
+METRICS = (
+    ("yield_loss", "yield loss", "good grains ejected / good grains", 100.0, "%"),
+    ("collateral_hits", "hits per defect", "good grains hit per defect", 1.0, ""),
+    ("p_no_collateral", "P(no collateral)", "defects that hit no good grain", 1.0, ""),
+    ("collateral_index", "collateral index", "hits / hits of a random feed (1 random)", 1.0, ""),
+    ("c_donnelly", "c (Donnelly)", "edge-corrected nearest-neighbour c (0 random)", 1.0, ""),
+    ("c_km_z", "c z vs hard-core", "(c_km - null) / null sd; < 0 clustered", 1.0, ""),
+    ("dispersion", "dispersion", "variance / mean of box counts (1 random)", 1.0, ""),
+    ("m", "m (C.5)", "box-count signal, grains per box", 1.0, ""),
+)
+"""Per metric: key in the scores, column title, meaning, display scale, unit."""
+
+_IGNORED_KEYS = ("chutes", "seed")
+
+
+@dataclass
+class Record:
+    """One chute of one complete run."""
+
+    setting: tuple[tuple[str, str], ...]
+    replicate: int
+    chute: str
+    run_dir: Path
+    scores: dict[str, Any]
+
+
+@dataclass
+class Group:
+    """The replicates of one chute at one setting."""
+
+    setting: tuple[tuple[str, str], ...]
+    chute: str
+    records: list[Record] = field(default_factory=list)
+
+    def values(self, key: str) -> np.ndarray:
+        return np.array([float(r.scores[key]) for r in self.records])
+
+    def by_replicate(self, key: str) -> dict[int, float]:
+        return {r.replicate: float(r.scores[key]) for r in self.records}
+
+
+def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and Student-t confidence interval of replicate values (nan bounds below 2)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    m = float(np.mean(v))
+    if v.size < 2:
+        return m, math.nan, math.nan
+    half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * np.std(v, ddof=1) / math.sqrt(v.size))
+    return m, m - half, m + half
+
+
+def _setting_text(setting: tuple[tuple[str, str], ...]) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in setting) or "the base configuration"
+
+
+def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
+    """Every complete run's per-chute scores, and facts about the folder."""
+    folder = Path(folder)
+    if (folder / "sweep.toml").exists():
+        try:
+            data = tomllib.loads((folder / "sweep.toml").read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ResultsError(f"{folder / 'sweep.toml'}: not valid TOML: {exc}") from None
+        spec = sweep.from_dict(data, folder)
+        points = spec.points()
+        info = {"kind": "sweep", "name": spec.name, "keys": list(spec.keys), "runs": len(points)}
+        items: list[tuple[sweep.SweepPoint | None, Path]] = [
+            (p, folder / "runs" / p.key) for p in points
+        ]
+    elif (folder / "manifest.json").exists():
+        info = {"kind": "run", "name": folder.name, "keys": [], "runs": 1}
+        items = [(None, folder)]
+    else:
+        raise ResultsError(f"{folder} is neither a sweep folder (sweep.toml) nor a run folder")
+    recs: list[Record] = []
+    incomplete = []
+    for p, run_dir in items:
+        status = sweep.run_status(run_dir)
+        if status != "complete":
+            incomplete.append({"run": run_dir.name, "status": status})
+            continue
+        manifest = results.read_json(run_dir / "manifest.json")
+        results.check_version(manifest, run_dir / "manifest.json")
+        summary = results.read_json(run_dir / "summary.json")
+        labels = p.labels if p is not None else {}
+        setting = tuple((k, v) for k, v in labels.items() if k not in _IGNORED_KEYS)
+        rep = p.replicate if p is not None else 0
+        for chute, c in summary["chutes"].items():
+            recs.append(Record(setting, rep, chute, run_dir, c["scores"]))
+    if not recs:
+        raise ResultsError(f"{folder} has no complete run to report on")
+    info["incomplete"] = incomplete
+    return recs, info
+
+
+def group(records: list[Record]) -> list[Group]:
+    """Records grouped by (setting, chute), in first-seen order."""
+    out: dict[tuple[Any, str], Group] = {}
+    for r in records:
+        out.setdefault((r.setting, r.chute), Group(r.setting, r.chute)).records.append(r)
+    return list(out.values())
+
+
+def compare(best: Group, other: Group, key: str = "yield_loss") -> dict[str, Any]:
+    """``best`` against ``other`` on ``key``: paired by replicate where both have it."""
+    a, b = best.by_replicate(key), other.by_replicate(key)
+    common = sorted(set(a) & set(b))
+    diff = np.array([a[r] - b[r] for r in common])
+    mean_b = float(np.mean(list(b.values())))
+    d, lo, hi = mean_ci(diff) if common else (math.nan,) * 3
+    return {
+        "best": best.chute,
+        "other": other.chute,
+        "metric": key,
+        "replicates": len(common),
+        "mean_best": float(np.mean(list(a.values()))),
+        "mean_other": mean_b,
+        "difference": d,
+        "difference_ci": [lo, hi],
+        "relative": d / mean_b if mean_b else math.nan,
+        "relative_ci": [lo / mean_b, hi / mean_b] if mean_b else [math.nan, math.nan],
+    }
+
+
+def sentence(c: dict[str, Any], setting: str) -> str:
+    """One comparison in words."""
+    rel = -100.0 * c["relative"]
+    lo, hi = (100.0 * x for x in c["difference_ci"])
+    text = (
+        f"At {setting}, the {c['best']} chute gave {rel:.0f}% fewer collateral rejects than "
+        f"the {c['other']} one (yield loss {100 * c['mean_best']:.3f}% against "
+        f"{100 * c['mean_other']:.3f}%"
+    )
+    if c["replicates"] < 2:
+        return text + "; one replicate, so no confidence interval: add replicates to the sweep)."
+    text += (
+        f"; difference {100 * c['difference']:+.3f} percentage points, 95% CI {lo:+.3f} to "
+        f"{hi:+.3f}, paired over {c['replicates']} replicates)"
+    )
+    if lo <= 0 <= hi:
+        text += ": not distinguishable at 95% with these replicates."
+    else:
+        text += "."
+    return text
+
+
+def _png(fig: Figure) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def _img(b64: str, alt: str) -> str:
+    src = f"data:image/png;base64,{b64}"
+    return f'<img alt="{html.escape(alt)}" style="max-width:100%" src="{src}">'
+
+
+def yield_figure(groups: list[Group]) -> Figure:
+    """Yield loss per chute and setting, replicate means with 95% CI."""
+    fig = Figure(figsize=(max(5.0, 0.55 * len(groups) + 2), 3.8))
+    ax = fig.add_subplot()
+    pos = np.arange(len(groups))
+    stats_ = [mean_ci(g.values("yield_loss")) for g in groups]
+    means = np.array([s[0] for s in stats_]) * 100
+    err = np.array([[s[0] - s[1], s[2] - s[0]] for s in stats_]).T * 100
+    ax.bar(pos, means, yerr=np.nan_to_num(err), capsize=3, color="tab:red", alpha=0.8)
+    ax.set_xticks(
+        pos,
+        [g.chute + ("\n" + _setting_text(g.setting) if g.setting else "") for g in groups],
+        fontsize=7,
+        rotation=30 if len(groups) > 6 else 0,
+    )
+    ax.set_ylabel("yield loss (%)")
+    ax.set_title("collateral ejection: replicate mean and 95% CI (lower is better)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, Figure]]:
+    """Scores against each numeric swept key, one line per chute and other setting."""
+    out = []
+    for key in keys:
+        if key in _IGNORED_KEYS:
+            continue
+        try:
+            xs = {float(dict(g.setting)[key]) for g in groups if key in dict(g.setting)}
+        except ValueError:
+            continue
+        if len(xs) < 2:
+            continue
+        fig = Figure(figsize=(9.5, 3.8))
+        axes = fig.subplots(1, 2)
+        lines: dict[tuple[Any, ...], list[tuple[float, Group]]] = {}
+        for g in groups:
+            s = dict(g.setting)
+            rest = tuple((k, v) for k, v in g.setting if k != key)
+            lines.setdefault((g.chute, rest), []).append((float(s[key]), g))
+        for (chute, rest), pts in lines.items():
+            pts.sort(key=lambda p: p[0])
+            name = chute + (f" ({_setting_text(rest)})" if rest else "")
+            for ax, metric, scale in ((axes[0], "yield_loss", 100.0), (axes[1], "c_donnelly", 1)):
+                st = [mean_ci(g.values(metric)) for _, g in pts]
+                m = np.array([s[0] for s in st]) * scale
+                e = np.nan_to_num(np.array([[s[0] - s[1], s[2] - s[0]] for s in st]).T * scale)
+                ax.errorbar([p[0] for p in pts], m, yerr=e, marker="o", capsize=3, label=name)
+        axes[0].set_ylabel("yield loss (%)")
+        axes[1].set_ylabel("edge-corrected c (0 random, < 0 clustered)")
+        axes[1].axhline(0, color="k", lw=0.8)
+        for ax in axes:
+            ax.set_xlabel(key)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"scores against {key} (replicate means, 95% CI)", fontsize=9)
+        fig.tight_layout()
+        out.append((key, fig))
+    return out
+
+
+def _fmt(v: float, scale: float = 1.0) -> str:
+    return "–" if not math.isfinite(v) else f"{v * scale:.4g}"
+
+
+def build(folder: Path) -> tuple[str, dict[str, Any]]:
+    """The report's HTML and its numbers."""
+    records, info = collect(folder)
+    groups = group(records)
+    numbers: dict[str, Any] = {"folder": info, "groups": [], "pairs": [], "ranking": []}
+    for g in groups:
+        entry: dict[str, Any] = {
+            "setting": dict(g.setting),
+            "chute": g.chute,
+            "replicates": len(g.records),
+            "runs": [r.run_dir.name for r in g.records],
+            "metrics": {},
+        }
+        for key, *_ in METRICS:
+            m, lo, hi = mean_ci(g.values(key))
+            entry["metrics"][key] = {"mean": m, "ci": [lo, hi], "values": g.values(key).tolist()}
+        numbers["groups"].append(entry)
+    settings = list(dict.fromkeys(g.setting for g in groups))
+    for s in settings:
+        gs = [g for g in groups if g.setting == s]
+        ranked = sorted(gs, key=lambda g: float(np.mean(g.values("yield_loss"))))
+        comparisons = []
+        for other in ranked[1:]:
+            c = compare(ranked[0], other)
+            c["text"] = sentence(c, _setting_text(s))
+            comparisons.append(c)
+        numbers["ranking"].append(
+            {"setting": dict(s), "order": [g.chute for g in ranked], "comparisons": comparisons}
+        )
+        for i, a in enumerate(gs):
+            for b in gs[i + 1 :]:
+                ra, rb = {r.replicate: r for r in a.records}, {r.replicate: r for r in b.records}
+                ds, dids, noises = [], [], []
+                for rep in sorted(set(ra) & set(rb)):
+                    sa, sb = ra[rep].scores, rb[rep].scores
+                    ds.append(
+                        discriminant(
+                            Signal(sa["m"], sa["noise"], sa["frames"]),
+                            Signal(sb["m"], sb["noise"], sb["frames"]),
+                        )
+                    )
+                    dids.append(
+                        discriminant(
+                            Signal(sa["dispersion"], sa["dispersion_noise"], sa["frames"]),
+                            Signal(sb["dispersion"], sb["dispersion_noise"], sb["frames"]),
+                        )
+                    )
+                    noises.append(sa["noise"] + sb["noise"])
+                numbers["pairs"].append(
+                    {
+                        "setting": dict(s),
+                        "a": a.chute,
+                        "b": b.chute,
+                        "d": mean_ci(np.array(ds)),
+                        "d_id": mean_ci(np.array(dids)),
+                        "noise": float(np.mean(noises)) if noises else math.nan,
+                        "replicates": len(ds),
+                    }
+                )
+    return _html(folder, info, groups, numbers), numbers
+
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:72em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:90%}
+th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}
+th{background:#f2f2f2} td.l,th.l{text-align:left}
+.row{display:flex;flex-wrap:wrap;gap:1em} .row figure{margin:0;flex:1 1 20em}
+figcaption{font-size:85%;color:#555} .note{color:#555;font-size:90%}
+"""
+
+
+def _row(cells: list[str], head: bool = False, left: int = 0) -> str:
+    """A table row of already-escaped cells; the first ``left`` are left-aligned."""
+    tag = "th" if head else "td"
+    out = [
+        f"<{tag} class='l'>{c}</{tag}>" if i < left else f"<{tag}>{c}</{tag}>"
+        for i, c in enumerate(cells)
+    ]
+    return "<tr>" + "".join(out) + "</tr>"
+
+
+def _ranking_html(n: dict[str, Any]) -> str:
+    esc = html.escape
+    parts = [
+        "<h2>Ranking</h2><p>Chutes ranked by the yield lost to collateral ejection, "
+        "the figure a sorter engineer acts on.</p><ul>"
+    ]
+    for block in n["ranking"]:
+        order = " &lt; ".join(esc(c) for c in block["order"])
+        where = esc(_setting_text(tuple(block["setting"].items())))
+        parts.append(f"<li><b>{where}</b>: {order}<ul>")
+        parts.extend(f"<li>{esc(c['text'])}</li>" for c in block["comparisons"])
+        parts.append("</ul></li>")
+    parts.append("</ul>")
+    return "\n".join(parts)
+
+
+def _scores_html(groups: list[Group], n: dict[str, Any]) -> str:
+    esc = html.escape
+    head = ["setting", "chute", "replicates"]
+    for _, title, meaning, _, unit in METRICS:
+        text = esc(title) + (f" ({unit})" if unit else "")
+        head.append(f"<span title='{esc(meaning)}'>{text}</span>")
+    parts = ["<h2>Scores</h2><table>", _row(head, head=True, left=2)]
+    for g, entry in zip(groups, n["groups"], strict=True):
+        cells = [esc(_setting_text(g.setting)), esc(g.chute), str(entry["replicates"])]
+        for key, _, _, scale, _ in METRICS:
+            m = entry["metrics"][key]
+            lo, hi = m["ci"]
+            ci = f"<br><small>[{_fmt(lo, scale)}, {_fmt(hi, scale)}]</small>"
+            cells.append(_fmt(m["mean"], scale) + (ci if math.isfinite(lo) else ""))
+        parts.append(_row(cells, left=2))
+    parts.append(
+        "</table><p class='note'>Replicate means; brackets: 95% CI. Hover a column "
+        "title for its meaning.</p>"
+    )
+    return "\n".join(parts)
+
+
+def _pairs_html(n: dict[str, Any]) -> str:
+    esc = html.escape
+    if not n["pairs"]:
+        return ""
+    parts = [
+        "<h2>Discriminant between chutes</h2><p>d = (m<sub>A</sub> - m<sub>B</sub>) / "
+        "(noise<sub>A</sub> + noise<sub>B</sub>) (thesis C.7), mean over replicates: d &lt; 0 "
+        "means A is the more uniform; |d| below about 1 is within the noise. "
+        "d<sub>ID</sub> is the same with the index of dispersion, which does not depend on "
+        "the density as m does.</p><table>",
+        _row(
+            ["setting", "A", "B", "d", "noise (grains per box)", "d<sub>ID</sub>", "in words"],
+            head=True,
+            left=3,
+        ),
+    ]
+    for p in n["pairs"]:
+        d = p["d"][0]
+        words = "A more uniform" if d < 0 else "B more uniform" if d > 0 else "equal"
+        if abs(d) < 1:
+            words += " (within the noise)"
+        cells = [esc(_setting_text(tuple(p["setting"].items()))), esc(p["a"]), esc(p["b"])]
+        cells += [_fmt(d), _fmt(p["noise"]), _fmt(p["d_id"][0]), words]
+        parts.append(_row(cells, left=3))
+    parts.append("</table>")
+    return "\n".join(parts)
+
+
+def _linescans_html(groups: list[Group], limit: int = 12) -> str:
+    esc = html.escape
+    parts = [
+        "<h2>Line-scan images</h2><p>First replicate of each setting: position across the "
+        "exit against exit time, as the camera sees the feed.</p>"
+    ]
+    for k, s in enumerate(dict.fromkeys(g.setting for g in groups)):
+        if k == limit:
+            parts.append(f"<p class='note'>(settings after the first {limit} left out)</p>")
+            break
+        parts.append(f"<h3>{esc(_setting_text(s))}</h3><div class='row'>")
+        for g in (g for g in groups if g.setting == s):
+            r = min(g.records, key=lambda r: r.replicate)
+            png = r.run_dir / f"linescan_{g.chute}.png"
+            if png.exists():
+                b64 = base64.b64encode(png.read_bytes()).decode()
+                caption = f"<figcaption>{esc(g.chute)}</figcaption>"
+                parts.append(f"<figure>{_img(b64, png.name)}{caption}</figure>")
+        parts.append("</div>")
+    return "\n".join(parts)
+
+
+def _html(folder: Path, info: dict[str, Any], groups: list[Group], n: dict[str, Any]) -> str:
+    esc = html.escape
+    missing = ", ".join(f"{i['run']} ({i['status']})" for i in info["incomplete"])
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>chute report: {esc(info['name'])}</title><style>{_CSS}</style></head><body>",
+        f"<h1>Chute report: {esc(info['name'])}</h1>",
+        f"<p class='note'>{esc(info['kind'])} folder <code>{esc(str(folder))}</code>: "
+        f"{info['runs']} runs, {len(info['incomplete'])} not complete and left out"
+        + (f": {esc(missing)}" if missing else "")
+        + ". Means are over seed replicates; 95% confidence intervals are Student-t over "
+        "the replicates (none with one replicate).</p>",
+        _ranking_html(n),
+        _scores_html(groups, n),
+        "<h2>Collateral ejection</h2>" + _img(_png(yield_figure(groups)), "yield loss"),
+        _pairs_html(n),
+    ]
+    figs = parameter_figures(groups, info["keys"])
+    if figs:
+        parts.append("<h2>Scores against the swept parameters</h2>")
+        parts.extend(_img(_png(fig), f"scores against {key}") for key, fig in figs)
+    parts.append(_linescans_html(groups))
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(folder: Path, out: Path | None = None) -> Path:
+    """Write the HTML report (default ``folder/report.html``) and ``report.json`` beside it."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder} is not a folder")
+    page, numbers = build(folder)
+    out = Path(out) if out is not None else folder / "report.html"
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ResultsError(f"--out {out}: the report is HTML; give a file name ending in .html")
+    results.write_atomic(out, page)
+    results.write_atomic(out.with_suffix(".json"), json.dumps(numbers, indent=2, default=float))
+    return out

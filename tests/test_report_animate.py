@@ -1,0 +1,148 @@
+"""``chute report`` (numbers equal ``chute score``'s, CIs by an independent path) and
+``chute render --animate``."""
+
+from __future__ import annotations
+
+import base64
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib import animation
+from PIL import Image
+from scipy import stats
+
+from sandbox import report
+from sandbox import sweep as sw
+from sandbox.cli import main
+from sandbox.errors import ConfigError, ResultsError
+from sandbox.experiment import score_run
+from tests.test_sweep import TINY
+
+
+@pytest.fixture(scope="module")
+def replicated(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two settings x two replicates of the two-chute tiny experiment."""
+    out = tmp_path_factory.mktemp("report") / "sweep"
+    spec = sw.from_dict(
+        {"name": "rep", "base": TINY, "replicates": 2, "axes": {"feed.batches": [4, 8]}}
+    )
+    assert sw.run_sweep(spec, out, workers=2, progress=False).complete == 4
+    return out
+
+
+def test_report_numbers_are_chute_score_numbers(replicated: Path) -> None:
+    page = main(["report", str(replicated)])
+    assert page == 0
+    numbers = json.loads((replicated / "report.json").read_text())
+    assert len(numbers["groups"]) == 4  # 2 settings x 2 chutes
+    for g in numbers["groups"]:
+        assert g["replicates"] == 2
+        rescored = [score_run(replicated / "runs" / run)[g["chute"]] for run in g["runs"]]
+        for key, *_ in report.METRICS:
+            assert g["metrics"][key]["values"] == [s[key] for s in rescored]
+            assert g["metrics"][key]["mean"] == pytest.approx(np.mean([s[key] for s in rescored]))
+
+
+def test_confidence_intervals_match_scipy() -> None:
+    rng = np.random.default_rng(3)
+    v = rng.normal(2.0, 0.5, 5)
+    m, lo, hi = report.mean_ci(v)
+    ref = stats.t.interval(0.95, len(v) - 1, loc=np.mean(v), scale=stats.sem(v))
+    assert (lo, hi) == pytest.approx(ref, rel=1e-12)
+    assert m == pytest.approx(np.mean(v))
+    one = report.mean_ci(np.array([1.0]))
+    assert one[0] == 1.0 and np.isnan(one[1]) and np.isnan(one[2])
+
+
+def test_paired_comparison_is_the_t_interval_of_the_differences(replicated: Path) -> None:
+    records, _ = report.collect(replicated)
+    groups = report.group(records)
+    a, b = groups[0], groups[1]  # the two chutes at the first setting
+    assert a.setting == b.setting and a.chute != b.chute
+    c = report.compare(a, b)
+    da, db = a.by_replicate("yield_loss"), b.by_replicate("yield_loss")
+    diff = np.array([da[r] - db[r] for r in sorted(da)])
+    ref = stats.t.interval(0.95, len(diff) - 1, loc=diff.mean(), scale=stats.sem(diff))
+    assert c["difference"] == pytest.approx(diff.mean())
+    assert c["difference_ci"] == pytest.approx(list(ref))
+    assert c["relative"] == pytest.approx(diff.mean() / np.mean(list(db.values())))
+    text = report.sentence(c, "x = 1")
+    assert text.startswith(f"At x = 1, the {a.chute} chute gave")
+    assert "paired over 2 replicates" in text
+
+
+def test_report_page_is_self_contained_with_every_section(replicated: Path) -> None:
+    path = report.write_report(replicated)
+    page = path.read_text()
+    for heading in (
+        "Ranking",
+        "Scores",
+        "Collateral ejection",
+        "Discriminant between chutes",
+        "Scores against the swept parameters",
+        "Line-scan images",
+    ):
+        assert f"<h2>{heading}</h2>" in page
+    assert not re.search(r"(src|href)=\"(http|file|/)", page)  # nothing outside the page
+    images = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", page)
+    assert len(images) == 1 + 1 + 4  # yield figure, one parameter plot, 2 x 2 line scans
+    for b64 in images:
+        Image.open(io.BytesIO(base64.b64decode(b64))).verify()
+    numbers = json.loads(path.with_suffix(".json").read_text())
+    for block in numbers["ranking"]:
+        for c in block["comparisons"]:
+            assert c["text"].replace("&", "&amp;") in page.replace("&#x27;", "'")
+
+
+def test_report_of_one_run_folder(replicated: Path, tmp_path: Path) -> None:
+    run = next((replicated / "runs").iterdir())
+    out = report.write_report(run, tmp_path / "one.html")
+    numbers = json.loads(out.with_suffix(".json").read_text())
+    assert numbers["folder"]["kind"] == "run"
+    scores = score_run(run)
+    assert {g["chute"] for g in numbers["groups"]} == set(scores)
+    for g in numbers["groups"]:
+        assert g["metrics"]["yield_loss"]["values"] == [scores[g["chute"]]["yield_loss"]]
+        assert np.isnan(g["metrics"]["yield_loss"]["ci"][0])
+
+
+def test_report_bad_input(tmp_path: Path, replicated: Path) -> None:
+    with pytest.raises(ResultsError, match="neither a sweep folder"):
+        report.write_report(tmp_path)
+    with pytest.raises(ResultsError, match="not a folder"):
+        report.write_report(tmp_path / "nope")
+    with pytest.raises(ResultsError, match="ending in .html"):
+        report.write_report(replicated, tmp_path / "r.txt")
+
+
+def test_animation_gif_has_one_frame_per_stored_time(replicated: Path, tmp_path: Path) -> None:
+    from sandbox import results
+    from sandbox.animate import frame_times
+
+    run = next((replicated / "runs").iterdir())
+    times = frame_times(results.read_trajectories(run / "trajectories.npz"))
+    assert main(["render", str(run), "--animate", str(tmp_path / "a.gif"), "--every", "2"]) == 0
+    with Image.open(tmp_path / "a.gif") as im:
+        n_frames, size = im.n_frames, im.size
+    assert n_frames == len(times[::2])
+    assert size == (int(round((2.2 * 2 + 0.6) * 60)), int(round(5.6 * 60)))
+
+
+def test_animation_errors(replicated: Path, tmp_path: Path) -> None:
+    from sandbox.animate import animate_run
+
+    run = next((replicated / "runs").iterdir())
+    with pytest.raises(ConfigError, match="must end in one of"):
+        animate_run(run, tmp_path / "a.avi")
+    with pytest.raises(ConfigError, match="--fps"):
+        animate_run(run, tmp_path / "a.gif", fps=0)
+    if not animation.writers.is_available("ffmpeg"):
+        with pytest.raises(ConfigError, match="MP4 needs ffmpeg"):
+            animate_run(run, tmp_path / "a.mp4")
+    else:
+        assert animate_run(run, tmp_path / "a.mp4").stat().st_size > 0
+    assert not list(tmp_path.glob(".a.*"))  # no temporary file left behind
