@@ -207,6 +207,8 @@ def score_frames(
     whole = Window(0.0, fr.window.width, 0.0, length)
     offsets = fr.window.height * np.arange(len(fr.points))
     pts = np.concatenate([p + [0.0, o] for p, o in zip(fr.points, offsets, strict=True)])
+    # the last exit sits on the last frame's top edge, which k h + h can put 1 ulp past n h
+    np.minimum(pts[:, 1], length, out=pts[:, 1])
     col = collateral(pts, whole, radius_m, ejector, fr.scan_speed_m_s, rng)
     c_mean, c_se = _mean_se(cs)
     cd_mean, cd_se = _mean_se(cd)

@@ -165,3 +165,20 @@ def test_dispersion_ladder_is_flat_at_one_for_poisson() -> None:
     for r in rungs:
         assert abs(r.dispersion - 1) < 3 * r.dispersion_se
         assert abs(r.morisita - 1) < 3 * r.morisita_se
+
+
+def test_last_exit_on_the_top_edge_survives_round_off() -> None:
+    """20 frames of height h with 20 h < 19 h + h in floating point (found in a sweep of
+    the widening chute): the grain on the last frame's top edge must still be scored."""
+    from analysis import Window
+    from analysis.ejection import EjectorArray
+    from analysis.linescan import Frames, score_frames
+
+    h = 0.6485863478293221 / 20
+    assert 19 * h + h > 20 * h  # the round-off this guards against
+    rng = np.random.default_rng(5)
+    pts = [np.column_stack([rng.uniform(0, 0.3, 30), rng.uniform(0, h, 30)]) for _ in range(20)]
+    pts[-1][-1] = (0.1165, h)
+    fr = Frames(pts, Window(0.0, 0.3, 0.0, h), 4.0, 0.0, 20 * h / 4.0)
+    score = score_frames(fr, 0.01, 5e-4, EjectorArray())
+    assert score.n == 600
