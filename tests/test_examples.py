@@ -1,5 +1,6 @@
 """Every example configuration loads: experiments with sandbox.config, continuum cases
-(``continuum_*.toml``) with continuum.case."""
+(``continuum_*.toml``) with continuum.case, sweeps (``sweep_*.toml``) with sandbox.sweep
+(which builds and validates every point's configuration)."""
 
 from __future__ import annotations
 
@@ -9,10 +10,14 @@ import pytest
 
 from continuum import case as casemod
 from sandbox import config as cfgmod
+from sandbox import sweep as sweepmod
 
 FOLDER = Path(__file__).parent.parent / "examples"
-EXAMPLES = sorted(p for p in FOLDER.glob("*.toml") if not p.name.startswith("continuum_"))
+EXAMPLES = sorted(
+    p for p in FOLDER.glob("*.toml") if not p.name.startswith(("continuum_", "sweep_"))
+)
 CASES = sorted(FOLDER.glob("continuum_*.toml"))
+SWEEPS = sorted(FOLDER.glob("sweep_*.toml"))
 
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.name for p in EXAMPLES])
@@ -25,3 +30,9 @@ def test_example_loads(path: Path) -> None:
 def test_continuum_case_loads(path: Path) -> None:
     case = casemod.load(path)
     assert case.times and case.problem.grid.cells >= 3
+
+
+@pytest.mark.parametrize("path", SWEEPS, ids=[p.name for p in SWEEPS])
+def test_sweep_loads(path: Path) -> None:
+    spec = sweepmod.load(path)
+    assert len(spec.points()) == len(spec.settings) * spec.replicates >= 2
