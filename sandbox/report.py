@@ -192,22 +192,29 @@ def _img(b64: str, alt: str) -> str:
 
 
 def yield_figure(groups: list[Group]) -> Figure:
-    """Yield loss per chute and setting, replicate means with 95% CI."""
-    fig = Figure(figsize=(max(5.0, 0.55 * len(groups) + 2), 3.8))
+    """Yield loss per setting (groups of bars) and chute (colours): replicate means, 95% CI."""
+    settings = list(dict.fromkeys(g.setting for g in groups))
+    chutes = list(dict.fromkeys(g.chute for g in groups))
+    width = 0.8 / len(chutes)
+    fig = Figure(figsize=(max(5.5, 0.35 * len(groups) + 3), 3.9))
     ax = fig.add_subplot()
-    pos = np.arange(len(groups))
-    stats_ = [mean_ci(g.values("yield_loss")) for g in groups]
-    means = np.array([s[0] for s in stats_]) * 100
-    err = np.array([[s[0] - s[1], s[2] - s[0]] for s in stats_]).T * 100
-    ax.bar(pos, means, yerr=np.nan_to_num(err), capsize=3, color="tab:red", alpha=0.8)
-    ax.set_xticks(
-        pos,
-        [g.chute + ("\n" + _setting_text(g.setting) if g.setting else "") for g in groups],
-        fontsize=7,
-        rotation=30 if len(groups) > 6 else 0,
-    )
+    for k, chute in enumerate(chutes):
+        xs, means, errs = [], [], []
+        for i, s in enumerate(settings):
+            g = next((g for g in groups if g.setting == s and g.chute == chute), None)
+            if g is None:
+                continue
+            m, lo, hi = mean_ci(g.values("yield_loss"))
+            xs.append(i - 0.4 + (k + 0.5) * width)
+            means.append(100 * m)
+            errs.append([100 * (m - lo), 100 * (hi - m)])
+        err = np.nan_to_num(np.array(errs).T) if errs else None
+        ax.bar(xs, means, width * 0.95, yerr=err, capsize=3, label=chute)
+    ax.set_xticks(range(len(settings)), [_setting_text(s) for s in settings], fontsize=8)
     ax.set_ylabel("yield loss (%)")
     ax.set_title("collateral ejection: replicate mean and 95% CI (lower is better)", fontsize=9)
+    ax.legend(fontsize=8, ncols=min(4, len(chutes)))
+    ax.margins(y=0.15)
     fig.tight_layout()
     return fig
 
@@ -231,14 +238,17 @@ def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, F
             s = dict(g.setting)
             rest = tuple((k, v) for k, v in g.setting if k != key)
             lines.setdefault((g.chute, rest), []).append((float(s[key]), g))
-        for (chute, rest), pts in lines.items():
+        span = (max(xs) - min(xs)) or 1.0
+        for n_line, ((chute, rest), pts) in enumerate(lines.items()):
             pts.sort(key=lambda p: p[0])
+            dodge = 0.008 * span * (n_line - 0.5 * (len(lines) - 1))  # error bars apart
             name = chute + (f" ({_setting_text(rest)})" if rest else "")
             for ax, metric, scale in ((axes[0], "yield_loss", 100.0), (axes[1], "c_donnelly", 1)):
                 st = [mean_ci(g.values(metric)) for _, g in pts]
                 m = np.array([s[0] for s in st]) * scale
                 e = np.nan_to_num(np.array([[s[0] - s[1], s[2] - s[0]] for s in st]).T * scale)
-                ax.errorbar([p[0] for p in pts], m, yerr=e, marker="o", capsize=3, label=name)
+                x = [p[0] + dodge for p in pts]
+                ax.errorbar(x, m, yerr=e, marker="o", capsize=3, label=name)
         axes[0].set_ylabel("yield loss (%)")
         axes[1].set_ylabel("edge-corrected c (0 random, < 0 clustered)")
         axes[1].axhline(0, color="k", lw=0.8)
