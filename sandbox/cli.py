@@ -328,12 +328,9 @@ def _cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     print()
     print(score_table(scores, ranking(scores)))
     print(f"\nresults in {out}")
-    bad = [n for n, c in counts.items() if c["escaped"]]
-    if bad:
-        print(
-            f"error: grains escaped through the walls of {bad}; the run is marked failed",
-            file=sys.stderr,
-        )
+    wrong = [f"{n}: {v}" for n, c in counts.items() for v in c["violations"]]
+    if wrong:
+        print("error: the run is marked failed: " + "; ".join(wrong), file=sys.stderr)
         return 1
     return 0
 

@@ -29,7 +29,7 @@ from . import config as cfgmod
 from . import render, results
 from .config import ExperimentConfig
 from .errors import ResultsError
-from .run import ChuteResult, Progress, simulate_chute
+from .run import INVARIANT_LIMITS, ChuteResult, Progress, simulate_chute, violations
 
 STATUS = ("running", "complete", "failed", "interrupted")
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
@@ -339,7 +339,11 @@ def _run_experiment(
                 out_dir / "trajectories.npz", {r.chute: r.trajectories for r in sims}
             )
         scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
-        summary: dict[str, Any] = {"chutes": {}, "ranking": ranking(scores)}
+        summary: dict[str, Any] = {
+            "chutes": {},
+            "ranking": ranking(scores),
+            "invariant_limits": INVARIANT_LIMITS,
+        }
         for r in sims:
             summary["chutes"][r.chute] = {
                 "entered": r.entered,
@@ -348,6 +352,7 @@ def _run_experiment(
                 "escaped": r.escaped,
                 "escape_positions": r.escape_positions,
                 "invariants": r.invariants,
+                "violations": violations(r),
                 "t_end_s": r.t_end_s,
                 "steps": r.steps,
                 "wall_s": round(r.wall_s, 3),
@@ -357,9 +362,10 @@ def _run_experiment(
         written = render_run(out_dir, scores=scores)
         say("images: " + ", ".join(p.name for p in written))
         status = "complete"
-        if any(r.escaped for r in sims):
+        wrong = [f"{r.chute}: {v}" for r in sims for v in violations(r)]
+        if wrong:
             status = "failed"
-            manifest["error"] = "grains escaped through a wall: see summary.json"
+            manifest["error"] = "invariants violated: " + "; ".join(wrong)
         return summary
     except (KeyboardInterrupt, _Terminated):
         status = "interrupted"

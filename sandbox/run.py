@@ -41,6 +41,14 @@ TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
 """Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
 
 
+INVARIANT_LIMITS = {"max_overlap_fraction": 0.05, "energy_gain_relative": 1e-4}
+"""A run whose invariant exceeds its limit is marked failed. Deepest contact overlap /
+diameter (0.002 in the default run) and the largest rise of the grains' summed
+mechanical energy between two reads relative to their kinetic energy (about 1e-7
+there, from the solver's overlap correction; it cannot rise otherwise without
+friction and with e <= 1)."""
+
+
 class Progress(NamedTuple):
     """What a running chute reports: simulated time and grain counts."""
 
@@ -68,6 +76,29 @@ class ChuteResult:
     snapshots: dict[float, NDArray[np.float64]] = field(default_factory=dict)
     trajectories: dict[str, NDArray[np.float64]] = field(default_factory=dict)
     invariants: dict[str, float] = field(default_factory=dict)
+
+
+def violations(result: ChuteResult) -> list[str]:
+    """What is wrong with a chute's run, in words: escapes, lost grains, invariants
+    beyond :data:`INVARIANT_LIMITS`. Empty for a sound run."""
+    out = []
+    if result.escaped:
+        x, y = result.escape_positions[0]
+        out.append(
+            f"{result.escaped} grains escaped through a wall (first at x = {x:.4g} m, "
+            f"y = {y:.4g} m)"
+        )
+    accounted = result.exited + result.remaining + result.escaped
+    if result.entered != accounted:
+        out.append(
+            f"grain accounting: {result.entered} entered but {result.exited} exited + "
+            f"{result.remaining} remaining + {result.escaped} escaped = {accounted}"
+        )
+    for key, limit in INVARIANT_LIMITS.items():
+        value = result.invariants.get(key, 0.0)
+        if not value <= limit:
+            out.append(f"{key} = {value:.3g} exceeds its limit {limit:g}")
+    return out
 
 
 def crossing(

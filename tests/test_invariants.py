@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -77,3 +78,41 @@ def test_every_run_reports_its_invariants() -> None:
         # mechanical energy v^2/2 - g y of the grains present never rises between reads
         # beyond the solver's overlap correction: measured ~1e-7 relative
         assert inv["energy_gain_relative"] < 1e-5
+
+
+def test_a_run_beyond_an_invariant_limit_is_marked_failed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The limits are far above what sound runs show; lowered below the measured values,
+    the same run must be flagged, with the reason in the manifest and the summary."""
+    from sandbox import results, run
+    from sandbox.experiment import run_experiment
+
+    monkeypatch.setitem(run.INVARIANT_LIMITS, "max_overlap_fraction", 1e-9)
+    out = tmp_path / "run"
+    from sandbox.config import ScoreConfig
+
+    small = small_config()
+    cfg = dataclasses.replace(
+        small,
+        feed=dataclasses.replace(small.feed, batches=6),
+        score=ScoreConfig(frames=4, box_m=0.005),
+    )
+    summary = run_experiment(cfg, out, workers=1, show_progress=False)
+    manifest = results.read_json(out / "manifest.json")
+    assert manifest["status"] == "failed"
+    assert "max_overlap_fraction" in manifest["error"] and "exceeds its limit" in manifest["error"]
+    for c in summary["chutes"].values():
+        assert any("max_overlap_fraction" in v for v in c["violations"])
+    assert (out / "exits.csv").exists()  # the results stay for inspection
+
+
+def test_violations_in_words() -> None:
+    from sandbox.run import ChuteResult, violations
+
+    r = ChuteResult("c", {}, 10, 7, 1, 1, [(0.5, 0.25)], 1.0, 10, 0.1)
+    words = violations(r)
+    assert words[0].startswith("1 grains escaped through a wall (first at x = 0.5 m")
+    assert "grain accounting: 10 entered but 7 exited + 1 remaining + 1 escaped = 9" in words[1]
+    ok = ChuteResult("c", {}, 9, 9, 0, 0, [], 1.0, 10, 0.1, invariants={"energy_gain_relative": 0})
+    assert violations(ok) == []
