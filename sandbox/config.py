@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -99,6 +100,14 @@ class PhysicsConfig:
         _check_int("physics.iterations", self.iterations, lo=1, hi=1000)
         for name in ("restitution_grain_grain", "restitution_grain_wall"):
             _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=1)
+            if getattr(self, name) > 0.95:
+                warnings.warn(
+                    f"physics.{name} = {getattr(self, name)} is above 0.95: near e = 1 "
+                    "a hard-contact solver can gain energy in lasting contacts; check "
+                    "energy_gain_relative in summary.json",
+                    UserWarning,
+                    stacklevel=3,
+                )
         _check_number(
             "physics.collision_slop_fraction",
             self.collision_slop_fraction,
@@ -155,6 +164,8 @@ class FeedConfig:
 
     kind: str = "batches"
     batches: int = 16
+    count: int = 0
+    """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line."""
     spacing_m: float = 2e-3
     delay_s: float = 0.02
     spawn_y_m: float = 2e-3
@@ -168,6 +179,7 @@ class FeedConfig:
     def __post_init__(self) -> None:
         _check_choice("feed.kind", self.kind, ("batches",))
         _check_int("feed.batches", self.batches, lo=1, hi=10_000)
+        _check_int("feed.count", self.count, lo=0)
         _check_number("feed.spacing_m", self.spacing_m, lo=0, lo_open=True, unit="metres")
         _check_number("feed.delay_s", self.delay_s, lo=0, lo_open=True, unit="seconds")
         _check_number("feed.spawn_y_m", self.spawn_y_m, lo=0, lo_open=True, unit="metres")

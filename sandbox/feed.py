@@ -28,6 +28,17 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
     return np.concatenate(out) if out else np.zeros(0)
 
 
+def line_x(chute: Chute, feed: FeedConfig) -> NDArray[np.float64]:
+    """Centres of one batch line: the whole line at ``feed.spacing_m``
+    (:func:`spawn_x`), or with ``feed.count > 0`` that many grains ``spacing_m``
+    apart in the middle of it (checked to fit by :func:`check_feed`)."""
+    xs = spawn_x(chute, feed.spacing_m, feed.spawn_y_m)
+    if feed.count == 0 or feed.count >= xs.size:
+        return xs
+    first = (xs.size - feed.count) // 2
+    return xs[first : first + feed.count]
+
+
 def batch_velocities(
     rng: np.random.Generator, n: int, feed: FeedConfig, x: NDArray[np.float64] | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -85,6 +96,14 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
             f"between the grain radius ({g.radius_m}) and {where}.length_m ({chute.length_m})",
         )
     xs = spawn_x(chute, f.spacing_m, f.spawn_y_m)
+    if f.count > xs.size:
+        raise bad(
+            "feed.count",
+            f.count,
+            f"at most {xs.size}: more grains than fit on the feed line of {where} "
+            f"({chute.inlet_width_m:g} m wide at feed.spacing_m = {f.spacing_m:g} m), "
+            "or 0 for a full line",
+        )
     if xs.size == 0:
         raise bad(
             "feed.spacing_m",

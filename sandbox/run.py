@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from . import world
 from .config import ExperimentConfig
-from .feed import batch_velocities, max_speed_m_s, spawn_x
+from .feed import batch_velocities, line_x, max_speed_m_s
 from .geometry import Chute
 
 if TYPE_CHECKING:
@@ -132,7 +132,7 @@ def simulate_chute(
     """Run the configured feed down ``chute``; see the module docstring for the loop."""
     ph, gr, fd = config.physics, config.grains, config.feed
     start = time.perf_counter()
-    xs_line = spawn_x(chute, fd.spacing_m, fd.spawn_y_m)
+    xs_line = line_x(chute, fd)
     planned = fd.batches * xs_line.size
     space = world.make_space(ph, gr, n_grains_hint=planned)
     world.add_walls(space, chute, gr)

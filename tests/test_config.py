@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 
+import numpy as np
 import pytest
 
 from sandbox import config as cfgmod
@@ -78,3 +79,37 @@ def test_resolved_toml_lists_every_default() -> None:
     data = tomllib.loads(cfgmod.to_toml(ExperimentConfig()))
     assert set(data["feed"]) == {f.name for f in dataclasses.fields(FeedConfig)}
     assert [c["kind"] for c in data["chutes"]] == ["straight", "widening", "tapered", "bent"]
+
+
+def test_feed_count_places_that_many_grains_in_the_middle() -> None:
+    from sandbox.feed import line_x, spawn_x
+    from sandbox.geometry import StraightChute
+
+    chute = StraightChute(name="s", width_m=0.1)
+    feed = FeedConfig(count=7, spacing_m=0.004)
+    xs = line_x(chute, feed)
+    full = spawn_x(chute, 0.004, feed.spawn_y_m)
+    assert xs.size == 7
+    assert set(xs) <= set(full)
+    assert np.allclose(np.diff(xs), 0.004)
+    assert abs(xs.mean() - 0.05) <= 0.002  # centred to within half a spacing
+
+
+def test_more_grains_than_fit_on_the_feed_line_is_refused() -> None:
+    from sandbox.geometry import StraightChute
+
+    chute = StraightChute(name="s", width_m=0.1)
+    with pytest.raises(ConfigError, match=r"feed\.count = 26 .*at most 25: more grains than fit"):
+        dataclasses.replace(
+            ExperimentConfig(), feed=FeedConfig(count=26, spacing_m=0.004), chutes=(chute,)
+        )
+
+
+def test_restitution_near_one_warns_and_still_runs() -> None:
+    with pytest.warns(UserWarning, match=r"physics\.restitution_grain_wall = 0\.97 is above 0\.95"):
+        PhysicsConfig(restitution_grain_wall=0.97)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        PhysicsConfig(restitution_grain_grain=0.95)  # the bound itself is quiet
