@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 import tomllib
+import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
