@@ -66,6 +66,21 @@ def _parser() -> argparse.ArgumentParser:
         "at most one per chute); results do not depend on it",
     )
     r.add_argument("--quiet", action="store_true", help="no progress line")
+    r.add_argument(
+        "--resume",
+        type=Path,
+        metavar="DIR",
+        help="continue a run folder that did not complete (killed, interrupted or failed) "
+        "from its checkpoints, with its own config.toml; a resumed run is continuous with "
+        "the first part but not bit-identical to an unbroken one",
+    )
+    r.add_argument(
+        "--checkpoint-every",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="seconds of wall time between checkpoints of each chute (default 60)",
+    )
 
     s = sub.add_parser(
         "score",
@@ -306,20 +321,41 @@ def _default_out(name: str) -> Path:
 def _cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .experiment import ranking, run_experiment
 
-    config = cfgmod.load(args.config) if args.config else cfgmod.ExperimentConfig()
-    if args.seed is not None:
-        config = dataclasses.replace(config, seed=args.seed)
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
-    out = args.out or _default_out(config.name)
-    print(
-        f"chute run: experiment {config.name!r}, seed {config.seed}, "
-        f"{len(config.chutes)} chutes -> {out}",
-        file=sys.stderr,
+    if not (args.checkpoint_every > 0 and math.isfinite(args.checkpoint_every)):
+        raise ConfigError(
+            f"--checkpoint-every = {args.checkpoint_every} is not allowed: seconds > 0"
+        )
+    options = dict(
+        workers=args.workers,
+        show_progress=not args.quiet,
+        checkpoint_every_s=args.checkpoint_every,
     )
-    summary = run_experiment(
-        config, out, argv=["chute", *argv], workers=args.workers, show_progress=not args.quiet
-    )
+    if args.resume is not None:
+        from .experiment import resume_run
+
+        given = [o for o, v in (("CONFIG", args.config), ("--out", args.out)) if v] + (
+            ["--seed"] if args.seed is not None else []
+        )
+        if given:
+            raise ConfigError(
+                f"--resume DIR takes the folder's own configuration; drop {', '.join(given)}"
+            )
+        out = args.resume
+        print(f"chute run: resuming {out}", file=sys.stderr)
+        summary = resume_run(out, argv=["chute", *argv], **options)
+    else:
+        config = cfgmod.load(args.config) if args.config else cfgmod.ExperimentConfig()
+        if args.seed is not None:
+            config = dataclasses.replace(config, seed=args.seed)
+        out = args.out or _default_out(config.name)
+        print(
+            f"chute run: experiment {config.name!r}, seed {config.seed}, "
+            f"{len(config.chutes)} chutes -> {out}",
+            file=sys.stderr,
+        )
+        summary = run_experiment(config, out, argv=["chute", *argv], **options)
     scores = {n: c["scores"] for n, c in summary["chutes"].items()}
     counts = summary["chutes"]
     print(f"{'chute':<12}{'entered':>9}{'exited':>9}{'remaining':>11}{'escaped':>9}")

@@ -8,9 +8,12 @@
 from __future__ import annotations
 
 import datetime as _dt
+import math
 import multiprocessing as mp
 import os
+import pickle
 import platform
+import shutil
 import signal
 import sys
 import time
@@ -61,11 +64,76 @@ def _init_worker(queue: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
 
 
-def _simulate(config: ExperimentConfig, index: int, stream: np.random.SeedSequence) -> ChuteResult:
-    report = _queue.put if _queue is not None else None
-    return simulate_chute(
-        config, config.chutes[index], np.random.default_rng(stream), progress=report
+class Checkpoints:
+    """A run folder's ``checkpoints/``: per chute, the loop state while it runs
+    (``<chute>.state.pkl``, rewritten every ``every_s`` of wall time) and its
+    result once done (``<chute>.result.pkl``). Pickles: load only your own runs."""
+
+    def __init__(self, folder: Path, every_s: float = 60.0) -> None:
+        self.folder = Path(folder)
+        self.every_s = every_s
+
+    def state_path(self, chute: str) -> Path:
+        return self.folder / f"{chute}.state.pkl"
+
+    def result_path(self, chute: str) -> Path:
+        return self.folder / f"{chute}.result.pkl"
+
+    def state(self, chute: str) -> bytes | None:
+        p = self.state_path(chute)
+        return p.read_bytes() if p.is_file() else None
+
+    def result(self, chute: str) -> ChuteResult | None:
+        p = self.result_path(chute)
+        if not p.is_file():
+            return None
+        r = pickle.loads(p.read_bytes())
+        if not isinstance(r, ChuteResult):
+            raise ResultsError(f"{p} does not hold a chute result")
+        return r
+
+    def save_state(self, chute: str, blob: bytes) -> None:
+        self.folder.mkdir(exist_ok=True)
+        results.write_atomic(self.state_path(chute), blob)
+
+    def save_result(self, r: ChuteResult) -> None:
+        self.folder.mkdir(exist_ok=True)
+        results.write_atomic(self.result_path(r.chute), pickle.dumps(r))
+        self.state_path(r.chute).unlink(missing_ok=True)
+
+
+def _simulate_one(
+    config: ExperimentConfig,
+    index: int,
+    stream: np.random.SeedSequence,
+    progress: Callable[[Progress], None] | None,
+    ck: Checkpoints | None,
+) -> ChuteResult:
+    name = config.chutes[index].name
+    if ck is not None and (done := ck.result(name)) is not None:
+        return done  # finished before the run was interrupted
+    r = simulate_chute(
+        config,
+        config.chutes[index],
+        np.random.default_rng(stream),
+        progress=progress,
+        checkpoint=(lambda blob: ck.save_state(name, blob)) if ck is not None else None,
+        checkpoint_every_s=ck.every_s if ck is not None else math.inf,
+        resume=ck.state(name) if ck is not None else None,
     )
+    if ck is not None:
+        ck.save_result(r)
+    return r
+
+
+def _simulate(
+    config: ExperimentConfig,
+    index: int,
+    stream: np.random.SeedSequence,
+    ck: Checkpoints | None = None,
+) -> ChuteResult:
+    report = _queue.put if _queue is not None else None
+    return _simulate_one(config, index, stream, report, ck)
 
 
 class ProgressLine:
@@ -102,12 +170,17 @@ class ProgressLine:
 
 
 def simulate_all(
-    config: ExperimentConfig, workers: int | None = None, progress: ProgressLine | None = None
+    config: ExperimentConfig,
+    workers: int | None = None,
+    progress: ProgressLine | None = None,
+    checkpoints: Checkpoints | None = None,
 ) -> list[ChuteResult]:
     """Simulate every chute, in parallel processes when ``workers > 1``.
 
     Each chute's result depends only on the configuration and its own
-    stream, so serial and parallel runs give identical records.
+    stream, so serial and parallel runs give identical records. With
+    ``checkpoints``, chutes checkpoint as they run and continue from what
+    the folder holds (a finished chute's result, or its last state).
     """
     n = len(config.chutes)
     streams = chute_streams(config.seed, n)
@@ -115,11 +188,8 @@ def simulate_all(
     if workers == 1:
         out = []
         for i in range(n):
-            r = simulate_chute(
-                config,
-                config.chutes[i],
-                np.random.default_rng(streams[i]),
-                progress=progress.update if progress else None,
+            r = _simulate_one(
+                config, i, streams[i], progress.update if progress else None, checkpoints
             )
             if progress:
                 progress.done(r.chute)
@@ -130,7 +200,7 @@ def simulate_all(
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(queue,))
     try:
         futures: dict[Future[ChuteResult], int] = {
-            pool.submit(_simulate, config, i, streams[i]): i for i in range(n)
+            pool.submit(_simulate, config, i, streams[i], checkpoints): i for i in range(n)
         }
         pending = set(futures)
         while pending:
@@ -282,20 +352,79 @@ def run_experiment(
     workers: int | None = None,
     show_progress: bool = True,
     log: Callable[[str], None] | None = None,
+    checkpoint_every_s: float = 60.0,
+    resume: bool = False,
 ) -> dict[str, Any]:
     """Simulate, record, score and draw; returns the summary written to ``summary.json``.
 
     ``out_dir`` must not exist or be empty, so that no earlier result is
     overwritten. ``manifest.json`` says ``running`` until the run ends as
-    ``complete``, ``failed`` (with the error) or ``interrupted``.
+    ``complete``, ``failed`` (with the error) or ``interrupted``. While it
+    runs, each chute checkpoints into ``checkpoints/`` every
+    ``checkpoint_every_s`` of wall time (removed when the run completes);
+    ``resume=True`` continues a run folder that did not complete from there,
+    with the folder's own ``config.toml`` (``config`` must equal it).
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
     old = signal.signal(signal.SIGTERM, _on_sigterm) if _main_thread() else None
     try:
-        return _run_experiment(config, Path(out_dir), argv, workers, show_progress, log)
+        return _run_experiment(
+            config,
+            Path(out_dir),
+            argv,
+            workers,
+            show_progress,
+            log,
+            Checkpoints(Path(out_dir) / "checkpoints", checkpoint_every_s),
+            resume,
+        )
     finally:
         if old is not None:
             signal.signal(signal.SIGTERM, old)
+
+
+def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
+    """Continue a run folder that did not complete (``chute run --resume DIR``)."""
+    config, manifest = load_run(Path(run_dir))
+    if manifest.get("status") == "complete":
+        raise ResultsError(f"{run_dir} is complete: there is nothing to resume")
+    if manifest.get("versions", {}).get("pymunk") != versions()["pymunk"]:
+        raise ResultsError(
+            f"{run_dir} was run with pymunk {manifest.get('versions', {}).get('pymunk')}, "
+            f"this is {versions()['pymunk']}: its checkpoints cannot be resumed here"
+        )
+    return run_experiment(config, Path(run_dir), resume=True, **kwargs)
+
+
+def _start_manifest(
+    config: ExperimentConfig, out_dir: Path, argv: Sequence[str], workers: int | None, resume: bool
+) -> dict[str, Any]:
+    if resume:
+        manifest: dict[str, Any] = results.read_json(out_dir / "manifest.json")
+        if cfgmod.to_dict(cfgmod.load(out_dir / "config.toml")) != cfgmod.to_dict(config):
+            raise ResultsError(f"{out_dir}: the configuration to resume is not the folder's own")
+        manifest["resumed"] = [
+            *manifest.get("resumed", []),
+            {"at": _now(), "after": manifest["status"]},
+        ]
+        manifest.update(status="running", end=None)
+        manifest.pop("error", None)
+    else:
+        results.new_output_folder(out_dir)
+        results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
+        manifest = {
+            "format_version": results.FORMAT_VERSION,
+            "status": "running",
+            "command": list(argv),
+            "seed": config.seed,
+            "versions": versions(),
+            "start": _now(),
+            "end": None,
+            "wall_s": None,
+            "workers": workers,
+        }
+    results.write_json(out_dir / "manifest.json", manifest)
+    return manifest
 
 
 def _run_experiment(
@@ -305,27 +434,16 @@ def _run_experiment(
     workers: int | None,
     show_progress: bool,
     log: Callable[[str], None] | None,
+    checkpoints: Checkpoints,
+    resume: bool,
 ) -> dict[str, Any]:
-    results.new_output_folder(out_dir)
     say = log or (lambda s: print(s, file=sys.stderr))
-    results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
-    manifest: dict[str, Any] = {
-        "format_version": results.FORMAT_VERSION,
-        "status": "running",
-        "command": list(argv),
-        "seed": config.seed,
-        "versions": versions(),
-        "start": _now(),
-        "end": None,
-        "wall_s": None,
-        "workers": workers,
-    }
-    results.write_json(out_dir / "manifest.json", manifest)
+    manifest = _start_manifest(config, out_dir, argv, workers, resume)
     start = time.perf_counter()
     progress = ProgressLine([c.name for c in config.chutes]) if show_progress else None
     status = "failed"
     try:
-        sims = simulate_all(config, workers, progress)
+        sims = simulate_all(config, workers, progress, checkpoints)
         if progress:
             progress.close()
         exits = {r.chute: r.exits for r in sims}
@@ -361,6 +479,7 @@ def _run_experiment(
         results.write_json(out_dir / "summary.json", summary)
         written = render_run(out_dir, scores=scores)
         say("images: " + ", ".join(p.name for p in written))
+        shutil.rmtree(checkpoints.folder, ignore_errors=True)  # every result is written
         status = "complete"
         wrong = [f"{r.chute}: {v}" for r in sims for v in violations(r)]
         if wrong:

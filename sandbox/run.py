@@ -18,10 +18,11 @@ The loop order of :func:`simulate_chute`, per time step ``dt``:
 from __future__ import annotations
 
 import math
+import pickle
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,9 +31,6 @@ from . import world
 from .config import ExperimentConfig
 from .feed import batch_velocities, line_x, max_speed_m_s
 from .geometry import Chute
-
-if TYPE_CHECKING:
-    import pymunk
 
 EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega")
 """Columns of an exit record, SI units; ``x`` from the left wall at the exit."""
@@ -122,20 +120,95 @@ def crossing(
     )
 
 
+@dataclass
+class _State:
+    """Everything the loop of :func:`simulate_chute` carries from step to step.
+
+    It pickles as one object (the pymunk space with its bodies, shapes and
+    handlers, and the random generator), which is what a checkpoint is.
+    ``grains`` maps a grain's body to (grain id, batch, body, shape); body ids
+    change when a space is unpickled, so the map is rebuilt on loading.
+    """
+
+    space: Any
+    rng: np.random.Generator
+    grains: dict[int, tuple[int, int, Any, Any]] = field(default_factory=dict)
+    rows: list[NDArray[np.float64]] = field(default_factory=list)
+    escapes: list[tuple[float, float]] = field(default_factory=list)
+    snapshots: dict[float, NDArray[np.float64]] = field(default_factory=dict)
+    traj: list[NDArray[np.float64]] = field(default_factory=list)
+    entered: int = 0
+    exited: int = 0
+    next_batch: int = 0
+    step: int = 0
+    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read:
+    # between reads the grains present at both may only lose it (no friction, e <= 1)
+    prev_ids: NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=np.uintp))
+    prev_e: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    energy_gain: float = 0.0  # the largest rise of the summed e between two reads (J/kg)
+    energy_scale: float = 0.0  # the summed kinetic part at that read, for a relative figure
+    wall_s: float = 0.0  # wall time of the steps before the last checkpoint
+    resumed: int = 0
+
+    def __getstate__(self) -> dict[str, Any]:
+        out = dict(self.__dict__)
+        out["grains"] = list(self.grains.values())
+        return out
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        grains = state.pop("grains")
+        self.__dict__.update(state)
+        self.grains = {g[2].id: g for g in grains}
+        # ids of the last read belong to the old bodies: start the energy check afresh
+        self.prev_ids = np.zeros(0, dtype=np.uintp)
+        self.prev_e = np.zeros(0)
+
+
+def dump_state(state: _State) -> bytes:
+    """A checkpoint: the loop state, pickled (the pymunk space pickles itself)."""
+    return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def load_state(blob: bytes) -> _State:
+    """The loop state from :func:`dump_state`; counted as one more resume."""
+    state = pickle.loads(blob)
+    if not isinstance(state, _State):
+        raise TypeError(f"not a chute checkpoint: {type(state).__name__}")
+    state.resumed += 1
+    return state
+
+
 def simulate_chute(
     config: ExperimentConfig,
     chute: Chute,
     rng: np.random.Generator,
     progress: Callable[[Progress], None] | None = None,
     progress_every_s: float = 1.0,
+    *,
+    checkpoint: Callable[[bytes], None] | None = None,
+    checkpoint_every_s: float = 60.0,
+    resume: bytes | None = None,
 ) -> ChuteResult:
-    """Run the configured feed down ``chute``; see the module docstring for the loop."""
+    """Run the configured feed down ``chute``; see the module docstring for the loop.
+
+    With ``checkpoint``, the loop state is handed to it (as bytes, see
+    :func:`dump_state`) every ``checkpoint_every_s`` of wall time; ``resume``
+    continues from such bytes instead of starting afresh (``rng`` is then
+    unused: the checkpoint carries its own). Taking a checkpoint does not change
+    the run; a resumed run continues from the checkpoint's records, but Chipmunk's
+    contact caches are not pickled, so it is not bit-identical to an unbroken run.
+    """
     ph, gr, fd = config.physics, config.grains, config.feed
     start = time.perf_counter()
     xs_line = line_x(chute, fd)
     planned = fd.batches * xs_line.size
-    space = world.make_space(ph, gr, n_grains_hint=planned)
-    world.add_walls(space, chute, gr)
+    if resume is not None:
+        st = load_state(resume)
+    else:
+        space = world.make_space(ph, gr, n_grains_hint=planned)
+        world.add_walls(space, chute, gr)
+        st = _State(space=space, rng=rng)
+    space = st.space
     reader = world.BodyReader()
 
     dt = ph.dt_s
@@ -145,52 +218,40 @@ def simulate_chute(
     traj_every = (
         int(round(config.trajectory_interval_s / dt)) if config.trajectory_interval_s else 0
     )
-    traj: list[NDArray[np.float64]] = []
-    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read:
-    # between reads the grains present at both may only lose it (no friction, e <= 1)
-    prev_ids: NDArray[Any] = np.zeros(0, dtype=np.int64)
-    prev_e = np.zeros(0)
-    energy_gain = 0.0  # the largest rise of the summed e between two reads (J/kg)
-    energy_scale = 0.0  # the summed kinetic part at that read, for a relative figure
     max_steps = int(math.ceil(ph.t_max_s / dt))
     wall_left, wall_right = chute.walls()
     exit_left = chute.exit[0]
     accel = ph.g_along_m_s2
+    grains = st.grains
+    last_report = last_checkpoint = start
 
-    # body id -> (grain id, batch, body, shape)
-    grains: dict[int, tuple[int, int, pymunk.Body, pymunk.Circle]] = {}
-    rows: list[NDArray[np.float64]] = []
-    escapes: list[tuple[float, float]] = []
-    snapshots: dict[float, NDArray[np.float64]] = {}
-    entered = exited = 0
-    next_batch = 0
-    step = 0
-    last_report = start
-
-    while step < max_steps:
-        if next_batch < fd.batches and step >= release_steps[next_batch]:
-            u, v = batch_velocities(rng, xs_line.size, fd, xs_line - xs_line[0])
+    while st.step < max_steps:
+        if st.next_batch < fd.batches and st.step >= release_steps[st.next_batch]:
+            u, v = batch_velocities(st.rng, xs_line.size, fd, xs_line - xs_line[0])
             for x0, u0, v0 in zip(xs_line, u, v, strict=True):
                 body, shape = world.add_disk(
                     space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0)
                 )
-                grains[body.id] = (entered, next_batch, body, shape)
-                entered += 1
-            next_batch += 1
+                grains[body.id] = (st.entered, st.next_batch, body, shape)
+                st.entered += 1
+            st.next_batch += 1
         space.step(dt)
-        step += 1
+        st.step += 1
+        step = st.step
         t = step * dt
         record = traj_every > 0 and step % traj_every == 0
         if step % check_every == 0 or step in snap_steps or record:
             ids, state = reader.read(space)
             kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
             e_now = kinetic - accel * state[:, 1]
-            common, ia, ib = np.intersect1d(ids, prev_ids, assume_unique=True, return_indices=True)
+            common, ia, ib = np.intersect1d(
+                ids, st.prev_ids, assume_unique=True, return_indices=True
+            )
             if common.size:
-                gain = float(np.sum(e_now[ia]) - np.sum(prev_e[ib]))
-                if gain > energy_gain:
-                    energy_gain = gain
-                    energy_scale = float(np.sum(kinetic[ia]))
+                gain = float(np.sum(e_now[ia]) - np.sum(st.prev_e[ib]))
+                if gain > st.energy_gain:
+                    st.energy_gain = gain
+                    st.energy_scale = float(np.sum(kinetic[ia]))
             y = state[:, 1]
             past = y >= chute.exit_y
             inside_y = np.clip(y, 0.0, chute.exit_y)
@@ -204,58 +265,65 @@ def simulate_chute(
                 cross[:, 1] -= exit_left
                 for bid, row in zip(ids[past], cross, strict=True):
                     gid, batch, body, shape = grains.pop(int(bid))
-                    rows.append(np.concatenate([[gid, batch], row]))
+                    st.rows.append(np.concatenate([[gid, batch], row]))
                     world.remove(space, body, shape)
-                    exited += 1
+                    st.exited += 1
             for bid, row in zip(ids[out], state[out], strict=True):
                 _, _, body, shape = grains.pop(int(bid))
-                escapes.append((float(row[0]), float(row[1])))
+                st.escapes.append((float(row[0]), float(row[1])))
                 world.remove(space, body, shape)
             keep = ~(past | out)  # the grains still on the chute
-            prev_ids, prev_e = ids[keep], e_now[keep]
+            st.prev_ids, st.prev_e = ids[keep], e_now[keep]
             if step in snap_steps:
-                snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
+                st.snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
             if record:
                 tags = np.array([grains[int(b)][:2] for b in ids[keep]], dtype=float).reshape(-1, 2)
                 s = state[keep]
-                traj.append(
+                st.traj.append(
                     np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]])
                 )
-        if next_batch == fd.batches and not grains:
+        if st.next_batch == fd.batches and not grains:
             break
-        if progress is not None and step % 512 == 0:
+        if step % 512 == 0 and (progress is not None or checkpoint is not None):
             now = time.perf_counter()
-            if now - last_report >= progress_every_s:
+            if progress is not None and now - last_report >= progress_every_s:
                 last_report = now
-                progress(Progress(chute.name, t, entered, exited, planned))
+                progress(Progress(chute.name, t, st.entered, st.exited, planned))
+            if checkpoint is not None and now - last_checkpoint >= checkpoint_every_s:
+                st.wall_s += now - start
+                start = last_checkpoint = now
+                checkpoint(dump_state(st))
     if progress is not None:
-        progress(Progress(chute.name, step * dt, entered, exited, planned))
+        progress(Progress(chute.name, st.step * dt, st.entered, st.exited, planned))
 
-    table = np.array(rows) if rows else np.empty((0, len(EXIT_COLUMNS)))
+    table = np.array(st.rows) if st.rows else np.empty((0, len(EXIT_COLUMNS)))
     order = np.lexsort((table[:, 0], table[:, 2])) if len(table) else np.arange(0)
     table = table[order]
     exits = {name: table[:, i] for i, name in enumerate(EXIT_COLUMNS)}
+    invariants = {
+        "max_overlap_fraction": max(
+            (log.max_depth_m for log in world.contact_logs(space)), default=0.0
+        )
+        / gr.diameter_m,
+        "energy_gain_max_j_per_kg": st.energy_gain,
+        "energy_gain_relative": st.energy_gain / st.energy_scale if st.energy_scale > 0 else 0.0,
+    }
+    if st.resumed:
+        invariants["resumed"] = st.resumed
     return ChuteResult(
         chute=chute.name,
         exits=exits,
-        entered=entered,
-        exited=exited,
+        entered=st.entered,
+        exited=st.exited,
         remaining=len(grains),
-        escaped=len(escapes),
-        escape_positions=escapes,
-        t_end_s=step * dt,
-        steps=step,
-        wall_s=time.perf_counter() - start,
-        snapshots=snapshots,
-        trajectories=_columns(traj),
-        invariants={
-            "max_overlap_fraction": max(
-                (log.max_depth_m for log in world.contact_logs(space)), default=0.0
-            )
-            / gr.diameter_m,
-            "energy_gain_max_j_per_kg": energy_gain,
-            "energy_gain_relative": energy_gain / energy_scale if energy_scale > 0 else 0.0,
-        },
+        escaped=len(st.escapes),
+        escape_positions=st.escapes,
+        t_end_s=st.step * dt,
+        steps=st.step,
+        wall_s=st.wall_s + time.perf_counter() - start,
+        snapshots=st.snapshots,
+        trajectories=_columns(st.traj),
+        invariants=invariants,
     )
 
 
