@@ -388,11 +388,6 @@ def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
     config, manifest = load_run(Path(run_dir))
     if manifest.get("status") == "complete":
         raise ResultsError(f"{run_dir} is complete: there is nothing to resume")
-    if manifest.get("versions", {}).get("pymunk") != versions()["pymunk"]:
-        raise ResultsError(
-            f"{run_dir} was run with pymunk {manifest.get('versions', {}).get('pymunk')}, "
-            f"this is {versions()['pymunk']}: its checkpoints cannot be resumed here"
-        )
     return run_experiment(config, Path(run_dir), resume=True, **kwargs)
 
 
@@ -403,6 +398,12 @@ def _start_manifest(
         manifest: dict[str, Any] = results.read_json(out_dir / "manifest.json")
         if cfgmod.to_dict(cfgmod.load(out_dir / "config.toml")) != cfgmod.to_dict(config):
             raise ResultsError(f"{out_dir}: the configuration to resume is not the folder's own")
+        was = manifest.get("versions", {}).get("pymunk")
+        if was != versions()["pymunk"]:
+            raise ResultsError(
+                f"{out_dir} was run with pymunk {was}, this is {versions()['pymunk']}: "
+                "its checkpoints cannot be resumed here"
+            )
         manifest["resumed"] = [
             *manifest.get("resumed", []),
             {"at": _now(), "after": manifest["status"]},

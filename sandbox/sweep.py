@@ -30,7 +30,8 @@ replicate ``r`` has the seed drawn from ``SeedSequence(seed, spawn_key=(r,))``
 numbers). A run lives in ``DIR/runs/<hash>/`` (the hash of its resolved
 configuration), with the layout of ``chute run``; ``DIR/table.csv`` lists every
 run and chute with its parameters, status, wall time and scores. Re-running
-the same sweep skips completed runs and redoes failed or interrupted ones.
+the same sweep skips completed runs, continues killed or interrupted ones from
+their checkpoints (as ``chute run --resume``) and redoes failed ones.
 """
 
 from __future__ import annotations
@@ -315,9 +316,12 @@ def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
 
 
-def run_point(config: ExperimentConfig, run_dir: str, verbose: bool = False) -> dict[str, Any]:
-    """Run one sweep point into ``run_dir`` (a worker task): never raises for a run's
-    own failure, which is returned as ``status`` and ``error``."""
+def run_point(
+    config: ExperimentConfig, run_dir: str, verbose: bool = False, resume: bool = False
+) -> dict[str, Any]:
+    """Run one sweep point into ``run_dir`` (a worker task), or continue it from its
+    checkpoints with ``resume``: never raises for a run's own failure, which is
+    returned as ``status`` and ``error``."""
     from .experiment import run_experiment
 
     start = time.perf_counter()
@@ -329,6 +333,7 @@ def run_point(config: ExperimentConfig, run_dir: str, verbose: bool = False) -> 
             workers=1,
             show_progress=verbose,
             log=(lambda s: print(s, file=sys.stderr)) if verbose else (lambda s: None),
+            resume=resume,
         )
         status, error = run_status(Path(run_dir)), ""
     except KeyboardInterrupt:
@@ -523,6 +528,7 @@ def _run_sweep(
     start = time.perf_counter()
     points = sweep.points()
     todo: list[SweepPoint] = []
+    resume: set[int] = set()
     for p in points:
         run_dir = out_dir / "runs" / p.key
         status = run_status(run_dir)
@@ -530,8 +536,10 @@ def _run_sweep(
             _check_same_config(run_dir, p)
         if status == "complete":
             continue
-        if run_dir.exists():
-            shutil.rmtree(run_dir)  # a failed or interrupted run is done again from scratch
+        if status in ("running", "interrupted"):
+            resume.add(p.index)  # killed or stopped: continue from its checkpoints
+        elif run_dir.exists():
+            shutil.rmtree(run_dir)  # a failed or half-made run is done again from scratch
         todo.append(p)
     bar = SweepProgress(len(points), len(points) - len(todo), stream) if progress else None
     outcome: dict[int, dict[str, Any]] = {}
@@ -552,9 +560,10 @@ def _run_sweep(
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if executor is None and (n_workers <= 1 or len(todo) <= 1):
         for p in todo:
-            finished(p, run_point(p.config, str(out_dir / "runs" / p.key), verbose))
+            point_dir = str(out_dir / "runs" / p.key)
+            finished(p, run_point(p.config, point_dir, verbose, p.index in resume))
     else:
-        _run_parallel(todo, out_dir, executor, n_workers, verbose, finished)
+        _run_parallel(todo, out_dir, executor, n_workers, verbose, resume, finished)
     if bar:
         bar.close()
     statuses = {p.key: run_status(out_dir / "runs" / p.key) for p in points}
@@ -577,6 +586,7 @@ def _run_parallel(
     executor: Executor | None,
     n_workers: int,
     verbose: bool,
+    resume: set[int],
     finished: Callable[[SweepPoint, dict[str, Any]], None],
 ) -> None:
     own = executor is None
@@ -591,7 +601,14 @@ def _run_parallel(
     extra: dict[str, Any] = {} if own else {"pure": False}  # Dask: never merge two runs
     try:
         futures: dict[Future[dict[str, Any]], SweepPoint] = {
-            pool.submit(run_point, p.config, str(out_dir / "runs" / p.key), verbose, **extra): p
+            pool.submit(
+                run_point,
+                p.config,
+                str(out_dir / "runs" / p.key),
+                verbose,
+                p.index in resume,
+                **extra,
+            ): p
             for p in todo
         }
         pending = set(futures)

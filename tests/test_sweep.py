@@ -262,6 +262,12 @@ def test_sigterm_stops_the_pool_and_marks_runs_interrupted(tmp_path: Path) -> No
     assert set(statuses.values()) <= {"complete", "interrupted"}
     assert "interrupted" in statuses.values()
     _resume_and_check(spec, out, first)
+    from sandbox import results
+
+    for name, status in statuses.items():  # continued from their checkpoints, not redone
+        if status == "interrupted":
+            manifest = results.read_json(out / "runs" / name / "manifest.json")
+            assert manifest["resumed"][0]["after"] == "interrupted"
 
 
 def test_dask_local_cluster_gives_the_process_pool_table(
