@@ -139,13 +139,15 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
     # downward speeds are >= v_mean, so the slowest grain has moved this far.
     moved = f.v_mean_m_s * f.delay_s + 0.5 * config.physics.g_along_m_s2 * f.delay_s**2
     if f.batches > 1 and moved < 1.05 * g.diameter_m:
-        need = math.sqrt(2.1 * g.diameter_m / config.physics.g_along_m_s2)
-        raise bad(
-            "feed.delay_s",
-            f.delay_s,
-            f"long enough for a batch to clear the next: at least {need:.3g} s "
-            "with feed.v_mean_m_s = 0",
-        )
+        if config.physics.g_along_m_s2 > 0:
+            need = math.sqrt(2.1 * g.diameter_m / config.physics.g_along_m_s2)
+            words = f"at least {need:.3g} s with feed.v_mean_m_s = 0"
+        else:  # no gravity along the chute: only the inlet speed moves a batch on
+            words = (
+                "feed.v_mean_m_s x feed.delay_s at least 1.05 grain diameters, as there is "
+                "no gravity along the chute (physics.gravity_m_s2 = 0)"
+            )
+        raise bad("feed.delay_s", f.delay_s, f"long enough for a batch to clear the next: {words}")
     # A zero-thickness wall is tunnelled when a step moves a grain more than
     # its radius; keep a factor 2 margin.
     v = max_speed_m_s(config, chute)

@@ -121,12 +121,36 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
         labels = p.labels if p is not None else {}
         setting = tuple((k, v) for k, v in labels.items() if k not in _IGNORED_KEYS)
         rep = p.replicate if p is not None else 0
-        for chute, c in summary["chutes"].items():
-            recs.append(Record(setting, rep, chute, run_dir, c["scores"]))
+        recs.extend(
+            Record(setting, rep, chute, run_dir, scores)
+            for chute, scores in _scores(summary, run_dir / "summary.json")
+        )
     if not recs:
         raise ResultsError(f"{folder} has no complete run to report on")
     info["incomplete"] = incomplete
     return recs, info
+
+
+def _scores(summary: Any, path: Path) -> list[tuple[str, dict[str, Any]]]:
+    """(chute, scores) of a summary.json, checked: every metric the report uses is a number."""
+    need = {key for key, *_ in METRICS} | {"noise", "dispersion_noise", "frames"}
+    if not isinstance(summary, dict) or not isinstance(summary.get("chutes"), dict):
+        raise ResultsError(f"{path}: malformed, it has no table of chutes")
+    out = []
+    for chute, c in summary["chutes"].items():
+        scores = c.get("scores") if isinstance(c, dict) else None
+        if not isinstance(scores, dict):
+            raise ResultsError(f"{path}: chute {chute!r} has no scores")
+        missing = sorted(need - set(scores))
+        if missing:
+            raise ResultsError(f"{path}: chute {chute!r} lacks the scores {missing}")
+        wrong = [
+            k for k in need if isinstance(scores[k], bool) or not isinstance(scores[k], int | float)
+        ]
+        if wrong:
+            raise ResultsError(f"{path}: chute {chute!r} has non-numeric scores {sorted(wrong)}")
+        out.append((str(chute), scores))
+    return out
 
 
 def group(records: list[Record]) -> list[Group]:

@@ -144,3 +144,100 @@ def test_bad_riemann_states_raise_continuum_errors(
         assert left[0] > 2.0 or right[0] > 2.0
         return
     assert sol.verify() == []
+
+
+# --- whole configurations -------------------------------------------------------------
+
+_KEYS = {
+    name: [f.name for f in dataclasses.fields(cls)]
+    for name, cls in cfgmod._SECTIONS.items()  # noqa: SLF001  # the real key lists
+}
+_CHUTE_KEYS = sorted(
+    {f.name for cls in cfgmod.CHUTE_KINDS.values() for f in dataclasses.fields(cls)}
+)
+anything = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.integers(min_value=-(2**70), max_value=2**70),
+    st.booleans(),
+    st.text(max_size=4),
+    st.lists(st.floats(min_value=-1, max_value=1), max_size=3),
+    st.none() | st.just({}),
+)
+
+
+@st.composite
+def whole_configs(draw: st.DrawFn) -> dict[str, object]:
+    """Random configuration data: real and misspelt keys, any values, any chute kinds."""
+    data: dict[str, object] = {}
+    for section, keys in _KEYS.items():
+        if draw(st.booleans()):
+            names = draw(st.lists(st.sampled_from([*keys, "typo_key"]), max_size=4))
+            data[section] = {k: draw(anything) for k in names}
+    if draw(st.booleans()):
+        data[draw(st.sampled_from(["seed", "name", "trajectory_interval_s", "colour"]))] = draw(
+            anything
+        )
+    chutes = []
+    for _ in range(draw(st.integers(min_value=0, max_value=3))):
+        kind = draw(st.sampled_from([*cfgmod.CHUTE_KINDS, "spiral", None]))
+        names = draw(st.lists(st.sampled_from(_CHUTE_KEYS), max_size=3))
+        chutes.append({"kind": kind, **{k: draw(anything) for k in names}})
+    if chutes or draw(st.booleans()):
+        data["chutes"] = chutes if draw(st.integers(0, 9)) else draw(anything)
+    return data
+
+
+@settings(derandomize=True, deadline=None, max_examples=300)
+@given(data=whole_configs())
+def test_any_whole_config_builds_or_raises_config_error(data: dict[str, object]) -> None:
+    """Never a traceback from deep inside: a ConfigError naming something, or a config."""
+    try:
+        cfg = cfgmod.from_dict(data)
+    except ConfigError as exc:
+        assert str(exc)
+        return
+    assert cfgmod.from_dict(cfgmod.to_dict(cfg)) == cfg  # what builds round-trips
+
+
+@settings(derandomize=True, deadline=None, max_examples=10)
+@given(
+    kind=st.sampled_from(["straight", "widening", "tapered", "bent", "channelled"]),
+    scale=st.floats(min_value=0.08, max_value=0.2),
+    fraction=st.floats(min_value=0.3, max_value=0.8),
+    e=st.floats(min_value=0.0, max_value=1.0),
+)
+def test_valid_random_geometries_run_and_conserve_grains(
+    kind: str, scale: float, fraction: float, e: float
+) -> None:
+    length = 0.15
+    dims: dict[str, object] = {
+        "straight": {"width_m": scale},
+        "widening": {
+            "top_width_m": fraction * scale,
+            "width_m": scale,
+            "widen_start_m": 0.04,
+            "widen_end_m": 0.1,
+        },
+        "tapered": {
+            "width_m": scale,
+            "outlet_width_m": fraction * scale,
+            "taper_start_m": 0.04,
+            "taper_end_m": 0.1,
+        },
+        "bent": {
+            "width_m": scale,
+            "shift_m": fraction * scale,
+            "bend_start_m": 0.04,
+            "bend_end_m": 0.1,
+        },
+        "channelled": {"width_m": scale, "channels": 3},
+    }[kind]  # type: ignore[assignment]
+    data = cfgmod.to_dict(small_config())
+    data["chutes"] = [{"kind": kind, "length_m": length, **dims}]  # type: ignore[dict-item]
+    data["physics"].update(restitution_grain_grain=e, restitution_grain_wall=e, t_max_s=0.06)
+    data["snapshot_times_s"] = [0.03]
+    cfg = cfgmod.from_dict(data)
+    r = simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(1))
+    assert r.entered > 0
+    assert r.entered == r.exited + r.remaining + r.escaped
+    assert r.escaped == 0

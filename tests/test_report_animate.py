@@ -146,3 +146,34 @@ def test_animation_errors(replicated: Path, tmp_path: Path) -> None:
     else:
         assert animate_run(run, tmp_path / "a.mp4").stat().st_size > 0
     assert not list(tmp_path.glob(".a.*"))  # no temporary file left behind
+
+
+@pytest.mark.parametrize(
+    ("damage", "words"),
+    [
+        (lambda d: (d / "summary.json").unlink(), "summary.json"),
+        (lambda d: (d / "summary.json").write_text("{}"), "no table of chutes"),
+        (lambda d: (d / "summary.json").write_text('{"chutes": {"s": {}}}'), "has no scores"),
+        (
+            lambda d: (d / "summary.json").write_text('{"chutes": {"s": {"scores": {"m": 1}}}}'),
+            "lacks the scores",
+        ),
+        (
+            lambda d: (d / "manifest.json").write_text(
+                (d / "manifest.json")
+                .read_text()
+                .replace('"format_version": 1', '"format_version": 99')
+            ),
+            "format_version 99 is not one this version reads",
+        ),
+    ],
+)
+def test_report_of_damaged_run_folders(replicated: Path, tmp_path: Path, damage, words) -> None:
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(next((replicated / "runs").iterdir()), run)
+    damage(run)
+    with pytest.raises(ResultsError, match=words):
+        report.write_report(run)
+    assert main(["report", str(run)]) == 2  # a clear error on the command line, no traceback
