@@ -330,6 +330,12 @@ def compare_run(
     out: dict[str, dict[str, Any]] = {}
     for chute in config.chutes:
         width = constant_width(chute)
+        if config.feed.kind != "batches":
+            out[chute.name] = {
+                "skipped": "the comparison follows batches released together; this run's "
+                "feed is continuous"
+            }
+            continue
         if width is None:
             out[chute.name] = {
                 "skipped": "its width varies down the chute; the 1-D model has a fixed width"

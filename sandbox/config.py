@@ -151,10 +151,16 @@ class GrainConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class FeedConfig:
-    """Batches of grains on a line across the top of the chute (thesis ch. 3).
+    """Grains entering on a line across the top of the chute.
 
-    Each batch is a line at depth ``spawn_y_m`` with centres ``spacing_m``
-    apart, centred between the walls. Horizontal speeds are random
+    ``kind = "batches"`` (thesis ch. 3): each batch is a line at depth
+    ``spawn_y_m`` with centres ``spacing_m`` apart, centred between the walls,
+    ``delay_s`` after the previous one. ``kind = "continuous"`` (a vibrator
+    tray): grains arrive at random times (a Poisson stream of
+    ``rate_grains_s``, or ``rate_t_h`` tonnes per hour of grains of the
+    configured mass) at a random free place of that line, for ``duration_s``
+    (0: until ``physics.t_max_s``); a place is free when no grain overlaps it.
+    Horizontal speeds are random
     (``uniform`` on [-A, A], ``normal`` with standard deviation A) or periodic
     (``cosine``: A cos(2 pi x / ``u_wavelength_m``), x from the line's first
     grain, thesis App. B; ``thesis``: (-1)^i A sin(x_i), thesis ch. 3), A =
@@ -175,9 +181,25 @@ class FeedConfig:
     """Wavelength of the ``cosine`` feed (thesis App. B: m grain spacings)."""
     v_mean_m_s: float = 0.0
     v_fluctuation_m_s: float = 0.1
+    rate_grains_s: float = 0.0
+    """Continuous feed: grains per second (or give ``rate_t_h``)."""
+    rate_t_h: float = 0.0
+    """Continuous feed: tonnes per hour, turned into grains/s with the grain mass."""
+    duration_s: float = 0.0
+    """Continuous feed: how long grains enter (0: until ``physics.t_max_s``)."""
 
     def __post_init__(self) -> None:
-        _check_choice("feed.kind", self.kind, ("batches",))
+        _check_choice("feed.kind", self.kind, ("batches", "continuous"))
+        _check_number("feed.rate_grains_s", self.rate_grains_s, lo=0, unit="grains per second")
+        _check_number("feed.rate_t_h", self.rate_t_h, lo=0, unit="tonnes per hour")
+        _check_number("feed.duration_s", self.duration_s, lo=0, unit="seconds")
+        if self.kind == "continuous" and (self.rate_grains_s > 0) == (self.rate_t_h > 0):
+            raise bad(
+                "feed.rate_grains_s",
+                self.rate_grains_s,
+                "a rate > 0 in exactly one of feed.rate_grains_s and feed.rate_t_h "
+                f"(feed.rate_t_h = {self.rate_t_h}) for a continuous feed",
+            )
         _check_int("feed.batches", self.batches, lo=1, hi=10_000)
         _check_int("feed.count", self.count, lo=0)
         _check_number("feed.spacing_m", self.spacing_m, lo=0, lo_open=True, unit="metres")
@@ -205,6 +227,8 @@ class ScoreConfig:
     frames: int = 20
     box_m: float = 0.01
     scan_speed_m_s: float = 0.0
+    t_start_s: float = 0.0
+    """Exits before this time are not scored (the start-up of a continuous feed)."""
 
     def __post_init__(self) -> None:
         _check_int("score.frames", self.frames, lo=2, hi=10_000)
@@ -215,6 +239,7 @@ class ScoreConfig:
             lo=0,
             unit="m/s; 0 means the chute's mean exit speed",
         )
+        _check_number("score.t_start_s", self.t_start_s, lo=0, unit="seconds")
 
 
 @dataclass(frozen=True, kw_only=True)

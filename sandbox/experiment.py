@@ -230,12 +230,18 @@ def score_records(
     out = {}
     for chute in config.chutes:
         ex = exits.get(chute.name)
-        if ex is None or len(ex["t"]) < 2:
-            raise ResultsError(f"chute {chute.name!r} has fewer than 2 exit records to score")
+        keep = ex["t"] >= config.score.t_start_s if ex is not None else None
+        if ex is None or keep is None or int(np.sum(keep)) < 2:
+            after = f" after score.t_start_s = {config.score.t_start_s} s" * bool(
+                config.score.t_start_s
+            )
+            raise ResultsError(
+                f"chute {chute.name!r} has fewer than 2 exit records to score{after}"
+            )
         out[chute.name] = score_exits(
-            ex["x"],
-            ex["t"],
-            ex["vy"],
+            ex["x"][keep],
+            ex["t"][keep],
+            ex["vy"][keep],
             chute.exit_width_m,
             frames=config.score.frames,
             box_m=config.score.box_m,

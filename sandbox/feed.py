@@ -66,6 +66,29 @@ def batch_velocities(
     return u, v
 
 
+def rate_grains_s(config: ExperimentConfig) -> float:
+    """A continuous feed's rate in grains per second (``rate_t_h`` through the grain mass)."""
+    f = config.feed
+    if f.rate_grains_s > 0:
+        return f.rate_grains_s
+    return f.rate_t_h * 1000.0 / 3600.0 / config.grains.mass_kg
+
+
+def duration_s(config: ExperimentConfig) -> float:
+    """How long a continuous feed runs."""
+    return config.feed.duration_s or config.physics.t_max_s
+
+
+def clear_time_s(config: ExperimentConfig) -> float:
+    """Time for a grain released at the slowest inlet speed to move 1.05 diameters down,
+    clearing its place on the feed line: v t + g t^2 / 2 = 1.05 d."""
+    v, g = config.feed.v_mean_m_s, config.physics.g_along_m_s2
+    d = 1.05 * config.grains.diameter_m
+    if g == 0:
+        return d / v if v > 0 else math.inf
+    return 2.0 * d / (v + math.sqrt(v * v + 2.0 * g * d))
+
+
 def max_speed_m_s(config: ExperimentConfig, chute: Chute) -> float:
     """The nominal top speed on the chute: the fastest inlet speed plus free fall
     over the chute's length. Collisions can push a few grains past it (oblique
@@ -135,10 +158,28 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
             f"a chute whose narrowest gap ({chute.min_width_m():g} m) lets a grain "
             f"({g.diameter_m} m) reach the exit",
         )
+    if f.kind == "continuous":
+        # each place on the line takes a grain at most once per clear time
+        capacity = xs.size / clear_time_s(config)
+        rate = rate_grains_s(config)
+        if rate > capacity:
+            key, value = (
+                ("feed.rate_grains_s", f.rate_grains_s)
+                if f.rate_grains_s
+                else ("feed.rate_t_h", f.rate_t_h)
+            )
+            raise bad(
+                key,
+                value,
+                f"at most what the feed line of {where} can take: {capacity:.4g} grains/s "
+                f"({xs.size} places, each free again {clear_time_s(config):.3g} s after a "
+                f"grain enters at feed.v_mean_m_s = {f.v_mean_m_s}); this is {rate:.4g} "
+                "grains/s. A faster inlet speed or a wider chute takes more",
+            )
     # thesis ch. 3: a batch enters when the previous one has moved on; all
     # downward speeds are >= v_mean, so the slowest grain has moved this far.
     moved = f.v_mean_m_s * f.delay_s + 0.5 * config.physics.g_along_m_s2 * f.delay_s**2
-    if f.batches > 1 and moved < 1.05 * g.diameter_m:
+    if f.kind == "batches" and f.batches > 1 and moved < 1.05 * g.diameter_m:
         if config.physics.g_along_m_s2 > 0:
             need = math.sqrt(2.1 * g.diameter_m / config.physics.g_along_m_s2)
             words = f"at least {need:.3g} s with feed.v_mean_m_s = 0"

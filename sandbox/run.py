@@ -29,8 +29,11 @@ from numpy.typing import NDArray
 
 from . import world
 from .config import ExperimentConfig
-from .feed import batch_velocities, line_x, max_speed_m_s
+from .feed import batch_velocities, duration_s, line_x, max_speed_m_s, rate_grains_s
 from .geometry import Chute
+
+_GRAINS_ONLY = world.pymunk.ShapeFilter(mask=world.GRAIN_CATEGORY)
+"""Point queries of the feed line see grains, not walls."""
 
 EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega")
 """Columns of an exit record, SI units; ``x`` from the left wall at the exit."""
@@ -149,6 +152,7 @@ class _State:
     energy_scale: float = 0.0  # the summed kinetic part at that read, for a relative figure
     wall_s: float = 0.0  # wall time of the steps before the last checkpoint
     resumed: int = 0
+    feed_due: float = 0.0  # continuous feed: grains owed to the Poisson stream so far
 
     def __getstate__(self) -> dict[str, Any]:
         out = dict(self.__dict__)
@@ -178,6 +182,35 @@ def load_state(blob: bytes) -> _State:
     return state
 
 
+def _feed_continuously(
+    st: _State,
+    space: Any,
+    gr: Any,
+    fd: Any,
+    xs_line: NDArray[np.float64],
+    per_step: float,
+) -> None:
+    """One step of a continuous feed: grains arrive as a Poisson stream (the count this
+    step is Poisson with mean ``rate * dt``) at random places of the feed line, each
+    taking a place no grain overlaps; a grain that finds none waits for the next step."""
+    st.feed_due += st.rng.poisson(per_step)
+    while st.feed_due >= 1:
+        order = st.rng.permutation(xs_line.size)
+        placed = False
+        for k in order:
+            x = float(xs_line[k])
+            if space.point_query_nearest((x, fd.spawn_y_m), gr.radius_m, _GRAINS_ONLY) is None:
+                u, v = batch_velocities(st.rng, 1, fd, xs_line[k : k + 1] - xs_line[0])
+                body, shape = world.add_disk(space, gr, x, fd.spawn_y_m, float(u[0]), float(v[0]))
+                st.grains[body.id] = (st.entered, 0, body, shape)
+                st.entered += 1
+                placed = True
+                break
+        if not placed:
+            return  # the line is full: the rest wait
+        st.feed_due -= 1
+
+
 def simulate_chute(
     config: ExperimentConfig,
     chute: Chute,
@@ -201,7 +234,12 @@ def simulate_chute(
     ph, gr, fd = config.physics, config.grains, config.feed
     start = time.perf_counter()
     xs_line = line_x(chute, fd)
-    planned = fd.batches * xs_line.size
+    continuous = fd.kind == "continuous"
+    if continuous:
+        rate, feed_steps = rate_grains_s(config), int(round(duration_s(config) / ph.dt_s))
+        planned = int(round(rate * duration_s(config)))
+    else:
+        planned = fd.batches * xs_line.size
     if resume is not None:
         st = load_state(resume)
     else:
@@ -226,7 +264,10 @@ def simulate_chute(
     last_report = last_checkpoint = start
 
     while st.step < max_steps:
-        if st.next_batch < fd.batches and st.step >= release_steps[st.next_batch]:
+        if continuous:
+            if st.step < feed_steps:
+                _feed_continuously(st, space, gr, fd, xs_line, rate * dt)
+        elif st.next_batch < fd.batches and st.step >= release_steps[st.next_batch]:
             u, v = batch_velocities(st.rng, xs_line.size, fd, xs_line - xs_line[0])
             for x0, u0, v0 in zip(xs_line, u, v, strict=True):
                 body, shape = world.add_disk(
@@ -282,7 +323,7 @@ def simulate_chute(
                 st.traj.append(
                     np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]])
                 )
-        if st.next_batch == fd.batches and not grains:
+        if not grains and (st.step >= feed_steps if continuous else st.next_batch == fd.batches):
             break
         if step % 512 == 0 and (progress is not None or checkpoint is not None):
             now = time.perf_counter()

@@ -27,6 +27,10 @@ GRAIN = 1
 """Collision type of every grain shape."""
 WALL = 2
 """Collision type of every wall segment."""
+GRAIN_CATEGORY = 0b01
+WALL_CATEGORY = 0b10
+"""Shape-filter categories, so that queries can ask for grains only; every pair
+still collides (the masks are all ones)."""
 
 
 class Contacts:
@@ -113,6 +117,7 @@ def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[py
             seg.friction = 0.0
             seg.elasticity = 0.0
             seg.collision_type = WALL
+            seg.filter = pymunk.ShapeFilter(categories=WALL_CATEGORY)
         shapes.extend(chain)
     space.add(*shapes)
     return shapes
@@ -131,6 +136,7 @@ def add_disk(
     shape.friction = 0.0
     shape.elasticity = 0.0
     shape.collision_type = GRAIN
+    shape.filter = pymunk.ShapeFilter(categories=GRAIN_CATEGORY)
     space.add(body, shape)
     return body, shape
 
