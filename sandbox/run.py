@@ -32,6 +32,10 @@ from .config import ExperimentConfig
 from .feed import batch_velocities, duration_s, line_x, max_speed_m_s, rate_grains_s
 from .geometry import Chute
 
+ENERGY_EVERY = 4
+"""The energy invariant compares every 4th read with the one 4 reads before (the sort
+that matches the grains of two reads costs as much as the rest of a read)."""
+
 _GRAINS_ONLY = world.pymunk.ShapeFilter(mask=world.GRAIN_CATEGORY)
 """Point queries of the feed line see grains, not walls."""
 
@@ -153,6 +157,7 @@ class _State:
     wall_s: float = 0.0  # wall time of the steps before the last checkpoint
     resumed: int = 0
     feed_due: float = 0.0  # continuous feed: grains owed to the Poisson stream so far
+    reads: int = 0
 
     def __getstate__(self) -> dict[str, Any]:
         out = dict(self.__dict__)
@@ -283,16 +288,19 @@ def simulate_chute(
         record = traj_every > 0 and step % traj_every == 0
         if step % check_every == 0 or step in snap_steps or record:
             ids, state = reader.read(space)
-            kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
-            e_now = kinetic - accel * state[:, 1]
-            common, ia, ib = np.intersect1d(
-                ids, st.prev_ids, assume_unique=True, return_indices=True
-            )
-            if common.size:
-                gain = float(np.sum(e_now[ia]) - np.sum(st.prev_e[ib]))
-                if gain > st.energy_gain:
-                    st.energy_gain = gain
-                    st.energy_scale = float(np.sum(kinetic[ia]))
+            st.reads += 1
+            energy = st.reads % ENERGY_EVERY == 0
+            if energy:
+                kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
+                e_now = kinetic - accel * state[:, 1]
+                common, ia, ib = np.intersect1d(
+                    ids, st.prev_ids, assume_unique=True, return_indices=True
+                )
+                if common.size:
+                    gain = float(np.sum(e_now[ia]) - np.sum(st.prev_e[ib]))
+                    if gain > st.energy_gain:
+                        st.energy_gain = gain
+                        st.energy_scale = float(np.sum(kinetic[ia]))
             y = state[:, 1]
             past = y >= chute.exit_y
             inside_y = np.clip(y, 0.0, chute.exit_y)
@@ -314,7 +322,8 @@ def simulate_chute(
                 st.escapes.append((float(row[0]), float(row[1])))
                 world.remove(space, body, shape)
             keep = ~(past | out)  # the grains still on the chute
-            st.prev_ids, st.prev_e = ids[keep], e_now[keep]
+            if energy:
+                st.prev_ids, st.prev_e = ids[keep], e_now[keep]
             if step in snap_steps:
                 st.snapshots[snap_steps[step]] = state[keep][:, [0, 1, 4]].copy()
             if record:

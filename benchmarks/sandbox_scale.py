@@ -1,0 +1,50 @@
+"""Wall time of one simulated second of a continuous feed of 10^4 disks per second.
+
+The scene: a straight chute 0.3 m wide and 1 m long at 60 degrees, 1 mm disks fed
+continuously at 10^4 grains/s (inlet speed 0.5 m/s, so that the feed line can take
+the rate) for the whole simulated time; the run is :func:`sandbox.run.simulate_chute`
+with everything on but trajectories. A chute runs in one process: a 2-core machine
+runs two such chutes (or sweep points) at this speed side by side.
+
+Prints the grains that entered, exited and were on the chute at the end, then the
+headline figure as a NAME=VALUE line: ``wall_s_per_sim_s_10k_feed`` (wall seconds per
+simulated second). Rice polygons are not in the sandbox yet: their line says so.
+
+Run: python benchmarks/sandbox_scale.py [SIM_SECONDS]
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+from sandbox import config as cfgmod
+from sandbox.run import simulate_chute
+
+
+def main(sim_s: float = 1.0) -> None:
+    cfg = cfgmod.from_dict(
+        {
+            "name": "scale",
+            "snapshot_times_s": [],
+            "trajectory_interval_s": 0.0,
+            "physics": {"t_max_s": sim_s},
+            "feed": {"kind": "continuous", "rate_grains_s": 1e4, "v_mean_m_s": 0.5},
+            "chutes": [{"kind": "straight", "width_m": 0.3, "length_m": 1.0}],
+        }
+    )
+    start = time.perf_counter()
+    r = simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(1))
+    wall = time.perf_counter() - start
+    print(
+        f"{sim_s:g} simulated s: {r.entered} grains entered, {r.exited} exited, "
+        f"{r.remaining} on the chute at the end, {r.escaped} escaped; {wall:.1f} s wall"
+    )
+    print("rice polygons: not in the sandbox yet (grains.shape = 'disk' only)")
+    print(f"wall_s_per_sim_s_10k_feed={wall / r.t_end_s:.3f}")
+
+
+if __name__ == "__main__":
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 1.0)
