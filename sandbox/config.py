@@ -80,7 +80,10 @@ class PhysicsConfig:
     gravity_m_s2: float = 9.81
     incline_deg: float = 60.0
     dt_s: float = 2e-5
-    iterations: int = 10
+    iterations: int = 0
+    """Contact-solver iterations per step; 0: 10 for disks, 30 for rice (a flat face
+    meeting a flat face has two contact points, and with 10 iterations the sequential
+    impulses leave the restitution 5e-4 off and a spurious spin; 30 make it exact)."""
     restitution_grain_grain: float = 0.4
     restitution_grain_wall: float = 0.4
     collision_slop_fraction: float = 0.01
@@ -97,7 +100,7 @@ class PhysicsConfig:
             unit="degrees from the horizontal",
         )
         _check_number("physics.dt_s", self.dt_s, lo=0, hi=1e-3, lo_open=True, unit="seconds")
-        _check_int("physics.iterations", self.iterations, lo=1, hi=1000)
+        _check_int("physics.iterations", self.iterations, lo=0, hi=1000)
         for name in ("restitution_grain_grain", "restitution_grain_wall"):
             _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=1)
             if getattr(self, name) > 0.95:
@@ -125,28 +128,92 @@ class PhysicsConfig:
 
 @dataclass(frozen=True, kw_only=True)
 class GrainConfig:
-    """Disks of one diameter, mass from density as a 2-D slab of given thickness."""
+    """The grains: disks, or rice as rounded rectangles (elongated convex polygons).
+
+    ``shape = "disk"``: disks of ``diameter_m``. ``shape = "rice"``: rectangles
+    ``length_m`` x ``width_m`` with corners rounded to ``corner_radius_m`` (0: sharp;
+    ``width_m / 2``: a capsule), released with the long axis down the chute, turned
+    by a uniform random angle in [-``angle_spread_deg`` / 2, +``angle_spread_deg`` / 2],
+    rotation on. ``size_spread`` scales each grain by a uniform random factor in
+    [1 - s, 1 + s] (0: all equal). Mass from ``density_kg_m3`` as a 2-D slab of
+    ``thickness_m`` (rice ~1036 kg/m^3), or ``mass_kg`` per grain of nominal size
+    when > 0 (scaled with the area for other sizes); moment of inertia from the shape.
+    """
 
     shape: str = "disk"
     diameter_m: float = 1e-3
+    length_m: float = 6e-3
+    width_m: float = 2.5e-3
+    corner_radius_m: float = 5e-4
+    angle_spread_deg: float = 0.0
+    size_spread: float = 0.0
     density_kg_m3: float = 1000.0
     thickness_m: float = 1e-3
+    mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_choice("grains.shape", self.shape, ("disk",))
+        _check_choice("grains.shape", self.shape, ("disk", "rice"))
+        for key in ("diameter_m", "length_m", "width_m"):
+            _check_number(
+                f"grains.{key}", getattr(self, key), lo=0, hi=0.1, lo_open=True, unit="metres"
+            )
+        if self.width_m > self.length_m:
+            raise bad("grains.width_m", self.width_m, f"at most grains.length_m ({self.length_m})")
         _check_number(
-            "grains.diameter_m", self.diameter_m, lo=0, hi=0.1, lo_open=True, unit="metres"
+            "grains.corner_radius_m",
+            self.corner_radius_m,
+            lo=0,
+            hi=0.5 * self.width_m,
+            unit="metres, at most half of grains.width_m",
         )
+        _check_number(
+            "grains.angle_spread_deg", self.angle_spread_deg, lo=0, hi=360, unit="degrees"
+        )
+        _check_number("grains.size_spread", self.size_spread, lo=0, hi=0.5, unit="fraction")
+        if self.size_spread == 0.5:
+            raise bad("grains.size_spread", 0.5, "a fraction in [0, 0.5)")
         _check_number("grains.density_kg_m3", self.density_kg_m3, lo=0, lo_open=True, unit="kg/m^3")
         _check_number("grains.thickness_m", self.thickness_m, lo=0, lo_open=True, unit="metres")
+        _check_number("grains.mass_kg", self.mass_kg, lo=0, unit="kg per grain; 0: from density")
+
+    @property
+    def rice(self) -> bool:
+        return self.shape == "rice"
+
+    @property
+    def size_m(self) -> float:
+        """The largest extent of a nominal grain (diameter or length)."""
+        return self.length_m if self.rice else self.diameter_m
+
+    @property
+    def thin_m(self) -> float:
+        """The smallest extent of the smallest grain: what a wall must not let through
+        in one step, and the scale of contact overlaps."""
+        return (self.width_m if self.rice else self.diameter_m) * (1.0 - self.size_spread)
+
+    @property
+    def reach_m(self) -> float:
+        """Half the largest extent of the largest grain: no part is further from the centre."""
+        return 0.5 * self.size_m * (1.0 + self.size_spread)
+
+    @property
+    def area_m2(self) -> float:
+        """Area of a nominal grain in the chute plane."""
+        if self.rice:
+            r = self.corner_radius_m
+            return self.length_m * self.width_m - (4.0 - math.pi) * r * r
+        return math.pi * (0.5 * self.diameter_m) ** 2
 
     @property
     def radius_m(self) -> float:
-        return 0.5 * self.diameter_m
+        """The disk radius (for rice: the radius of a disk of the same area, used by the
+        collateral and clustering measures, which treat grains as disks)."""
+        return 0.5 * self.diameter_m if not self.rice else math.sqrt(self.area_m2 / math.pi)
 
     @property
-    def mass_kg(self) -> float:
-        return self.density_kg_m3 * math.pi * self.radius_m**2 * self.thickness_m
+    def mass_nominal_kg(self) -> float:
+        """Mass of a grain of nominal size."""
+        return self.mass_kg or self.density_kg_m3 * self.area_m2 * self.thickness_m
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -294,10 +361,21 @@ class ExperimentConfig:
                 self.trajectory_interval_s,
                 f"0, or at least one time step (physics.dt_s = {self.physics.dt_s})",
             )
+        if self.physics.iterations == 0:  # resolved here, so that config.toml records it
+            object.__setattr__(
+                self,
+                "physics",
+                dataclasses.replace(self.physics, iterations=solver_iterations(self)),
+            )
         from .feed import check_feed  # the feed checks need the geometry
 
         for chute in self.chutes:
             check_feed(self, chute)
+
+
+def solver_iterations(config: ExperimentConfig) -> int:
+    """``physics.iterations``, with 0 resolved by the grain shape."""
+    return config.physics.iterations or (30 if config.grains.rice else 10)
 
 
 _SECTIONS: dict[str, type] = {

@@ -307,13 +307,24 @@ def render_run(
     written = []
     snaps = results.read_snapshots(run_dir / "snapshots.npz")
     p = run_dir / "snapshot.png"
-    if render.snapshot_figure(p, config.chutes, snaps, config.grains.diameter_m, dpi) is not None:
+    gr = config.grains
+    width, length = (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
+    if render.snapshot_figure(p, config.chutes, snaps, width, dpi, length) is not None:
         written.append(p)
     for chute in config.chutes:
         p = run_dir / f"linescan_{chute.name}.png"
         ex = exits[chute.name]
         render.linescan_figure(
-            p, chute.name, ex["x"], ex["t"], scores[chute.name], config.grains.diameter_m, dpi
+            # the scan sees the front of a grain first: the image is the chute's mirrored in y
+            p,
+            chute.name,
+            ex["x"],
+            ex["t"],
+            scores[chute.name],
+            width,
+            dpi,
+            length,
+            -ex["angle"],
         )
         written.append(p)
     p = run_dir / "scores.png"

@@ -12,7 +12,7 @@ from .errors import bad
 from .geometry import Chute
 
 if TYPE_CHECKING:
-    from .config import ExperimentConfig, FeedConfig
+    from .config import ExperimentConfig, FeedConfig, GrainConfig
 
 
 def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.float64]:
@@ -66,12 +66,58 @@ def batch_velocities(
     return u, v
 
 
+def grain_draws(
+    rng: np.random.Generator, n: int, grains: GrainConfig
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Size factors and angles (radians from the x axis) of ``n`` new grains: rice
+    along the chute (pi/2) turned by up to half ``angle_spread_deg`` either way. Numbers
+    are drawn only for a spread > 0, so equal disks use the stream as before."""
+    scale = (
+        rng.uniform(1.0 - grains.size_spread, 1.0 + grains.size_spread, n)
+        if grains.size_spread > 0
+        else np.ones(n)
+    )
+    half = 0.5 * math.radians(grains.angle_spread_deg)
+    turn = rng.uniform(-half, half, n) if grains.rice and half > 0 else np.zeros(n)
+    return scale, 0.5 * math.pi + turn
+
+
+def _turned(grains: GrainConfig) -> float:
+    """The largest turn of a released rice grain from the chute direction, radians."""
+    return min(0.5 * math.radians(grains.angle_spread_deg), 0.5 * math.pi)
+
+
+def across_m(grains: GrainConfig) -> float:
+    """The widest a released grain is across the chute (largest size, largest turn):
+    L sin(t) + W cos(t) for a rice grain turned by t, which grows up to t = atan(L / W)."""
+    big = 1.0 + grains.size_spread
+    if not grains.rice:
+        return grains.diameter_m * big
+    t = min(_turned(grains), math.atan2(grains.length_m, grains.width_m))
+    return big * (grains.length_m * math.sin(t) + grains.width_m * math.cos(t))
+
+
+def along_m(grains: GrainConfig) -> float:
+    """The longest a released grain is down the chute: L cos(t) + W sin(t), largest at
+    the smallest turn up to atan(W / L)."""
+    big = 1.0 + grains.size_spread
+    if not grains.rice:
+        return grains.diameter_m * big
+    t = min(_turned(grains), math.atan2(grains.width_m, grains.length_m))
+    return big * (grains.length_m * math.cos(t) + grains.width_m * math.sin(t))
+
+
+def pass_m(grains: GrainConfig) -> float:
+    """The narrowest gap the largest grain passes (its width when aligned)."""
+    return (grains.width_m if grains.rice else grains.diameter_m) * (1.0 + grains.size_spread)
+
+
 def rate_grains_s(config: ExperimentConfig) -> float:
     """A continuous feed's rate in grains per second (``rate_t_h`` through the grain mass)."""
     f = config.feed
     if f.rate_grains_s > 0:
         return f.rate_grains_s
-    return f.rate_t_h * 1000.0 / 3600.0 / config.grains.mass_kg
+    return f.rate_t_h * 1000.0 / 3600.0 / config.grains.mass_nominal_kg
 
 
 def duration_s(config: ExperimentConfig) -> float:
@@ -80,10 +126,11 @@ def duration_s(config: ExperimentConfig) -> float:
 
 
 def clear_time_s(config: ExperimentConfig) -> float:
-    """Time for a grain released at the slowest inlet speed to move 1.05 diameters down,
-    clearing its place on the feed line: v t + g t^2 / 2 = 1.05 d."""
+    """Time for a grain released at the slowest inlet speed to move 1.05 times its length
+    down the chute (a diameter for disks), clearing its place on the feed line:
+    v t + g t^2 / 2 = 1.05 d."""
     v, g = config.feed.v_mean_m_s, config.physics.g_along_m_s2
-    d = 1.05 * config.grains.diameter_m
+    d = 1.05 * along_m(config.grains)
     if g == 0:
         return d / v if v > 0 else math.inf
     return 2.0 * d / (v + math.sqrt(v * v + 2.0 * g * d))
@@ -106,17 +153,19 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
     batches landing on the previous one, or a step long enough to tunnel."""
     f, g = config.feed, config.grains
     where = f"chutes.{chute.name}"
-    if f.spacing_m < g.diameter_m:
+    across, along, gap = across_m(g), along_m(g), pass_m(g)
+    what = "the grain diameter" if not g.rice else "the widest a released rice grain is across"
+    if f.spacing_m < across:
         raise bad(
             "feed.spacing_m",
             f.spacing_m,
-            f">= grains.diameter_m ({g.diameter_m}) so that grains do not overlap",
+            f">= {what} ({across:.4g} m, largest size) so that grains do not overlap",
         )
-    if not g.radius_m <= f.spawn_y_m < chute.length_m:
+    if not 0.5 * along <= f.spawn_y_m < chute.length_m:
         raise bad(
             "feed.spawn_y_m",
             f.spawn_y_m,
-            f"between the grain radius ({g.radius_m}) and {where}.length_m ({chute.length_m})",
+            f"between half a grain ({0.5 * along:.4g} m) and {where}.length_m ({chute.length_m})",
         )
     xs = spawn_x(chute, f.spacing_m, f.spawn_y_m)
     if f.count > xs.size:
@@ -134,29 +183,29 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
             f"at most the inlet width of {where} ({chute.inlet_width_m:g} m)",
         )
     # Walls may slope: every grain must clear both walls near the feed line.
-    ys = f.spawn_y_m + np.array([-g.radius_m, 0.0, g.radius_m])
+    ys = f.spawn_y_m + 0.5 * along * np.array([-1.0, 0.0, 1.0])
     gap_left = xs.min() - np.max(chute.left_x(np.clip(ys, 0, None)))
     gap_right = np.min(chute.right_x(np.clip(ys, 0, None))) - xs.max()
-    if min(gap_left, gap_right) < g.radius_m:
+    if min(gap_left, gap_right) < 0.5 * across:
         raise bad(
             "feed.spacing_m",
             f.spacing_m,
             f"a spacing whose feed line keeps every grain clear of the walls of {where}",
         )
     for lo, hi in chute.lanes(f.spawn_y_m):
-        if hi - lo < g.diameter_m:
+        if hi - lo < across:
             raise bad(
                 f"{where}",
                 chute.name,
                 f"a lane of {hi - lo:g} m at the feed line is narrower than a grain "
-                f"({g.diameter_m} m)",
+                f"({across:.4g} m)",
             )
-    if chute.min_width_m() < g.diameter_m:
+    if chute.min_width_m() < gap:
         raise bad(
             f"{where}",
             chute.name,
             f"a chute whose narrowest gap ({chute.min_width_m():g} m) lets a grain "
-            f"({g.diameter_m} m) reach the exit",
+            f"({gap:.4g} m) reach the exit",
         )
     if f.kind == "continuous":
         # each place on the line takes a grain at most once per clear time
@@ -179,24 +228,26 @@ def check_feed(config: ExperimentConfig, chute: Chute) -> None:
     # thesis ch. 3: a batch enters when the previous one has moved on; all
     # downward speeds are >= v_mean, so the slowest grain has moved this far.
     moved = f.v_mean_m_s * f.delay_s + 0.5 * config.physics.g_along_m_s2 * f.delay_s**2
-    if f.kind == "batches" and f.batches > 1 and moved < 1.05 * g.diameter_m:
+    if f.kind == "batches" and f.batches > 1 and moved < 1.05 * along:
         if config.physics.g_along_m_s2 > 0:
-            need = math.sqrt(2.1 * g.diameter_m / config.physics.g_along_m_s2)
+            need = math.sqrt(2.1 * along / config.physics.g_along_m_s2)
             words = f"at least {need:.3g} s with feed.v_mean_m_s = 0"
         else:  # no gravity along the chute: only the inlet speed moves a batch on
             words = (
-                "feed.v_mean_m_s x feed.delay_s at least 1.05 grain diameters, as there is "
+                "feed.v_mean_m_s x feed.delay_s at least 1.05 grain lengths, as there is "
                 "no gravity along the chute (physics.gravity_m_s2 = 0)"
             )
         raise bad("feed.delay_s", f.delay_s, f"long enough for a batch to clear the next: {words}")
     # A zero-thickness wall is tunnelled when a step moves a grain more than
-    # its radius; keep a factor 2 margin.
+    # half its thinnest extent; keep a factor 2 margin.
     v = max_speed_m_s(config, chute)
-    dt_max = 0.5 * g.radius_m / v
+    half_thin = 0.5 * g.thin_m
+    dt_max = 0.5 * half_thin / v
     if config.physics.dt_s > dt_max:
         raise bad(
             "physics.dt_s",
             config.physics.dt_s,
             f"at most {dt_max:.3g} s: grains reach {v:.3g} m/s on {where} and must "
-            f"move less than half a radius ({0.5 * g.radius_m:g} m) per step",
+            f"move less than half of half their thinnest extent ({0.5 * half_thin:g} m) "
+            "per step",
         )

@@ -43,18 +43,24 @@ def _disks(
     d: float,
     color: str = "tab:brown",
     min_px: float = 1.6,
+    length: float | None = None,
+    angles: NDArray[np.float64] | None = None,
 ) -> bool:
-    """Disks of diameter ``d`` in data units, drawn at least ``min_px`` pixels wide
+    """Disks of diameter ``d`` in data units (or, with ``length``, ellipses ``length``
+    x ``d`` turned by ``angles`` radians: rice), drawn at least ``min_px`` pixels wide
     so that grains stay visible on a whole-chute view. Returns True when enlarged."""
     fig = ax.figure
     fig.canvas.draw()  # fix the axes' data-to-pixel scale
     px_per_m = abs(ax.transData.transform((1.0, 0.0))[0] - ax.transData.transform((0.0, 0.0))[0])
-    size = max(d, min_px / px_per_m) if px_per_m > 0 else d
+    least = min_px / px_per_m if px_per_m > 0 else 0.0
+    size = max(d, least)
+    long = max(length, least) if length is not None else size
+    turn = np.degrees(angles) if angles is not None and length is not None else np.zeros(x.size)
     ax.add_collection(
         EllipseCollection(
+            np.full(x.size, long),
             np.full(x.size, size),
-            np.full(x.size, size),
-            np.zeros(x.size),
+            turn,
             units="xy",
             offsets=np.column_stack([x, y]),
             offset_transform=ax.transData,
@@ -71,6 +77,7 @@ def snapshot_figure(
     snaps: dict[str, dict[float, NDArray[np.float64]]],
     diameter_m: float,
     dpi: int = 150,
+    length_m: float | None = None,
 ) -> float | None:
     """Draw all chutes at the snapshot time when the grains spread furthest."""
     times = sorted({t for s in snaps.values() for t in s})
@@ -110,7 +117,9 @@ def snapshot_figure(
     for ax, chute in zip(axes[0], chutes, strict=True):
         pos = snaps.get(chute.name, {}).get(t_best)
         if pos is not None and len(pos):
-            enlarged |= _disks(ax, pos[:, 0], pos[:, 1], diameter_m)
+            enlarged |= _disks(
+                ax, pos[:, 0], pos[:, 1], diameter_m, length=length_m, angles=pos[:, 2]
+            )
     if enlarged:  # said in the title: a footnote would sit on the last x label
         fig.suptitle(
             f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
@@ -129,6 +138,8 @@ def linescan_figure(
     score: dict[str, Any],
     diameter_m: float,
     dpi: int = 150,
+    length_m: float | None = None,
+    angles: NDArray[np.float64] | None = None,
 ) -> None:
     """The line-scan exit image: x across against y = scan speed x (t - t0).
 
@@ -164,12 +175,19 @@ def linescan_figure(
     az.set_xlabel("x (m)")
     az.set_ylabel("v (t - t0) (m)")
     fig.tight_layout()
-    enlarged = _disks(ax, x, y, diameter_m, color="k")
-    zoom_enlarged = _disks(az, x[sel], y[sel], diameter_m, color="k")
+    turn = angles if angles is not None else np.zeros(x.size)
+    enlarged = _disks(ax, x, y, diameter_m, color="k", length=length_m, angles=turn)
+    zoom_enlarged = _disks(
+        az, x[sel], y[sel], diameter_m, color="k", length=length_m, angles=turn[sel]
+    )
     az.set_title(
         f"frame {k + 1} of {frames}, x < {zx:.3g} m, grains "
         + ("enlarged" if zoom_enlarged else "to scale")
-        + f" ({1e3 * diameter_m:g} mm)",
+        + (
+            f" ({1e3 * diameter_m:g} mm)"
+            if length_m is None
+            else f" ({1e3 * length_m:g} x {1e3 * diameter_m:g} mm)"
+        ),
         fontsize=9,
     )
     if enlarged:

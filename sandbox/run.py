@@ -29,7 +29,14 @@ from numpy.typing import NDArray
 
 from . import world
 from .config import ExperimentConfig
-from .feed import batch_velocities, duration_s, line_x, max_speed_m_s, rate_grains_s
+from .feed import (
+    batch_velocities,
+    duration_s,
+    grain_draws,
+    line_x,
+    max_speed_m_s,
+    rate_grains_s,
+)
 from .geometry import Chute
 
 ENERGY_EVERY = 4
@@ -187,6 +194,16 @@ def load_state(blob: bytes) -> _State:
     return state
 
 
+def _moment_per_mass(
+    grains: dict[int, tuple[int, int, Any, Any]], ids: NDArray[Any], gr: Any
+) -> NDArray[np.float64] | float:
+    """I / m of each read body (one number when every grain has the nominal size)."""
+    if gr.size_spread == 0:
+        body = next(iter(grains.values()))[2] if grains else None
+        return body.moment / body.mass if body is not None else 0.0
+    return np.array([grains[int(b)][2].moment / grains[int(b)][2].mass for b in ids])
+
+
 def _feed_continuously(
     st: _State,
     space: Any,
@@ -204,9 +221,12 @@ def _feed_continuously(
         placed = False
         for k in order:
             x = float(xs_line[k])
-            if space.point_query_nearest((x, fd.spawn_y_m), gr.radius_m, _GRAINS_ONLY) is None:
+            if space.point_query_nearest((x, fd.spawn_y_m), gr.reach_m, _GRAINS_ONLY) is None:
                 u, v = batch_velocities(st.rng, 1, fd, xs_line[k : k + 1] - xs_line[0])
-                body, shape = world.add_disk(space, gr, x, fd.spawn_y_m, float(u[0]), float(v[0]))
+                scale, angle = grain_draws(st.rng, 1, gr)
+                body, shape = world.add_grain(
+                    space, gr, x, fd.spawn_y_m, float(u[0]), float(v[0]), scale[0], angle[0]
+                )
                 st.grains[body.id] = (st.entered, 0, body, shape)
                 st.entered += 1
                 placed = True
@@ -255,7 +275,7 @@ def simulate_chute(
     reader = world.BodyReader()
 
     dt = ph.dt_s
-    check_every = max(1, int(0.5 * gr.diameter_m / (max_speed_m_s(config, chute) * dt)))
+    check_every = max(1, int(0.5 * gr.thin_m / (max_speed_m_s(config, chute) * dt)))
     release_steps = [int(round(k * fd.delay_s / dt)) for k in range(fd.batches)]
     snap_steps = {int(round(ts / dt)): ts for ts in config.snapshot_times_s}
     traj_every = (
@@ -274,9 +294,10 @@ def simulate_chute(
                 _feed_continuously(st, space, gr, fd, xs_line, rate * dt)
         elif st.next_batch < fd.batches and st.step >= release_steps[st.next_batch]:
             u, v = batch_velocities(st.rng, xs_line.size, fd, xs_line - xs_line[0])
-            for x0, u0, v0 in zip(xs_line, u, v, strict=True):
-                body, shape = world.add_disk(
-                    space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0)
+            scale, angle = grain_draws(st.rng, xs_line.size, gr)
+            for x0, u0, v0, s0, a0 in zip(xs_line, u, v, scale, angle, strict=True):
+                body, shape = world.add_grain(
+                    space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0), s0, a0
                 )
                 grains[body.id] = (st.entered, st.next_batch, body, shape)
                 st.entered += 1
@@ -292,6 +313,8 @@ def simulate_chute(
             energy = st.reads % ENERGY_EVERY == 0
             if energy:
                 kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
+                if gr.rice:  # rotation holds energy too: I omega^2 / 2 per unit mass
+                    kinetic = kinetic + 0.5 * _moment_per_mass(grains, ids, gr) * state[:, 5] ** 2
                 e_now = kinetic - accel * state[:, 1]
                 common, ia, ib = np.intersect1d(
                     ids, st.prev_ids, assume_unique=True, return_indices=True
@@ -354,7 +377,7 @@ def simulate_chute(
         "max_overlap_fraction": max(
             (log.max_depth_m for log in world.contact_logs(space)), default=0.0
         )
-        / gr.diameter_m,
+        / gr.thin_m,
         "energy_gain_max_j_per_kg": st.energy_gain,
         "energy_gain_relative": st.energy_gain / st.energy_scale if st.energy_scale > 0 else 0.0,
     }

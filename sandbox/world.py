@@ -59,7 +59,7 @@ def make_space(
 ) -> pymunk.Space:
     """A space with a spatial hash sized to the grains and restitution handlers.
 
-    The hash cell is one grain diameter and the table holds about ten cells
+    The hash cell is one grain size (diameter, or rice length) and the table holds about ten cells
     per grain (pymunk's advice); the default bounding-box tree is orders of
     magnitude slower for thousands of equal grains at m/s speeds.
     ``collision_slop`` is a small fraction of the grain size: pymunk's default
@@ -67,9 +67,9 @@ def make_space(
     """
     space = pymunk.Space()
     space.gravity = (0.0, physics.g_along_m_s2 if gravity else 0.0)
-    space.iterations = physics.iterations
-    space.collision_slop = physics.collision_slop_fraction * grains.diameter_m
-    space.use_spatial_hash(grains.diameter_m, max(1000, 10 * n_grains_hint))
+    space.iterations = physics.iterations or (30 if grains.rice else 10)  # 0: by shape
+    space.collision_slop = physics.collision_slop_fraction * grains.thin_m
+    space.use_spatial_hash(grains.size_m, max(1000, 10 * n_grains_hint))
     logs = (Contacts(physics.restitution_grain_grain), Contacts(physics.restitution_grain_wall))
     space.on_collision(GRAIN, GRAIN, pre_solve=_set_restitution, data=logs[0])
     space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=logs[1])
@@ -103,7 +103,7 @@ def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[py
     grain sliding past a joint does not catch on the crack between pieces.
     """
     shapes: list[pymunk.Segment] = []
-    piece = 20.0 * grains.diameter_m
+    piece = 20.0 * grains.size_m
     for wall in (*chute.walls(), *chute.ridges()):
         pts = split_polyline(wall, piece)
         chain = [
@@ -123,22 +123,71 @@ def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[py
     return shapes
 
 
-def add_disk(
-    space: pymunk.Space, grains: GrainConfig, x: float, y: float, u: float, v: float
-) -> tuple[pymunk.Body, pymunk.Circle]:
-    """One frictionless disk at ``(x, y)`` moving at ``(u, v)`` m/s."""
-    r = grains.radius_m
-    m = grains.mass_kg
-    body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
+def rounded_rect_moment(mass: float, length: float, width: float, r: float) -> float:
+    """Moment of inertia about the centroid of a uniform rectangle ``length`` x ``width``
+    with corners rounded to radius ``r`` (closed form: two crossed rectangles and four
+    quarter disks, each moved by the parallel-axis theorem)."""
+    area = length * width - (4.0 - math.pi) * r * r
+    sigma = mass / area
+    a, b = 0.5 * length - r, 0.5 * width - r  # corner circle centres at (+-a, +-b)
+    # the full-length middle band and the two end caps between the corners
+    i_band = length * (width - 2 * r) * (length**2 + (width - 2 * r) ** 2) / 12.0
+    cap = (length - 2 * r) * r
+    i_caps = 2.0 * cap * (((length - 2 * r) ** 2 + r * r) / 12.0 + (b + 0.5 * r) ** 2)
+    q = 0.25 * math.pi * r * r  # a quarter disk: about its circle's centre, then moved
+    g = 4.0 * r / (3.0 * math.pi)  # its centroid's offset from that centre, along x and y
+    i_quarter = q * r * r / 2.0 - q * 2.0 * g * g + q * ((a + g) ** 2 + (b + g) ** 2)
+    return sigma * (i_band + i_caps + 4.0 * i_quarter)
+
+
+def rice_vertices(grains: GrainConfig, scale: float = 1.0) -> list[tuple[float, float]]:
+    """The core rectangle of a rice grain in its body frame (long axis along x); the
+    shape is this rectangle rounded by ``corner_radius_m``."""
+    a = 0.5 * scale * grains.length_m - scale * grains.corner_radius_m
+    b = 0.5 * scale * grains.width_m - scale * grains.corner_radius_m
+    return [(-a, -b), (a, -b), (a, b), (-a, b)]
+
+
+def add_grain(
+    space: pymunk.Space,
+    grains: GrainConfig,
+    x: float,
+    y: float,
+    u: float,
+    v: float,
+    scale: float = 1.0,
+    angle: float = 0.0,
+) -> tuple[pymunk.Body, pymunk.Shape]:
+    """One frictionless grain at ``(x, y)`` moving at ``(u, v)`` m/s, ``scale`` times the
+    nominal size; a rice grain's long axis at ``angle`` radians from the x axis."""
+    m = grains.mass_nominal_kg * scale * scale
+    shape: pymunk.Shape
+    if grains.rice:
+        r = scale * grains.corner_radius_m
+        body = pymunk.Body(
+            m, rounded_rect_moment(m, scale * grains.length_m, scale * grains.width_m, r)
+        )
+        shape = pymunk.Poly(body, rice_vertices(grains, scale), radius=r)
+        body.angle = angle
+    else:
+        r = 0.5 * scale * grains.diameter_m
+        body = pymunk.Body(m, pymunk.moment_for_circle(m, 0.0, r))
+        shape = pymunk.Circle(body, r)
     body.position = (x, y)
     body.velocity = (u, v)
-    shape = pymunk.Circle(body, r)
     shape.friction = 0.0
     shape.elasticity = 0.0
     shape.collision_type = GRAIN
     shape.filter = pymunk.ShapeFilter(categories=GRAIN_CATEGORY)
     space.add(body, shape)
     return body, shape
+
+
+def add_disk(
+    space: pymunk.Space, grains: GrainConfig, x: float, y: float, u: float, v: float
+) -> tuple[pymunk.Body, pymunk.Shape]:
+    """One frictionless grain of nominal size at ``(x, y)`` moving at ``(u, v)`` m/s."""
+    return add_grain(space, grains, x, y, u, v)
 
 
 def remove(space: pymunk.Space, *objects: Any) -> None:

@@ -50,7 +50,7 @@ def test_grains_enter_and_leave_at_the_configured_rate() -> None:
 
 def test_tonnes_per_hour_is_grains_per_second_through_the_mass() -> None:
     cfg = _config(rate_grains_s=0.0, rate_t_h=0.005)
-    m = cfg.grains.mass_kg
+    m = cfg.grains.mass_nominal_kg
     assert rate_grains_s(cfg) == pytest.approx(0.005 * 1000 / 3600 / m)
 
 
