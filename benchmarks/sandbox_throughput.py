@@ -16,7 +16,7 @@ loops hold the same grains throughout). The faster of two runs of each, alternat
 is kept. Prints both rates per size, then the headline figures as
 NAME=VALUE lines: ``overhead_ratio`` (full / bare grain-steps per second, at 10^4
 disks; 1 means no overhead) and ``grain_steps_per_s_10k_disks`` (full run).
-Rice polygons are not in the sandbox yet: their line says so.
+The same for rice polygons (30 solver iterations) follows the disks.
 
 Run: python benchmarks/sandbox_throughput.py [T_SECONDS]
 """
@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from sandbox import world
-from sandbox.config import ExperimentConfig, FeedConfig, PhysicsConfig
+from sandbox.config import ExperimentConfig, FeedConfig, GrainConfig, PhysicsConfig
 from sandbox.feed import batch_velocities, line_x
 from sandbox.geometry import StraightChute
 from sandbox.run import simulate_chute
@@ -38,16 +38,27 @@ from sandbox.run import simulate_chute
 BATCHES = 20
 
 
-def scene(n: int, t_max: float) -> ExperimentConfig:
+def scene(n: int, t_max: float, rice: bool = False) -> ExperimentConfig:
+    """Disks 2 mm apart in lines 16 ms apart, or rice (6 x 2.5 mm, along the chute)
+    5 mm apart in lines 45 ms apart."""
     per_line = n // BATCHES
-    chute = StraightChute(name="bench", width_m=2e-3 * per_line + 1e-3, length_m=1.0)
+    spacing, delay = (5e-3, 0.045) if rice else (2e-3, 0.016)
+    chute = StraightChute(name="bench", width_m=spacing * per_line + 1e-3, length_m=1.0)
+    grains = (
+        GrainConfig(shape="rice", density_kg_m3=1036.0, thickness_m=2.5e-3)
+        if rice
+        else GrainConfig()
+    )
     return dataclasses.replace(
         ExperimentConfig(),
         name="bench",
         snapshot_times_s=(),
         trajectory_interval_s=0.0,
         physics=dataclasses.replace(PhysicsConfig(), t_max_s=t_max),
-        feed=dataclasses.replace(FeedConfig(), batches=BATCHES, delay_s=0.016),
+        grains=grains,
+        feed=dataclasses.replace(
+            FeedConfig(), batches=BATCHES, delay_s=delay, spacing_m=spacing, spawn_y_m=4e-3
+        ),
         chutes=(chute,),
     )
 
@@ -83,7 +94,9 @@ def bare(cfg: ExperimentConfig) -> tuple[float, float]:
         if step in release:
             u, v = batch_velocities(rng, xs.size, fd, xs - xs[0])
             for x0, u0, v0 in zip(xs, u, v, strict=True):
-                world.add_disk(space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0))
+                world.add_grain(
+                    space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0), 1.0, 0.5 * np.pi
+                )
             present += xs.size
         space.step(dt)
         grain_steps += present
@@ -92,8 +105,8 @@ def bare(cfg: ExperimentConfig) -> tuple[float, float]:
 
 def main(t_max: float = 0.25) -> None:
     rates = {}
-    for n in (1_000, 3_000, 10_000):
-        cfg = scene(n, t_max)
+    for n, rice in [(n, r) for r in (False, True) for n in (1_000, 3_000, 10_000)]:
+        cfg = scene(n, t_max, rice)
         # alternate and keep the faster of two of each: the machines are shared
         runs_b, runs_f = [], []
         for _ in range(2):
@@ -101,13 +114,13 @@ def main(t_max: float = 0.25) -> None:
             runs_f.append(full(cfg))
         gs_b, w_b = min(runs_b, key=lambda r: r[1])
         gs_f, w_f = min(runs_f, key=lambda r: r[1])
-        rates[n] = (gs_f / w_f, gs_b / w_b)
+        rates[n, rice] = (gs_f / w_f, gs_b / w_b)
+        what = "rice grains" if rice else "disks"
         print(
-            f"{n:>6} disks: full run {gs_f / w_f:.3e} grain-steps/s ({w_f:.1f} s), "
-            f"bare space.step {gs_b / w_b:.3e} ({w_b:.1f} s), ratio {rates[n][0] / rates[n][1]:.3f}"
+            f"{n:>6} {what}: full run {gs_f / w_f:.3e} grain-steps/s ({w_f:.1f} s), "
+            f"bare space.step {gs_b / w_b:.3e} ({w_b:.1f} s), ratio {gs_f / w_f / (gs_b / w_b):.3f}"
         )
-    print("rice polygons: not in the sandbox yet (grains.shape = 'disk' only)")
-    full_10k, bare_10k = rates[10_000]
+    full_10k, bare_10k = rates[10_000, False]
     print(f"overhead_ratio={full_10k / bare_10k:.3f}")
     print(f"grain_steps_per_s_10k_disks={full_10k:.4g}")
 
