@@ -95,7 +95,9 @@ def bouncing_grain(
     world.add_walls(space, chute, grains)
     r = 0.5 * diameter_m
     body, _ = world.add_grain(space, grains, r, 0.0, u0, v0)
-    us, vs, ys = [], [], []
+    us: list[float] = []
+    vs: list[float] = []
+    ys: list[float] = []
     sign = math.copysign(1.0, u0)
     t = 0.0
     limit = 50.0 * n * alpha / (u0 * e ** (n + 1)) / dt_s  # steps: far more than needed
