@@ -88,6 +88,16 @@ class PhysicsConfig:
     restitution_grain_wall: float = 0.4
     collision_slop_fraction: float = 0.01
     t_max_s: float = 3.0
+    friction_grain_grain: float = 0.0
+    """Coulomb friction coefficient of grain-grain contacts (0: frictionless, the thesis)."""
+    friction_grain_wall: float = 0.0
+    """Coulomb friction coefficient of grain-wall contacts."""
+    base_friction: float = 0.0
+    """Sliding friction with the chute's base: a deceleration mu g cos(incline) against
+    each grain's velocity (0: off)."""
+    air_terminal_speed_m_s: float = 0.0
+    """Quadratic air drag dv/dt = -lambda |v| v with lambda = g sin(incline) / v_t^2, so
+    that a grain sliding freely tends to v_t (thesis 2.32-2.35: ~4.5 m/s); 0: off."""
 
     def __post_init__(self) -> None:
         _check_number("physics.gravity_m_s2", self.gravity_m_s2, lo=0, unit="m/s^2")
@@ -119,6 +129,25 @@ class PhysicsConfig:
             unit="fraction of the grain diameter",
         )
         _check_number("physics.t_max_s", self.t_max_s, lo=0, lo_open=True, unit="seconds")
+        for name in ("friction_grain_grain", "friction_grain_wall", "base_friction"):
+            _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=10)
+        _check_number(
+            "physics.air_terminal_speed_m_s",
+            self.air_terminal_speed_m_s,
+            lo=0,
+            unit="m/s; 0 turns air drag off",
+        )
+
+    @property
+    def drag_per_m(self) -> float:
+        """lambda of the quadratic drag (1/m), 0 when off."""
+        vt = self.air_terminal_speed_m_s
+        return self.g_along_m_s2 / (vt * vt) if vt > 0 else 0.0
+
+    @property
+    def base_decel_m_s2(self) -> float:
+        """The base's sliding-friction deceleration mu g cos(incline)."""
+        return self.base_friction * self.gravity_m_s2 * math.cos(math.radians(self.incline_deg))
 
     @property
     def g_along_m_s2(self) -> float:

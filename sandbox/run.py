@@ -273,6 +273,7 @@ def simulate_chute(
         st = _State(space=space, rng=rng)
     space = st.space
     reader = world.BodyReader()
+    drag = world.resistance(ph)
 
     dt = ph.dt_s
     check_every = max(1, int(0.5 * gr.thin_m / (max_speed_m_s(config, chute) * dt)))
@@ -303,6 +304,8 @@ def simulate_chute(
                 st.entered += 1
             st.next_batch += 1
         space.step(dt)
+        if drag is not None:
+            drag.apply(space, dt)
         st.step += 1
         step = st.step
         t = step * dt

@@ -40,14 +40,16 @@ class Contacts:
     run), so reading the contact depths there is nearly free.
     """
 
-    def __init__(self, e: float) -> None:
+    def __init__(self, e: float, mu: float = 0.0) -> None:
         self.e = e
+        self.mu = mu
         self.max_depth_m = 0.0
         self.calls = 0
 
 
 def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
     arbiter.restitution = log.e
+    arbiter.friction = log.mu
     log.calls += 1
     for p in arbiter.contact_point_set.points:
         if -p.distance > log.max_depth_m:
@@ -70,7 +72,10 @@ def make_space(
     space.iterations = physics.iterations or (30 if grains.rice else 10)  # 0: by shape
     space.collision_slop = physics.collision_slop_fraction * grains.thin_m
     space.use_spatial_hash(grains.size_m, max(1000, 10 * n_grains_hint))
-    logs = (Contacts(physics.restitution_grain_grain), Contacts(physics.restitution_grain_wall))
+    logs = (
+        Contacts(physics.restitution_grain_grain, physics.friction_grain_grain),
+        Contacts(physics.restitution_grain_wall, physics.friction_grain_wall),
+    )
     space.on_collision(GRAIN, GRAIN, pre_solve=_set_restitution, data=logs[0])
     space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=logs[1])
     space.contact_logs = logs  # type: ignore[attr-defined]  # read back by the run
@@ -211,6 +216,40 @@ _COLUMNS = [
     _LAYOUT[pymunk.batch.BodyFields.ANGLE][0],
     _LAYOUT[pymunk.batch.BodyFields.ANGULAR_VELOCITY][0],
 ]
+
+
+class Resistance:
+    """Base sliding friction and air drag on every grain, applied after each step as
+    exact solutions of their own parts over the step (operator splitting):
+    the speed falls by ``decel dt`` (not below 0), then drag takes ``s`` to
+    ``s / (1 + lambda s dt)``; the direction of motion is kept. Velocities go in and
+    out through ``pymunk.batch``."""
+
+    def __init__(self, decel_m_s2: float, drag_per_m: float) -> None:
+        self.decel = decel_m_s2
+        self.drag = drag_per_m
+        self._get = pymunk.batch.Buffer()
+        self._set = pymunk.batch.Buffer()
+
+    def apply(self, space: pymunk.Space, dt: float) -> None:
+        self._get.clear()
+        pymunk.batch.get_space_bodies(space, pymunk.batch.BodyFields.VELOCITY, self._get)
+        v = np.frombuffer(self._get.float_buf(), dtype=np.float64).reshape(-1, 2)
+        speed = np.hypot(v[:, 0], v[:, 1])
+        new = np.maximum(speed - self.decel * dt, 0.0)
+        if self.drag:
+            new = new / (1.0 + self.drag * new * dt)
+        factor = np.divide(new, speed, out=np.zeros_like(speed), where=speed > 0)
+        out = np.ascontiguousarray(v * factor[:, None])  # the static body stays at rest
+        self._set.set_float_buf(out.ravel())
+        pymunk.batch.set_space_bodies(space, pymunk.batch.BodyFields.VELOCITY, self._set)
+
+
+def resistance(physics: PhysicsConfig) -> Resistance | None:
+    """The base friction and drag of ``physics``, or None when both are off."""
+    if physics.base_decel_m_s2 == 0 and physics.drag_per_m == 0:
+        return None
+    return Resistance(physics.base_decel_m_s2, physics.drag_per_m)
 
 
 class BodyReader:
