@@ -172,6 +172,22 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.add_argument("--verbose", action="store_true", help="also each run's own progress (debug)")
 
+    v = sub.add_parser(
+        "validate",
+        help="run the validation cases and print each measured figure beside the expected",
+        description="Reproduce the thesis's checks on this machine: restitution of head-on "
+        "impacts (disks and rice, grain-grain and grain-wall, e = 0 to 1), one grain between "
+        "narrow walls against the difference equations (2.11-2.13) and their continuum "
+        "limit (ch. 2), the cluster spacing of a cosine feed (App. B, Table B.1) and "
+        "escapes through the walls of every thesis chute. Exit status 1 if any case fails.",
+    )
+    v.add_argument("--quick", action="store_true", help="fewer cases and a shorter escape run")
+    v.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object keyed by case name: measured, expected, tolerance, pass",
+    )
+
     e = sub.add_parser(
         "report",
         help="write an HTML report of a sweep (or of one run)",
@@ -441,6 +457,27 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from .validation import run_cases
+
+    cases = run_cases(
+        quick=args.quick, say=None if args.json else lambda s: print(f"... {s}", file=sys.stderr)
+    )
+    if args.json:
+        print(json.dumps(cases, indent=2))
+    else:
+        width = max(len(k) for k in cases)
+        print(f"{'case':<{width}}  {'measured':>12}  {'expected':>12}  {'tolerance':>10}  result")
+        for name, c in cases.items():
+            print(
+                f"{name:<{width}}  {c['measured']:>12.6g}  {c['expected']:>12.6g}  "
+                f"{c['tolerance']:>10.3g}  {'pass' if c['pass'] else 'FAIL'}"
+            )
+        failed = [k for k, c in cases.items() if not c["pass"]]
+        print(f"\n{len(cases) - len(failed)} of {len(cases)} cases pass")
+    return 1 if any(not c["pass"] for c in cases.values()) else 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from .report import write_report
 
@@ -643,6 +680,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _cmd_sweep(args)
         if args.command == "report":
             return _cmd_report(args)
+        if args.command == "validate":
+            return _cmd_validate(args)
         parser.print_help()
         return 2
     except (ConfigError, ResultsError, ValueError, ArithmeticError) as exc:

@@ -5,12 +5,19 @@ Each case returns plain numbers so that the tests and ``chute validate`` share t
 - Chapter 2: one grain bouncing between the walls of a narrow vertical chute. The
   thesis's difference equations (2.11-2.13), their continuum limit, and the same
   grain in the pymunk sandbox, bounce by bounce.
+- Restitution of head-on impacts, disks and rice, grain-grain and grain-wall.
+- Appendix B: the cluster spacing of a cosine feed (Table B.1).
+- Escapes through the walls of every thesis chute and a channelled one.
+
+:func:`run_cases` runs them all for ``chute validate``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -119,3 +126,152 @@ def bouncing_grain(
             vs.append(vy - g * back)
             ys.append(y - vy * back + 0.5 * g * back * back)
     return Bounces(np.array(us), np.array(vs), np.array(ys))
+
+
+# --- restitution ------------------------------------------------------------------------
+
+
+def head_on(e: float, kind: str) -> float:
+    """Measured restitution (separation / approach speed) of one head-on impact at 1 m/s:
+    ``disk-disk``, ``disk-wall``, ``rice-rice end-on``, ``rice-rice side-on``,
+    ``rice-wall``. The other pair type's restitution is set to 0.5, so a wrong handler
+    would show."""
+    rice = kind.startswith("rice")
+    grains = GrainConfig(shape="rice") if rice else GrainConfig()
+    wall = kind.endswith("wall")
+    physics = dataclasses.replace(
+        PhysicsConfig(),
+        restitution_grain_grain=0.5 if wall else e,
+        restitution_grain_wall=e if wall else 0.5,
+    )
+    space = world.make_space(physics, grains, 2, gravity=False)
+    angle = 0.0 if kind.endswith("end-on") else 0.5 * math.pi
+    if wall:
+        world.add_walls(space, StraightChute(name="box", width_m=0.02, length_m=0.04), grains)
+        half = 0.5 * (grains.width_m if rice else grains.diameter_m)
+        body, _ = world.add_grain(space, grains, half + 2e-3, 0.02, -1.0, 0.0, angle=angle)
+        for _ in range(400):
+            space.step(2e-5)
+        return float(body.velocity.x)
+    gap = 7e-3 if kind.endswith("end-on") else 3e-3
+    a, _ = world.add_grain(space, grains, 0.0, 0.0, 0.0, 0.0, angle=angle)
+    b, _ = world.add_grain(space, grains, gap, 0.0, -1.0, 0.0, angle=angle)
+    for _ in range(3000):
+        space.step(2e-5)
+    return float(b.velocity.x - a.velocity.x)
+
+
+RESTITUTION_KINDS = ("disk-disk", "disk-wall", "rice-rice end-on", "rice-rice side-on", "rice-wall")
+
+
+# --- thesis App. B ----------------------------------------------------------------------
+
+
+def cluster_spacing(x: NDArray[np.float64], diameter: float) -> float:
+    """Median distance between the centroids of touching groups (gaps below 1.05
+    diameters) of two or more grains along a row."""
+    xs = np.sort(x)
+    breaks = np.flatnonzero(np.diff(xs) > 1.05 * diameter)
+    groups = np.split(xs, breaks + 1)
+    centres = np.array([g.mean() for g in groups if g.size >= 2])
+    return float(np.median(np.diff(centres))) if centres.size >= 2 else math.nan
+
+
+def appendix_b_spacing(m: int, e: float = 0.01, spacing_m: float = 0.002) -> float:
+    """Thesis App. B / Table B.1: 150 disks 2 mm apart across a 0.3 m chute with
+    u = A cos(2 pi x / (m d)), A = 0.01 m/s, no vertical fluctuation, restitution ``e``;
+    the cluster spacing along the row at t = 0.29 s (expected m d as e -> 0)."""
+    from .config import ExperimentConfig, FeedConfig
+    from .run import simulate_chute
+
+    config = ExperimentConfig(
+        name="appb",
+        snapshot_times_s=(0.29,),
+        trajectory_interval_s=0.0,
+        physics=dataclasses.replace(
+            PhysicsConfig(), restitution_grain_grain=e, restitution_grain_wall=e, t_max_s=0.3
+        ),
+        feed=FeedConfig(
+            batches=1,
+            spacing_m=spacing_m,
+            u_distribution="cosine",
+            u_fluctuation_m_s=0.01,
+            u_wavelength_m=m * spacing_m,
+            v_fluctuation_m_s=0.0,
+        ),
+        chutes=(StraightChute(name="row", width_m=0.3, length_m=1.0),),
+    )
+    res = simulate_chute(config, config.chutes[0], np.random.default_rng(0))
+    return cluster_spacing(res.snapshots[0.29][:, 0], config.grains.diameter_m)
+
+
+# --- all cases, for ``chute validate`` ---------------------------------------------------
+
+
+def _case(measured: float, expected: float, tolerance: float, **extra: object) -> dict[str, object]:
+    ok = bool(abs(measured - expected) <= tolerance)
+    return {"measured": measured, "expected": expected, "tolerance": tolerance, "pass": ok, **extra}
+
+
+def escapes(quick: bool) -> tuple[int, int, dict[str, int]]:
+    """Grains escaping through any wall of the thesis's chutes and a channelled one at the
+    default step: (escapes, grain passages)."""
+    from .config import ExperimentConfig
+    from .experiment import simulate_all
+    from .geometry import ChannelledChute, thesis_chutes
+
+    base = ExperimentConfig()
+    config = dataclasses.replace(
+        base,
+        snapshot_times_s=(),
+        trajectory_interval_s=0.0,
+        feed=dataclasses.replace(base.feed, batches=4 if quick else 16),
+        chutes=(*thesis_chutes(), ChannelledChute(name="channelled", channels=10)),
+    )
+    runs = simulate_all(config, workers=None)
+    return (
+        sum(r.escaped for r in runs),
+        sum(r.exited for r in runs),
+        {r.chute: r.escaped for r in runs},
+    )
+
+
+def run_cases(
+    quick: bool = False, say: Callable[[str], None] | None = None
+) -> dict[str, dict[str, object]]:
+    """Every validation case: ``measured``, ``expected``, ``tolerance``, ``pass``."""
+    out: dict[str, dict[str, object]] = {}
+    note = say or (lambda s: None)
+    note("restitution: head-on impacts at 1 m/s")
+    with warnings.catch_warnings():  # e = 1 is a case here, not a user's choice
+        warnings.filterwarnings("ignore", "physics.restitution_", UserWarning)
+        for kind in RESTITUTION_KINDS if not quick else RESTITUTION_KINDS[:3]:
+            for e in (0.0, 0.25, 0.4, 0.9, 1.0):
+                out[f"restitution {kind} e={e:g}"] = _case(head_on(e, kind), e, 1e-3)
+    note("chapter 2: one grain between narrow walls")
+    d = difference_equations(0.1, 0.9, 1.0, 0.0, 9.81, 10)
+    c = continuum_limit(0.1, 1.0, 1.0, 0.0, 9.81, np.array([1.0]))
+    out["chapter 2 continuum limit, v after 10 bounces at alpha = 0.1"] = _case(
+        float(abs(d.v[-1] - c.v[0]) / c.v[0]), 0.02, 0.01, note="thesis: about 2%"
+    )
+    sim = bouncing_grain(0.1, 0.9, 1.0, 0.0, 10)
+    dt = 2e-5
+    bound = float(2 * 10 * d.v[-1] * dt)
+    out["chapter 2 sandbox depth at bounce 10 vs the recurrences (m)"] = _case(
+        float(abs(sim.y[-1] - d.y[-1])), 0.0, bound, note="bound: two steps of flight per bounce"
+    )
+    out["chapter 2 sandbox speed after each bounce vs e^n u0 (relative)"] = _case(
+        float(np.max(np.abs(sim.u / d.u - 1))), 0.0, 1e-9
+    )
+    note("appendix B: cluster spacing of a cosine feed, e = 0.01")
+    observed = {2: 0.0039, 3: 0.0057, 4: 0.0075}
+    for m in (2, 3, 4) if not quick else (2, 4):
+        out[f"appendix B cluster spacing m={m} (m)"] = _case(
+            appendix_b_spacing(m), m * 0.002, 0.05 * m * 0.002, thesis_observed=observed[m]
+        )
+    note("escapes through the walls at the default step" + (" (quick: 4 batches)" if quick else ""))
+    escaped, passages, per_chute = escapes(quick)
+    out[f"escapes through any wall, in {passages} grain passages"] = _case(
+        float(escaped), 0.0, 0.0, passages=passages, per_chute=per_chute
+    )
+    return out

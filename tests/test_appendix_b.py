@@ -10,47 +10,14 @@ spacing shrinks by about s = e (u1 - u2) t, here at most 0.01 * 0.02 * 0.3 =
 
 from __future__ import annotations
 
-import dataclasses
-
-import numpy as np
 import pytest
 
-from sandbox.config import ExperimentConfig, FeedConfig, PhysicsConfig
-from sandbox.geometry import StraightChute
-from sandbox.run import simulate_chute
+from sandbox.validation import appendix_b_spacing
 
 SPACING = 0.002
 
 
-def cluster_spacing(x: np.ndarray, diameter: float) -> float:
-    """Median distance between centroids of touching groups along the row."""
-    xs = np.sort(x)
-    breaks = np.flatnonzero(np.diff(xs) > 1.05 * diameter)
-    groups = np.split(xs, breaks + 1)
-    centres = np.array([g.mean() for g in groups if g.size >= 2])
-    return float(np.median(np.diff(centres)))
-
-
 @pytest.mark.parametrize("m", [2, 3, 4])
 def test_cosine_feed_clusters_one_wavelength_apart(m: int) -> None:
-    config = ExperimentConfig(
-        name="appb",
-        snapshot_times_s=(0.29,),
-        physics=dataclasses.replace(
-            PhysicsConfig(), restitution_grain_grain=0.01, restitution_grain_wall=0.01, t_max_s=0.3
-        ),
-        feed=FeedConfig(
-            batches=1,
-            spacing_m=SPACING,
-            u_distribution="cosine",
-            u_fluctuation_m_s=0.01,
-            u_wavelength_m=m * SPACING,
-            v_fluctuation_m_s=0.0,
-        ),
-        chutes=(StraightChute(name="row", width_m=0.3, length_m=1.0),),
-    )
-    res = simulate_chute(config, config.chutes[0], np.random.default_rng(0))
-    x = res.snapshots[0.29][:, 0]
-    assert x.size == 150
-    spacing = cluster_spacing(x, config.grains.diameter_m)
+    spacing = appendix_b_spacing(m, e=0.01, spacing_m=SPACING)
     assert spacing == pytest.approx(m * SPACING, rel=0.02)
