@@ -6,6 +6,7 @@ Each case returns plain numbers so that the tests and ``chute validate`` share t
   thesis's difference equations (2.11-2.13), their continuum limit, and the same
   grain in the pymunk sandbox, bounce by bounce.
 - Restitution of head-on impacts, disks and rice, grain-grain and grain-wall.
+- Appendix A: the speed passed on along a line of disks, ((1 + e) / 2)^n.
 - Appendix B: the cluster spacing of a cosine feed (Table B.1).
 - Escapes through the walls of every thesis chute and a channelled one.
 
@@ -263,6 +264,14 @@ def run_cases(
     out["chapter 2 sandbox speed after each bounce vs e^n u0 (relative)"] = _case(
         float(np.max(np.abs(sim.u / d.u - 1))), 0.0, 1e-9
     )
+    note("appendix A: the leftmost moving disk after n head-on collisions")
+    for e in (0.1, 0.4, 0.9):
+        speeds = appendix_a(e, 20)
+        expected = ((1 + e) / 2) ** np.arange(1, 21)
+        worst = float(np.max(np.abs(speeds / expected - 1))) if len(speeds) == 20 else math.inf
+        out[f"appendix A speed after 20 collisions vs ((1+e)/2)^n, e={e:g} (relative)"] = _case(
+            worst, 0.0, 1e-6
+        )
     note("appendix B: cluster spacing of a cosine feed, e = 0.01")
     observed = {2: 0.0039, 3: 0.0057, 4: 0.0075}
     for m in (2, 3, 4) if not quick else (2, 4):
@@ -275,3 +284,46 @@ def run_cases(
         float(escaped), 0.0, 0.0, passages=passages, per_chute=per_chute
     )
     return out
+
+
+# --- thesis App. A ----------------------------------------------------------------------
+
+
+def appendix_a(
+    e: float, n: int = 20, u0: float = 1.0, flight_s: float = 2e-3
+) -> NDArray[np.float64]:
+    """Thesis App. A (a code test): disks at rest on a line, the right-most moving left at
+    ``u0``. Returns the speed of the leftmost moving disk after each of its ``n``
+    collisions, to compare with ((1 + e) / 2)^k u0.
+
+    The free gap before the k-th collision is ``flight_s`` times the speed expected
+    then, so that every flight takes the same time (the front slows geometrically).
+    The appendix follows the leftmost moving particle only: in a free chain the
+    strikers, left behind at (1 - e) / 2 of their speed, catch up with each other and,
+    for e below about 0.8, push on the front within twenty collisions; so each striker
+    is taken out of the world as soon as its contact with the struck disk is over."""
+    grains = GrainConfig()
+    physics = dataclasses.replace(PhysicsConfig(), restitution_grain_grain=e)
+    space = world.make_space(physics, grains, n + 1, gravity=False)
+    d = grains.diameter_m
+    r = 0.5 * (1.0 + e)
+    xs = [0.0]  # the moving disk on the right, then leftwards
+    for k in range(n):
+        xs.append(xs[-1] - d - flight_s * u0 * r**k)
+    bodies = [world.add_grain(space, grains, x, 0.0, 0.0, 0.0) for x in reversed(xs)]
+    bodies[n][0].velocity = (-u0, 0.0)
+    striker = n
+    speeds: list[float] = []
+    steps = 0
+    limit = 10 * n * int(flight_s / 2e-5) + 1000
+    while striker > 0 and steps < limit:
+        space.step(2e-5)
+        steps += 1
+        front, _ = bodies[striker - 1]
+        back, back_shape = bodies[striker]
+        apart = front.position.x < back.position.x - d * (1 + 1e-9)
+        if front.velocity.x < 0 and apart:  # struck, and the contact is over
+            speeds.append(-front.velocity.x)
+            world.remove(space, back, back_shape)
+            striker -= 1
+    return np.array(speeds)

@@ -33,3 +33,20 @@ def small_config(**feed: object) -> ExperimentConfig:
             StraightChute(name="narrow", width_m=0.05, length_m=0.3),
         ),
     )
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption(
+        "--run-slow",
+        action="store_true",
+        help="also run the long validation runs marked slow (CI runs them after the suite)",
+    )
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    if config.getoption("--run-slow"):
+        return
+    skip = pytest.mark.skip(reason="a long validation run: pytest -m slow --run-slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
