@@ -381,6 +381,9 @@ def simulate_chute(
             (log.max_depth_m for log in world.contact_logs(space)), default=0.0
         )
         / gr.thin_m,
+        "max_approach_grain_grain_m_s": world.contact_logs(space)[0].max_approach_m_s,
+        "p99_approach_grain_grain_m_s": world.contact_logs(space)[0].approach_quantile(0.99),
+        "max_approach_grain_wall_m_s": world.contact_logs(space)[1].max_approach_m_s,
         "energy_gain_max_j_per_kg": st.energy_gain,
         "energy_gain_relative": st.energy_gain / st.energy_scale if st.energy_scale > 0 else 0.0,
     }

@@ -214,9 +214,10 @@ def _case(measured: float, expected: float, tolerance: float, **extra: object) -
     return {"measured": measured, "expected": expected, "tolerance": tolerance, "pass": ok, **extra}
 
 
-def escapes(quick: bool) -> tuple[int, int, dict[str, int]]:
+def escapes(quick: bool) -> tuple[int, int, dict[str, int], dict[str, float]]:
     """Grains escaping through any wall of the thesis's chutes and a channelled one at the
-    default step: (escapes, grain passages)."""
+    default step: (escapes, grain passages, escapes per chute, the 99th percentile of
+    grain-grain approach speeds per chute)."""
     from .config import ExperimentConfig
     from .experiment import simulate_all
     from .geometry import ChannelledChute, thesis_chutes
@@ -234,6 +235,7 @@ def escapes(quick: bool) -> tuple[int, int, dict[str, int]]:
         sum(r.escaped for r in runs),
         sum(r.exited for r in runs),
         {r.chute: r.escaped for r in runs},
+        {r.chute: r.invariants["p99_approach_grain_grain_m_s"] for r in runs},
     )
 
 
@@ -279,10 +281,17 @@ def run_cases(
             appendix_b_spacing(m), m * 0.002, 0.05 * m * 0.002, thesis_observed=observed[m]
         )
     note("escapes through the walls at the default step" + (" (quick: 4 batches)" if quick else ""))
-    escaped, passages, per_chute = escapes(quick)
+    escaped, passages, per_chute, p99 = escapes(quick)
     out[f"escapes through any wall, in {passages} grain passages"] = _case(
         float(escaped), 0.0, 0.0, passages=passages, per_chute=per_chute
     )
+    if not quick:
+        note("oblique impacts at each chute's 99th-percentile approach speed, default step")
+        dt = PhysicsConfig().dt_s
+        for chute, speed in p99.items():
+            out[f"oblique impact error at {chute}'s p99 approach {speed:.2g} m/s"] = _case(
+                oblique_error(speed, dt), 0.0, 0.01, v_rel_dt_over_d=speed * dt / 1e-3
+            )
     return out
 
 
@@ -327,3 +336,46 @@ def appendix_a(
             world.remove(space, back, back_shape)
             striker -= 1
     return np.array(speeds)
+
+
+# --- oblique impacts --------------------------------------------------------------------
+
+
+def oblique_error(
+    v_rel: float,
+    dt: float,
+    *,
+    e: float = 0.4,
+    offsets: tuple[float, ...] = (0.3, 0.6, 0.9),
+    phases: int = 8,
+) -> float:
+    """Worst error of an oblique frictionless disk-disk impact in the sandbox against the
+    hard-disk law (3.9)-(3.12) with the normal at the moment of touching: |v' - v'_exact|
+    / v_rel over impact offsets b / d and over where within a step the touching falls.
+    The contact is found only once the disks overlap, so the normal the solver uses is
+    off by an angle of order v_rel dt / d."""
+    grains = GrainConfig()
+    d = grains.diameter_m
+    physics = dataclasses.replace(PhysicsConfig(), restitution_grain_grain=e, dt_s=dt)
+    worst = 0.0
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "physics.restitution_", UserWarning)
+        for b_frac in offsets:
+            b = b_frac * d
+            n = np.array([math.sqrt(d * d - b * b), b]) / d  # from A to B at touching
+            w = np.array([-v_rel, 0.0])
+            wn = float(w @ n)
+            exact_a, exact_b = 0.5 * (1 + e) * wn * n, w - 0.5 * (1 + e) * wn * n
+            for k in range(phases):
+                space = world.make_space(physics, grains, 2, gravity=False)
+                a, _ = world.add_grain(space, grains, 0.0, 0.0, 0.0, 0.0)
+                x0 = n[0] * d + 0.5 * d + v_rel * dt * (k / phases)
+                bb, _ = world.add_grain(space, grains, x0, b, -v_rel, 0.0)
+                for _ in range(int(2.0 * d / (v_rel * dt)) + 20):
+                    space.step(dt)
+                err = max(
+                    float(np.hypot(*(np.array(a.velocity) - exact_a))),
+                    float(np.hypot(*(np.array(bb.velocity) - exact_b))),
+                )
+                worst = max(worst, err / v_rel)
+    return worst

@@ -33,8 +33,15 @@ WALL_CATEGORY = 0b10
 still collides (the masks are all ones)."""
 
 
+APPROACH_LO = 1e-4
+APPROACH_BINS = 200
+_APPROACH_STEP = math.log(1e2 / APPROACH_LO) / APPROACH_BINS
+"""Approach speeds are counted in 200 log-spaced bins from 1e-4 to 100 m/s."""
+
+
 class Contacts:
-    """What the restitution handlers saw: the deepest overlap of any contact (metres).
+    """What the restitution handlers saw: the deepest overlap of any contact (metres) and
+    the fastest normal approach of a pair as it met (m/s).
 
     The handlers run only for touching pairs (a few thousand calls in a default
     run), so reading the contact depths there is nearly free.
@@ -44,13 +51,35 @@ class Contacts:
         self.e = e
         self.mu = mu
         self.max_depth_m = 0.0
+        self.max_approach_m_s = 0.0
+        self.approaches = np.zeros(APPROACH_BINS + 2, dtype=np.int64)  # a histogram
         self.calls = 0
+
+    def count_approach(self, w: float) -> None:
+        """Add one approach speed (m/s) to the log-spaced histogram."""
+        k = int(math.log(w / APPROACH_LO) / _APPROACH_STEP) + 1 if w > APPROACH_LO else 0
+        self.approaches[min(k, APPROACH_BINS + 1)] += 1
+
+    def approach_quantile(self, q: float) -> float:
+        """The ``q`` quantile of the approach speeds (upper bin edge: 7% resolution)."""
+        total = int(self.approaches.sum())
+        if total == 0:
+            return 0.0
+        k = int(np.searchsorted(np.cumsum(self.approaches), q * total))
+        return APPROACH_LO * math.exp(_APPROACH_STEP * k)
 
 
 def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
     arbiter.restitution = log.e
     arbiter.friction = log.mu
     log.calls += 1
+    if arbiter.is_first_contact:  # the normal speed at which the pair met
+        a, b = arbiter.bodies
+        n = arbiter.normal
+        w = (b.velocity.x - a.velocity.x) * n.x + (b.velocity.y - a.velocity.y) * n.y
+        log.count_approach(abs(w))
+        if abs(w) > log.max_approach_m_s:
+            log.max_approach_m_s = abs(w)
     for p in arbiter.contact_point_set.points:
         if -p.distance > log.max_depth_m:
             log.max_depth_m = -p.distance
