@@ -352,6 +352,8 @@ class ExperimentConfig:
     #: Every grain's position and velocity is recorded at this interval (s) for the
     #: coarse-grained fields of ``chute compare``; 0 records none.
     trajectory_interval_s: float = 0.02
+    #: Trajectories of one grain in this many (grain ids divisible by it): 1 records all.
+    trajectory_every_grain: int = 1
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     grains: GrainConfig = field(default_factory=GrainConfig)
     feed: FeedConfig = field(default_factory=FeedConfig)
@@ -384,6 +386,7 @@ class ExperimentConfig:
             hi=self.physics.t_max_s,
             unit="seconds (0 records no trajectories)",
         )
+        _check_int("trajectory_every_grain", self.trajectory_every_grain, lo=1)
         if 0 < self.trajectory_interval_s < self.physics.dt_s:
             raise bad(
                 "trajectory_interval_s",
@@ -505,6 +508,7 @@ def to_dict(config: ExperimentConfig) -> dict[str, Any]:
         "seed": config.seed,
         "snapshot_times_s": list(config.snapshot_times_s),
         "trajectory_interval_s": config.trajectory_interval_s,
+        "trajectory_every_grain": config.trajectory_every_grain,
     }
     for key in _SECTIONS:
         out[key] = dataclasses.asdict(getattr(config, key))

@@ -164,6 +164,7 @@ class _State:
     wall_s: float = 0.0  # wall time of the steps before the last checkpoint
     resumed: int = 0
     feed_due: float = 0.0  # continuous feed: grains owed to the Poisson stream so far
+    lanes: dict[int, int] = field(default_factory=dict)  # grain id -> lane among ridges
     reads: int = 0
 
     def __getstate__(self) -> dict[str, Any]:
@@ -178,6 +179,7 @@ class _State:
         # ids of the last read belong to the old bodies: start the energy check afresh
         self.prev_ids = np.zeros(0, dtype=np.uintp)
         self.prev_e = np.zeros(0)
+        self.lanes = {}
 
 
 def dump_state(state: _State) -> bytes:
@@ -192,6 +194,33 @@ def load_state(blob: bytes) -> _State:
         raise TypeError(f"not a chute checkpoint: {type(state).__name__}")
     state.resumed += 1
     return state
+
+
+def _crossed_ridge(
+    lanes: dict[int, int],
+    ids: NDArray[Any],
+    state: NDArray[np.float64],
+    ridges: tuple[NDArray[np.float64], ...],
+) -> NDArray[np.bool_]:
+    """Grains that changed lane while beside the ridges since the last read: through a
+    ridge, as a ridge's ends are the only way round it. ``lanes`` keeps each grain's lane
+    (body id -> number of ridges to its left) while it is beside them."""
+    x, y = state[:, 0], state[:, 1]
+    top = min(float(r[0, 1]) for r in ridges)
+    beside = y >= top
+    lane = np.zeros(len(x), dtype=np.int64)
+    for r in ridges:
+        lane += (x > np.interp(y, r[:, 1], r[:, 0])) & (y >= r[0, 1])
+    crossed = np.zeros(len(x), dtype=bool)
+    for i in np.flatnonzero(beside):
+        key = int(ids[i])
+        before = lanes.get(key)
+        if before is not None and before != lane[i]:
+            crossed[i] = True
+        lanes[key] = int(lane[i])
+    for i in np.flatnonzero(~beside):
+        lanes.pop(int(ids[i]), None)
+    return crossed
 
 
 def _moment_per_mass(
@@ -274,6 +303,7 @@ def simulate_chute(
     space = st.space
     reader = world.BodyReader()
     drag = world.resistance(ph)
+    ridges = chute.ridges()
 
     dt = ph.dt_s
     check_every = max(1, int(0.5 * gr.thin_m / (max_speed_m_s(config, chute) * dt)))
@@ -335,15 +365,19 @@ def simulate_chute(
                 | (state[:, 0] > np.interp(inside_y, wall_right[:, 1], wall_right[:, 0]))
                 | (y < -0.05 * chute.length_m)
             )
+            if ridges:
+                out |= (~past) & _crossed_ridge(st.lanes, ids, state, ridges)
             if past.any():
                 cross = crossing(state[past], chute.exit_y, accel, t)
                 cross[:, 1] -= exit_left
                 for bid, row in zip(ids[past], cross, strict=True):
+                    st.lanes.pop(int(bid), None)
                     gid, batch, body, shape = grains.pop(int(bid))
                     st.rows.append(np.concatenate([[gid, batch], row]))
                     world.remove(space, body, shape)
                     st.exited += 1
             for bid, row in zip(ids[out], state[out], strict=True):
+                st.lanes.pop(int(bid), None)
                 _, _, body, shape = grains.pop(int(bid))
                 st.escapes.append((float(row[0]), float(row[1])))
                 world.remove(space, body, shape)
@@ -355,6 +389,9 @@ def simulate_chute(
             if record:
                 tags = np.array([grains[int(b)][:2] for b in ids[keep]], dtype=float).reshape(-1, 2)
                 s = state[keep]
+                if config.trajectory_every_grain > 1:  # a subset: every k-th grain id
+                    mine = tags[:, 0].astype(np.int64) % config.trajectory_every_grain == 0
+                    tags, s = tags[mine], s[mine]
                 st.traj.append(
                     np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]])
                 )

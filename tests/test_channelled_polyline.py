@@ -71,3 +71,22 @@ def test_runs_conserve_grains_and_round_trip_through_toml(chute, tmp_path) -> No
     path = tmp_path / "c.toml"
     path.write_text(cfgmod.to_toml(cfg))
     assert cfgmod.load(path) == cfg
+
+
+def test_a_grain_through_a_ridge_counts_as_escaped() -> None:
+    """Beside the ridges a grain may change lane only through one (tunnelling); above
+    their top it may move between lanes freely."""
+    from sandbox.run import _crossed_ridge
+
+    chute = ChannelledChute(name="c", width_m=0.03, channels=3, ridge_start_m=0.2)
+    ridges = chute.ridges()  # at x = 0.01 and 0.02, from y = 0.2
+    lanes: dict[int, int] = {}
+    ids = np.array([1, 2, 3], dtype=np.uintp)
+    first = np.array([[0.005, 0.3], [0.015, 0.1], [0.025, 0.5]])
+    second = np.array([[0.012, 0.31], [0.005, 0.12], [0.026, 0.51]])
+    pad = np.zeros((3, 4))
+    assert not _crossed_ridge(lanes, ids, np.hstack([first, pad]), ridges).any()
+    crossed = _crossed_ridge(lanes, ids, np.hstack([second, pad]), ridges)
+    # grain 1 went from lane 0 to lane 1 beside the ridges; grain 2 moved above them;
+    # grain 3 stayed in its lane
+    assert crossed.tolist() == [True, False, False]

@@ -116,3 +116,15 @@ def test_violations_in_words() -> None:
     assert "grain accounting: 10 entered but 7 exited + 1 remaining + 1 escaped = 9" in words[1]
     ok = ChuteResult("c", {}, 9, 9, 0, 0, [], 1.0, 10, 0.1, invariants={"energy_gain_relative": 0})
     assert violations(ok) == []
+
+
+def test_trajectories_of_a_subset_of_grains() -> None:
+    cfg = dataclasses.replace(small_config(), trajectory_every_grain=3)
+    full = simulate_chute(small_config(), cfg.chutes[0], np.random.default_rng(0))
+    part = simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
+    ids = part.trajectories["grain_id"].astype(int)
+    assert ids.size > 0 and np.all(ids % 3 == 0)
+    keep = full.trajectories["grain_id"].astype(int) % 3 == 0
+    for k in part.trajectories:  # the same rows as the full record's, for those grains
+        np.testing.assert_array_equal(part.trajectories[k], full.trajectories[k][keep])
+    assert all(np.array_equal(part.exits[k], full.exits[k]) for k in full.exits)
