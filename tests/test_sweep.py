@@ -259,8 +259,10 @@ def test_sigterm_stops_the_pool_and_marks_runs_interrupted(tmp_path: Path) -> No
     proc.send_signal(signal.SIGTERM)  # the parent only: it must stop its workers
     assert proc.wait(timeout=60) == 130
     statuses = {d.name: sw.run_status(d) for d in (out / "runs").iterdir()}
-    assert set(statuses.values()) <= {"complete", "interrupted"}
-    assert "interrupted" in statuses.values()
+    # a run stopped between making its folder and writing its manifest has none
+    # ("missing"): nothing in it reads as complete, and the sweep redoes it
+    assert set(statuses.values()) <= {"complete", "interrupted", "missing"}
+    assert list(statuses.values()).count("complete") < 4  # stopped before the end
     _resume_and_check(spec, out, first)
     from sandbox import results
 
