@@ -488,17 +488,21 @@ def from_dict(data: dict[str, Any]) -> ExperimentConfig:
     return ExperimentConfig(**kwargs)
 
 
-def load(path: str | Path) -> ExperimentConfig:
-    """Read a TOML configuration file."""
+def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, Any]:
+    """Parsed TOML, with a ConfigError naming the file when it is missing or malformed."""
     path = Path(path)
     try:
         with path.open("rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
-        raise ConfigError(f"configuration file {str(path)!r} does not exist") from None
+        raise ConfigError(f"{what} {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return from_dict(data)
+
+
+def load(path: str | Path) -> ExperimentConfig:
+    """Read a TOML configuration file."""
+    return from_dict(read_toml(path))
 
 
 def to_dict(config: ExperimentConfig) -> dict[str, Any]:

@@ -17,7 +17,6 @@ import html
 import io
 import json
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -93,11 +92,7 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
     """Every complete run's per-chute scores, and facts about the folder."""
     folder = Path(folder)
     if (folder / "sweep.toml").exists():
-        try:
-            data = tomllib.loads((folder / "sweep.toml").read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise ResultsError(f"{folder / 'sweep.toml'}: not valid TOML: {exc}") from None
-        spec = sweep.from_dict(data, folder)
+        spec = sweep.load(folder / "sweep.toml")
         points = spec.points()
         info = {"kind": "sweep", "name": spec.name, "keys": list(spec.keys), "runs": len(points)}
         items: list[tuple[sweep.SweepPoint | None, Path]] = [

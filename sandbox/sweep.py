@@ -49,7 +49,6 @@ import socket
 import sys
 import threading
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -266,14 +265,7 @@ def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:
 def load(path: str | Path) -> Sweep:
     """Read a sweep file; a relative ``base`` path is taken from the sweep file's folder."""
     path = Path(path)
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise ConfigError(f"sweep file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from None
-    return from_dict(data, path.parent)
+    return from_dict(cfgmod.read_toml(path, "sweep file"), path.parent)
 
 
 def sweep_toml(sweep: Sweep) -> str:
