@@ -87,24 +87,26 @@ def _turned(grains: GrainConfig) -> float:
     return min(0.5 * math.radians(grains.angle_spread_deg), 0.5 * math.pi)
 
 
+def _extent(grains: GrainConfig, a: float, b: float) -> float:
+    """The largest a |sin t| + b |cos t| over the release turns t of the largest grain:
+    it grows with t up to atan(a / b)."""
+    t = min(_turned(grains), math.atan2(a, b))
+    return (1.0 + grains.size_spread) * (a * math.sin(t) + b * math.cos(t))
+
+
 def across_m(grains: GrainConfig) -> float:
     """The widest a released grain is across the chute (largest size, largest turn):
-    L sin(t) + W cos(t) for a rice grain turned by t, which grows up to t = atan(L / W)."""
-    big = 1.0 + grains.size_spread
+    L sin(t) + W cos(t) for a rice grain turned by t from the chute direction."""
     if not grains.rice:
-        return grains.diameter_m * big
-    t = min(_turned(grains), math.atan2(grains.length_m, grains.width_m))
-    return big * (grains.length_m * math.sin(t) + grains.width_m * math.cos(t))
+        return grains.diameter_m * (1.0 + grains.size_spread)
+    return _extent(grains, grains.length_m, grains.width_m)
 
 
 def along_m(grains: GrainConfig) -> float:
-    """The longest a released grain is down the chute: L cos(t) + W sin(t), largest at
-    the smallest turn up to atan(W / L)."""
-    big = 1.0 + grains.size_spread
+    """The longest a released grain is down the chute: W sin(t) + L cos(t)."""
     if not grains.rice:
-        return grains.diameter_m * big
-    t = min(_turned(grains), math.atan2(grains.width_m, grains.length_m))
-    return big * (grains.length_m * math.cos(t) + grains.width_m * math.sin(t))
+        return grains.diameter_m * (1.0 + grains.size_spread)
+    return _extent(grains, grains.width_m, grains.length_m)
 
 
 def pass_m(grains: GrainConfig) -> float:
