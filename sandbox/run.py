@@ -413,14 +413,12 @@ def simulate_chute(
     order = np.lexsort((table[:, 0], table[:, 2])) if len(table) else np.arange(0)
     table = table[order]
     exits = {name: table[:, i] for i, name in enumerate(EXIT_COLUMNS)}
+    gg, gw = world.contact_logs(space)
     invariants = {
-        "max_overlap_fraction": max(
-            (log.max_depth_m for log in world.contact_logs(space)), default=0.0
-        )
-        / gr.thin_m,
-        "max_approach_grain_grain_m_s": world.contact_logs(space)[0].max_approach_m_s,
-        "p99_approach_grain_grain_m_s": world.contact_logs(space)[0].approach_quantile(0.99),
-        "max_approach_grain_wall_m_s": world.contact_logs(space)[1].max_approach_m_s,
+        "max_overlap_fraction": max(gg.max_depth_m, gw.max_depth_m) / gr.thin_m,
+        "max_approach_grain_grain_m_s": gg.max_approach_m_s,
+        "p99_approach_grain_grain_m_s": gg.approach_quantile(0.99),
+        "max_approach_grain_wall_m_s": gw.max_approach_m_s,
         "energy_gain_max_j_per_kg": st.energy_gain,
         "energy_gain_relative": st.energy_gain / st.energy_scale if st.energy_scale > 0 else 0.0,
     }
