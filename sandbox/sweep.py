@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import functools
 import hashlib
 import io
 import json
@@ -121,12 +122,17 @@ class Sweep:
 
     def points(self) -> list[SweepPoint]:
         """Every run, in order: settings outer, replicates inner."""
+        return list(self._points)
+
+    @functools.cached_property
+    def _points(self) -> tuple[SweepPoint, ...]:
+        # resolved and validated once: each point builds a whole configuration
         out: list[SweepPoint] = []
         for s in self.settings:
             for r in range(self.replicates):
                 cfg = resolve(self.base, s, r)
                 out.append(SweepPoint(len(out), s, r, cfg, config_hash(cfg)))
-        return out
+        return tuple(out)
 
 
 def label(value: Any) -> str:
@@ -378,9 +384,19 @@ class SweepProgress:
             self.stream.flush()
 
 
-def _table_rows(sweep: Sweep, out_dir: Path, outcome: dict[int, dict[str, Any]]) -> list[dict]:
-    rows = []
+def _table_rows(
+    sweep: Sweep,
+    out_dir: Path,
+    outcome: dict[int, dict[str, Any]],
+    done: dict[int, list[dict[str, Any]]],
+) -> list[dict[str, Any]]:
+    """The table's rows; ``done`` keeps the rows of complete runs between calls (a
+    complete run does not change), so its files are read once per sweep."""
+    rows: list[dict[str, Any]] = []
     for p in sweep.points():
+        if p.index in done:
+            rows.extend(done[p.index])
+            continue
         run_dir = out_dir / "runs" / p.key
         info = outcome.get(p.index, {})
         status = run_status(run_dir)
@@ -406,11 +422,14 @@ def _table_rows(sweep: Sweep, out_dir: Path, outcome: dict[int, dict[str, Any]])
         manifest = results.read_json(run_dir / "manifest.json")
         if base["wall_s"] == "":
             base["wall_s"] = manifest.get("wall_s", "")
+        mine = []
         for chute, c in summary["chutes"].items():
             row = {**base, "chute": chute}
             row.update({k: c[k] for k in COUNT_COLUMNS})
             row.update({k: c["scores"][k] for k in SCORE_COLUMNS})
-            rows.append(row)
+            mine.append(row)
+        done[p.index] = mine
+        rows.extend(mine)
     return rows
 
 
@@ -431,12 +450,18 @@ def table_columns(sweep: Sweep) -> list[str]:
     ]
 
 
-def write_table(sweep: Sweep, out_dir: Path, outcome: dict[int, dict[str, Any]]) -> Path:
-    """Write ``table.csv`` (atomically) from the run folders as they are now."""
+def write_table(
+    sweep: Sweep,
+    out_dir: Path,
+    outcome: dict[int, dict[str, Any]],
+    done: dict[int, list[dict[str, Any]]] | None = None,
+) -> Path:
+    """Write ``table.csv`` (atomically) from the run folders as they are now (``done``:
+    the rows of complete runs read by an earlier call)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=table_columns(sweep), lineterminator="\n")
     w.writeheader()
-    for row in _table_rows(sweep, out_dir, outcome):
+    for row in _table_rows(sweep, out_dir, outcome, {} if done is None else done):
         w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
     path = out_dir / "table.csv"
     results.write_atomic(path, buf.getvalue())
@@ -535,6 +560,7 @@ def _run_sweep(
         todo.append(p)
     bar = SweepProgress(len(points), len(points) - len(todo), stream) if progress else None
     outcome: dict[int, dict[str, Any]] = {}
+    done: dict[int, list[dict[str, Any]]] = {}  # table rows of complete runs
 
     def finished(p: SweepPoint, info: dict[str, Any]) -> None:
         outcome[p.index] = info
@@ -544,9 +570,9 @@ def _run_sweep(
             else:
                 bar.failed += 1
             bar.update(force=True)
-        write_table(sweep, out_dir, outcome)
+        write_table(sweep, out_dir, outcome, done)
 
-    write_table(sweep, out_dir, outcome)
+    write_table(sweep, out_dir, outcome, done)
     if bar:
         bar.update(force=True)
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
