@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import math
 import multiprocessing as mp
@@ -16,8 +17,9 @@ import platform
 import shutil
 import signal
 import sys
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from importlib import metadata
 from pathlib import Path
@@ -136,37 +138,80 @@ def _simulate(
     return _simulate_one(config, index, stream, report, ck)
 
 
-class ProgressLine:
-    """One status line on stderr: per chute, grains out of those planned."""
+class StatusLine:
+    """A status line on stderr: redrawn in place on a terminal at most twice a second,
+    otherwise printed as a new line at most every 10 s. Subclasses say what
+    :meth:`line` holds."""
 
-    def __init__(self, names: Sequence[str], stream: Any = None) -> None:
+    def __init__(self, stream: Any = None) -> None:
         self.stream = stream or sys.stderr
-        self.state = {n: "waiting" for n in names}
         self.start = time.perf_counter()
         self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.last = 0.0
 
-    def update(self, p: Progress | None = None, *, force: bool = False) -> None:
-        if p is not None:
-            self.state[p.chute] = f"t={p.t_s:.2f} s, out {p.exited}/{p.planned}"
+    def line(self) -> str:
+        raise NotImplementedError
+
+    def show(self, *, force: bool = False) -> None:
         now = time.perf_counter()
         if not force and now - self.last < (0.5 if self.tty else 10.0):
             return
         self.last = now
-        line = f"[{now - self.start:5.0f} s] " + " | ".join(
-            f"{n}: {s}" for n, s in self.state.items()
-        )
+        line = self.line()
         self.stream.write(("\r" + line + "\x1b[K") if self.tty else line + "\n")
         self.stream.flush()
-
-    def done(self, name: str) -> None:
-        self.state[name] = "done"
-        self.update(force=True)
 
     def close(self) -> None:
         if self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+class ProgressLine(StatusLine):
+    """Per chute, grains out of those planned."""
+
+    def __init__(self, names: Sequence[str], stream: Any = None) -> None:
+        super().__init__(stream)
+        self.state = {n: "waiting" for n in names}
+
+    def line(self) -> str:
+        elapsed = time.perf_counter() - self.start
+        return f"[{elapsed:5.0f} s] " + " | ".join(f"{n}: {s}" for n, s in self.state.items())
+
+    def update(self, p: Progress | None = None, *, force: bool = False) -> None:
+        if p is not None:
+            self.state[p.chute] = f"t={p.t_s:.2f} s, out {p.exited}/{p.planned}"
+        self.show(force=force)
+
+    def done(self, name: str) -> None:
+        self.state[name] = "done"
+        self.show(force=True)
+
+
+@contextlib.contextmanager
+def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
+    """Inside, a SIGTERM raises ``exc`` instead of ending the process unrecorded (in the
+    main thread only: other threads cannot set signal handlers)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise exc
+
+    old = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
+
+
+def stop_pool(pool: ProcessPoolExecutor, *, wait: bool) -> None:
+    """Stop a process pool now: SIGTERM to its workers (a running chute or run marks
+    itself interrupted), queued work cancelled."""
+    for proc in list(getattr(pool, "_processes", {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=wait, cancel_futures=True)
 
 
 def simulate_all(
@@ -215,9 +260,7 @@ def simulate_all(
                     progress.done(config.chutes[futures[f]].name)
         return [f.result() for f in sorted(futures, key=futures.__getitem__)]
     except BaseException:
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        stop_pool(pool, wait=False)
         raise
     finally:
         pool.shutdown(wait=True)
@@ -357,10 +400,6 @@ class _Terminated(Exception):
     pass
 
 
-def _on_sigterm(signum: int, frame: Any) -> None:
-    raise _Terminated
-
-
 def run_experiment(
     config: ExperimentConfig,
     out_dir: Path,
@@ -383,8 +422,7 @@ def run_experiment(
     with the folder's own ``config.toml`` (``config`` must equal it).
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
-    old = signal.signal(signal.SIGTERM, _on_sigterm) if _main_thread() else None
-    try:
+    with sigterm_raises(_Terminated):
         return _run_experiment(
             config,
             Path(out_dir),
@@ -395,9 +433,6 @@ def run_experiment(
             Checkpoints(Path(out_dir) / "checkpoints", checkpoint_every_s),
             resume,
         )
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
 
 
 def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
@@ -514,9 +549,3 @@ def _run_experiment(
     finally:
         manifest.update(status=status, end=_now(), wall_s=round(time.perf_counter() - start, 3))
         results.write_json(out_dir / "manifest.json", manifest)
-
-
-def _main_thread() -> bool:
-    import threading
-
-    return threading.current_thread() is threading.main_thread()

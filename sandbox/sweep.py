@@ -48,7 +48,6 @@ import shutil
 import signal
 import socket
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -64,6 +63,7 @@ from . import config as cfgmod
 from . import results
 from .config import ExperimentConfig
 from .errors import ConfigError, ResultsError, bad
+from .experiment import StatusLine, sigterm_raises, stop_pool
 
 SCHEDULER_ENV = "CHUTE_SCHEDULER"
 """Environment variable naming a Dask scheduler (``tcp://HOST:PORT``) for ``chute sweep``."""
@@ -344,17 +344,14 @@ def run_point(
     return {"status": status, "error": error, "wall_s": round(time.perf_counter() - start, 3)}
 
 
-class SweepProgress:
-    """A progress bar on stderr: runs done, failed, skipped, and the time left."""
+class SweepProgress(StatusLine):
+    """A progress bar: runs done, failed, skipped, and the time left."""
 
     def __init__(self, total: int, skipped: int, stream: Any = None, width: int = 30) -> None:
+        super().__init__(stream)
         self.total, self.skipped = total, skipped
         self.done = self.failed = 0
-        self.stream = stream or sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.width = width
-        self.start = time.perf_counter()
-        self.last = 0.0
 
     def line(self) -> str:
         finished = self.skipped + self.done + self.failed
@@ -371,17 +368,7 @@ class SweepProgress:
         )
 
     def update(self, *, force: bool = False) -> None:
-        now = time.perf_counter()
-        if not force and now - self.last < (0.5 if self.tty else 10.0):
-            return
-        self.last = now
-        self.stream.write(("\r" + self.line() + "\x1b[K") if self.tty else self.line() + "\n")
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.tty:
-            self.stream.write("\n")
-            self.stream.flush()
+        self.show(force=force)
 
 
 def _table_rows(
@@ -518,18 +505,9 @@ def run_sweep(
     cores), or the points one by one in this process when ``workers == 1``.
     """
     # A SIGTERM stops the sweep as an interrupt does: workers are stopped, and each
-    # run they were doing is marked interrupted (and redone on the next call).
-    main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
-    try:
+    # run they were doing is marked interrupted (and continued on the next call).
+    with sigterm_raises(KeyboardInterrupt):
         return _run_sweep(sweep, Path(out_dir), workers, executor, progress, verbose, stream)
-    finally:
-        if old is not None:
-            signal.signal(signal.SIGTERM, old)
-
-
-def _on_sigterm(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
 
 
 def _run_sweep(
@@ -639,10 +617,8 @@ def _run_parallel(
                     info = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
                 finished(futures[f], info)
     except BaseException:
-        if own:
-            for proc in list(getattr(pool, "_processes", {}).values()):
-                proc.terminate()  # SIGTERM: each run marks itself interrupted
-            pool.shutdown(wait=True, cancel_futures=True)
+        if own and isinstance(pool, ProcessPoolExecutor):  # ours, not a Dask client's
+            stop_pool(pool, wait=True)
         raise
     finally:
         if own:
