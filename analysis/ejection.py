@@ -6,7 +6,8 @@ the ``valves_per_defect`` valves nearest its centre open for ``open_time_s``
 centred on its passage, shifted by a normal timing error of standard
 deviation ``jitter_s``: the jet footprint is the rectangle of those valves
 across by ``v * open_time_s`` along. A good grain is hit when its outline
-(a disk of the grain radius) meets the footprint - not only its centre.
+(a disk of the grain radius, or each grain's own rounded rectangle when
+``outlines`` are given) meets the footprint - not only its centre.
 
 Each grain in turn is taken as the defect, so the figures are expectations
 over defects rather than one random draw:
@@ -20,6 +21,11 @@ over defects rather than one random draw:
 - ``ratio_to_random``: ``mean_hits`` over its value for a random (Poisson) feed of the
   same density in the same window, computed in closed form from the
   footprints' dilated areas: 1 random, > 1 clustered (more collateral).
+  For elongated grains the null keeps each grain's shape and angle and puts
+  it at a uniform random place, ``null_trials`` times (Monte Carlo, with its
+  standard error ``null_se``): unclipped by the window its mean is the
+  Minkowski area ``A(K) + a w_y(K) + b w_x(K) + a b`` of an ``a x b``
+  footprint and the grain ``K`` (widths ``w`` across and along), over the window area.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .patterns import Window, as_points
+from .shapes import Grains, cores, polygon_distance
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -62,6 +69,23 @@ class EjectorArray:
             raise ValueError(f"ejector.defect_fraction = {f!r} is not allowed: between 0 and 1")
 
 
+#: Blocks of the batch-means standard error of the hits per defect.
+SE_BLOCKS = 20
+
+
+def batch_means_se(values: NDArray[np.float64], y: NDArray[np.float64]) -> float:
+    """Standard error of ``values.mean()`` from ``SE_BLOCKS`` blocks of defects
+    consecutive along the feed (equal counts): neighbours' hits are correlated (a pair
+    that touches is counted from both ends), so the naive ``sd / sqrt(n)`` reads about
+    1.5 times too small even on a Poisson feed; block means are nearly independent."""
+    n = len(values)
+    if n < 2 * SE_BLOCKS:
+        return float(values.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
+    order = np.argsort(y, kind="stable")
+    blocks = np.array([b.mean() for b in np.array_split(values[order], SE_BLOCKS)])
+    return float(blocks.std(ddof=1) / math.sqrt(SE_BLOCKS))
+
+
 class Collateral(NamedTuple):
     defects: int
     mean_hits: float
@@ -69,6 +93,8 @@ class Collateral(NamedTuple):
     p_no_collateral: float
     yield_loss: float
     null_mean_hits: float
+    null_se: float
+    """Standard error of ``null_mean_hits`` (0: the exact closed form for disks)."""
     ratio_to_random: float
     footprint_m: tuple[float, float]
     """Footprint across and along (metres), before clipping at the walls."""
@@ -142,10 +168,15 @@ def collateral(
     ejector: EjectorArray,
     scan_speed_m_s: float,
     rng: np.random.Generator | int | None = None,
+    *,
+    outlines: Grains | None = None,
+    null_trials: int = 10,
 ) -> Collateral:
     """Collateral-ejection figures of a line-scan point pattern (see the module doc).
 
     ``points`` of shape (n, 2): grain centres ``x`` across, ``y = v t`` along.
+    ``outlines``: the grains as rounded rectangles centred on ``points`` (then
+    ``radius_m`` is unused and the random-feed null is drawn ``null_trials`` times).
 
     Examples
     --------
@@ -164,36 +195,88 @@ def collateral(
     gen = np.random.default_rng(rng)
     n = len(pts)
     rects = footprints(pts, w, ejector, scan_speed_m_s, gen)
-    centres = np.column_stack(
-        [0.5 * (rects[:, 0] + rects[:, 1]), 0.5 * (rects[:, 2] + rects[:, 3])]
-    )
-    reach = 0.5 * np.hypot(rects[:, 1] - rects[:, 0], rects[:, 3] - rects[:, 2]) + radius_m
-    tree = cKDTree(pts)
-    cand = tree.query_ball_point(centres, reach * (1 + 1e-12) + 1e-15)
-    sizes = np.fromiter((len(c) for c in cand), dtype=np.int64, count=n)
-    i = np.repeat(np.arange(n), sizes)
-    j = np.fromiter((v for c in cand for v in c), dtype=np.int64, count=int(sizes.sum()))
-    keep = i != j
-    i, j = i[keep], j[keep]
-    dx = np.maximum.reduce([rects[i, 0] - pts[j, 0], np.zeros(i.size), pts[j, 0] - rects[i, 1]])
-    dy = np.maximum.reduce([rects[i, 2] - pts[j, 1], np.zeros(i.size), pts[j, 1] - rects[i, 3]])
-    hit = dx * dx + dy * dy <= radius_m * radius_m
-    i, j = i[hit], j[hit]
+    null_se = 0.0
+    if outlines is None:
+        i, j = _disk_hits(rects, pts, radius_m)
+        null = (n - 1) / w.area * dilated_area(rects, radius_m, w)
+    else:
+        if outlines.x.size != n or not (
+            np.array_equal(outlines.x, pts[:, 0]) and np.array_equal(outlines.y, pts[:, 1])
+        ):
+            raise ValueError("outlines must be centred on the points, one per point")
+        if isinstance(null_trials, bool) or not isinstance(null_trials, int) or null_trials < 2:
+            raise ValueError(f"null_trials = {null_trials!r} is not allowed: a whole number >= 2")
+        i, j = _outline_hits(rects, outlines)
+        # the null: each grain at a uniform random place, shape and angle kept
+        per_trial = []
+        for _ in range(null_trials):
+            at = gen.uniform((w.x0, w.y0), (w.x1, w.y1), size=(n, 2))
+            ri, _rj = _outline_hits(rects, outlines._replace(x=at[:, 0], y=at[:, 1]), own=False)
+            per_trial.append(np.bincount(ri, minlength=n) * ((n - 1) / n))
+        trial_means = np.mean(per_trial, axis=1)
+        null = np.mean(per_trial, axis=0)
+        null_se = float(trial_means.std(ddof=1) / math.sqrt(null_trials))
     hits = np.bincount(i, minlength=n).astype(np.float64)
     reached = np.bincount(j, minlength=n)
     f = ejector.defect_fraction
-    null = (n - 1) / w.area * dilated_area(rects, radius_m, w)
     null_mean = float(np.mean(null))
     return Collateral(
         defects=n,
         mean_hits=float(hits.mean()),
-        hits_se=float(hits.std(ddof=1) / math.sqrt(n)),
+        hits_se=batch_means_se(hits, pts[:, 1]),
         p_no_collateral=float(np.mean(hits == 0)),
         yield_loss=float(np.mean(1.0 - (1.0 - f) ** reached)),
         null_mean_hits=null_mean,
+        null_se=null_se,
         ratio_to_random=float(hits.mean() / null_mean) if null_mean > 0 else float("nan"),
         footprint_m=(
             ejector.valves_per_defect * ejector.valve_pitch_m,
             scan_speed_m_s * ejector.open_time_s,
         ),
     )
+
+
+def _candidates(
+    rects: NDArray[np.float64], pts: NDArray[np.float64], reach_m: float, own: bool = True
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Pairs (footprint i, grain j) whose centres are within ``reach_m`` plus the
+    footprint's half-diagonal; with ``own`` the defect's own grain (j == i) is left out."""
+    n = len(rects)
+    centres = np.column_stack(
+        [0.5 * (rects[:, 0] + rects[:, 1]), 0.5 * (rects[:, 2] + rects[:, 3])]
+    )
+    reach = 0.5 * np.hypot(rects[:, 1] - rects[:, 0], rects[:, 3] - rects[:, 2]) + reach_m
+    tree = cKDTree(pts)
+    cand = tree.query_ball_point(centres, reach * (1 + 1e-12) + 1e-15)
+    sizes = np.fromiter((len(c) for c in cand), dtype=np.int64, count=n)
+    i = np.repeat(np.arange(n), sizes)
+    j = np.fromiter((v for c in cand for v in c), dtype=np.int64, count=int(sizes.sum()))
+    if own:
+        keep = i != j
+        i, j = i[keep], j[keep]
+    return i, j
+
+
+def _disk_hits(
+    rects: NDArray[np.float64], pts: NDArray[np.float64], radius_m: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Pairs (footprint i, grain j != i) where disk j meets footprint i."""
+    i, j = _candidates(rects, pts, radius_m)
+    dx = np.maximum.reduce([rects[i, 0] - pts[j, 0], np.zeros(i.size), pts[j, 0] - rects[i, 1]])
+    dy = np.maximum.reduce([rects[i, 2] - pts[j, 1], np.zeros(i.size), pts[j, 1] - rects[i, 3]])
+    hit = dx * dx + dy * dy <= radius_m * radius_m
+    return i[hit], j[hit]
+
+
+def _outline_hits(
+    rects: NDArray[np.float64], g: Grains, own: bool = True
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Pairs (footprint i, grain j) where grain j's outline meets footprint i."""
+    pts = np.column_stack([g.x, g.y])
+    i, j = _candidates(rects, pts, float(np.max(0.5 * np.hypot(g.length, g.width))), own)
+    quads = np.stack(
+        [rects[i][:, [0, 2]], rects[i][:, [1, 2]], rects[i][:, [1, 3]], rects[i][:, [0, 3]]],
+        axis=1,
+    )
+    hit = polygon_distance(cores(g)[j], quads) <= g.radius[j]
+    return i[hit], j[hit]

@@ -24,9 +24,38 @@ from .ejection import EjectorArray, collateral
 from .nearest import donnelly, guard_corrected, kaplan_meier, nearest_neighbour
 from .nulls import hard_core_null
 from .patterns import Window
+from .shapes import Grains, cluster_size_counts, grains, touching_clusters
 
 #: Hard-core null patterns drawn per frame for ``c_km_null``.
 NULL_TRIALS = 10
+
+#: Default gap (metres) below which two grains count as touching: about a line-scan
+#: camera's pixel, so touching grains are the ones the camera sees as one blob.
+TOUCH_GAP_M = 1e-4
+
+
+class Outline(NamedTuple):
+    """A grain's outline in the image: a rounded rectangle ``length_m`` x ``width_m``
+    with corners of ``corner_radius_m`` (a disk: both ``2 r``, corners ``r``)."""
+
+    length_m: float
+    width_m: float
+    corner_radius_m: float
+
+    @classmethod
+    def disk(cls, radius_m: float) -> Outline:
+        return cls(2.0 * radius_m, 2.0 * radius_m, radius_m)
+
+    def grains(self, points: NDArray[np.float64], angle: ArrayLike) -> Grains:
+        """These outlines centred on ``points`` at ``angle`` (radians from the x axis)."""
+        return grains(
+            points[:, 0],
+            points[:, 1],
+            angle,
+            length=self.length_m,
+            width=self.width_m,
+            radius=self.corner_radius_m,
+        )
 
 
 class Frames(NamedTuple):
@@ -39,6 +68,8 @@ class Frames(NamedTuple):
     scan_speed_m_s: float
     t0_s: float
     t1_s: float
+    angles: list[NDArray[np.float64]] | None = None
+    """Per frame, each grain's angle in the image (radians from the x axis), if known."""
 
 
 class FeedScore(NamedTuple):
@@ -85,6 +116,17 @@ class FeedScore(NamedTuple):
     """Good grains ejected / good grains at the ejector's defect fraction."""
     collateral_index: float
     """``collateral_hits`` over its value for a random feed of equal density (1 random)."""
+    collateral_index_se: float
+    """Standard error of ``collateral_index`` from its null alone (0: exact null, disks)."""
+    touching_fraction: float
+    """Grains in a touching group of two or more (outline gaps below ``touch_gap_m``)."""
+    touching_mean_size: float
+    """Size of the touching group a grain belongs to, mean over grains (1: none touch)."""
+    cluster_sizes: tuple[int, ...]
+    """``cluster_sizes[s]``: how many touching groups have ``s`` grains."""
+    touch_gap_m: float
+    outlines: str
+    """What the outline measures saw: ``disk`` or ``rounded rectangle``."""
     frames: int
     frames_scored_c: int
     """Frames with enough grains for ``c`` (2; 7 for ``c_donnelly``)."""
@@ -108,6 +150,7 @@ class FeedScore(NamedTuple):
         out = self._asdict()
         out["grid"] = list(self.grid)
         out["box_size_m"] = list(self.box_size_m)
+        out["cluster_sizes"] = list(self.cluster_sizes)
         return out
 
 
@@ -120,12 +163,17 @@ def frames_from_exits(
     scan_speed_m_s: float,
     t0_s: float,
     t1_s: float,
+    angle: ArrayLike | None = None,
 ) -> Frames:
-    """Cut exit records (``x`` metres from the left wall, ``t`` seconds) into frames."""
+    """Cut exit records (``x`` metres from the left wall, ``t`` seconds, and
+    optionally each grain's ``angle`` in the image) into frames."""
     xa = np.asarray(x, dtype=np.float64).ravel()
     ta = np.asarray(t, dtype=np.float64).ravel()
     if xa.shape != ta.shape:
         raise ValueError(f"x and t must have one value per grain; got {xa.shape} and {ta.shape}")
+    aa = None if angle is None else np.asarray(angle, dtype=np.float64).ravel()
+    if aa is not None and (aa.shape != xa.shape or not np.all(np.isfinite(aa))):
+        raise ValueError(f"angle must be {xa.size} finite numbers, one per grain")
     if not (np.isfinite(t0_s) and np.isfinite(t1_s) and t1_s > t0_s):
         raise ValueError(f"time span [{t0_s}, {t1_s}] must be finite with t1 > t0")
     if not scan_speed_m_s > 0:
@@ -142,7 +190,8 @@ def frames_from_exits(
     window = Window(0.0, float(exit_width_m), 0.0, scan_speed_m_s * duration)
     y = np.clip(y, 0.0, window.y1)  # round-off at frame edges
     pts = [np.column_stack([xa[k == i], y[k == i]]) for i in range(frames)]
-    return Frames(pts, window, scan_speed_m_s, t0_s, t1_s)
+    angles = None if aa is None else [aa[inside][k == i] for i in range(frames)]
+    return Frames(pts, window, scan_speed_m_s, t0_s, t1_s, angles)
 
 
 def _mean_se(values: list[float]) -> tuple[float, float]:
@@ -168,12 +217,21 @@ def score_frames(
     radius_m: float,
     ejector: EjectorArray,
     rng: np.random.Generator | int | None = 0,
+    outline: Outline | None = None,
+    touch_gap_m: float = TOUCH_GAP_M,
 ) -> FeedScore:
     """All scores over the frames; the collateral figures over the whole span.
 
-    ``rng`` draws the ejector timing errors (seeded by default: a score is a
-    pure function of the records).
+    Grains are disks of ``radius_m`` unless ``outline`` is given (then the frames
+    must carry angles): the hard-core null, the collateral hits and the touching
+    groups then use each grain's rounded rectangle. ``rng`` draws the ejector
+    timing errors and the nulls (seeded by default: a score is a pure function
+    of the records).
     """
+    if outline is not None and fr.angles is None:
+        raise ValueError("scoring with grain outlines needs each grain's angle")
+    if not (touch_gap_m >= 0 and math.isfinite(touch_gap_m)):
+        raise ValueError(f"touch gap {touch_gap_m!r} m is not allowed: a finite number >= 0")
     grid = grid_for(fr.window, box_m)
     cs = [nearest_neighbour(p, fr.window).c for p in fr.points if len(p) >= 2]
     if not cs:
@@ -184,12 +242,14 @@ def score_frames(
     # A child stream: the null draws leave the ejector timing draws below unchanged.
     gen = np.random.default_rng(rng).spawn(1)[0]
     ck, null_means, null_vars = [], [], []
-    for p in fr.points:
+    for k, p in enumerate(fr.points):
         if len(p) >= 7:
             h = hard_core_null(
                 p,
                 fr.window,
-                2 * radius_m,
+                2 * radius_m
+                if outline is None or fr.angles is None
+                else outline.grains(p, fr.angles[k]),
                 lambda q, w: _or_nan(kaplan_meier, q, w),
                 NULL_TRIALS,
                 gen,
@@ -209,7 +269,22 @@ def score_frames(
     pts = np.concatenate([p + [0.0, o] for p, o in zip(fr.points, offsets, strict=True)])
     # the last exit sits on the last frame's top edge, which k h + h can put 1 ulp past n h
     np.minimum(pts[:, 1], length, out=pts[:, 1])
-    col = collateral(pts, whole, radius_m, ejector, fr.scan_speed_m_s, rng)
+    shapes = (
+        Outline.disk(radius_m).grains(pts, 0.0)
+        if outline is None or fr.angles is None
+        else outline.grains(pts, np.concatenate(fr.angles))
+    )
+    col = collateral(
+        pts,
+        whole,
+        radius_m,
+        ejector,
+        fr.scan_speed_m_s,
+        rng,
+        outlines=None if outline is None else shapes,
+    )
+    sizes = cluster_size_counts(touching_clusters(shapes, touch_gap_m))
+    in_groups = np.arange(sizes.size) * sizes  # grains in groups of each size
     c_mean, c_se = _mean_se(cs)
     cd_mean, cd_se = _mean_se(cd)
     cg_mean, cg_se = _mean_se([v for v in cg if np.isfinite(v)])
@@ -240,6 +315,14 @@ def score_frames(
         p_no_collateral=col.p_no_collateral,
         yield_loss=col.yield_loss,
         collateral_index=col.ratio_to_random,
+        collateral_index_se=col.ratio_to_random * col.null_se / col.null_mean_hits
+        if col.null_mean_hits > 0
+        else math.nan,
+        touching_fraction=float(in_groups[2:].sum() / in_groups.sum()),
+        touching_mean_size=float((np.arange(sizes.size) * in_groups).sum() / in_groups.sum()),
+        cluster_sizes=tuple(int(v) for v in sizes),
+        touch_gap_m=float(touch_gap_m),
+        outlines="disk" if outline is None else "rounded rectangle",
         frames=len(fr.points),
         frames_scored_c=len(cs),
         grid=(grid.nx, grid.ny),
@@ -264,12 +347,16 @@ def score_exits(
     scan_speed_m_s: float = 0.0,
     t0_s: float | None = None,
     t1_s: float | None = None,
+    angle: ArrayLike | None = None,
+    outline: Outline | None = None,
+    touch_gap_m: float = TOUCH_GAP_M,
 ) -> FeedScore:
     """Score one chute's exit records.
 
     The scan speed defaults (``0``) to the mean exit speed ``vy``; the time
     span defaults to the first and last exit times; grains are disks of
-    ``radius_m`` for the collateral figures.
+    ``radius_m`` for the collateral, null and touching figures unless an
+    ``outline`` and each grain's image ``angle`` are given.
     """
     ta = np.asarray(t, dtype=np.float64)
     if ta.size < 2:
@@ -285,8 +372,11 @@ def score_exits(
         scan_speed_m_s=v,
         t0_s=float(ta.min()) if t0_s is None else t0_s,
         t1_s=float(ta.max()) if t1_s is None else t1_s,
+        angle=angle,
     )
-    return score_frames(fr, box_m, radius_m, ejector or EjectorArray())
+    return score_frames(
+        fr, box_m, radius_m, ejector or EjectorArray(), outline=outline, touch_gap_m=touch_gap_m
+    )
 
 
 class LadderRung(NamedTuple):

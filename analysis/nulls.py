@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .patterns import Window, as_points, check_window
+from .shapes import Grains, cores, polygon_distance
 
 #: Random sequential adsorption jams near 55% coverage in 2-D; beyond this it is refused.
 MAX_COVERAGE = 0.45
@@ -86,6 +87,78 @@ def hard_core_pattern(
     return pts
 
 
+def _area(g: Grains) -> NDArray[np.float64]:
+    """Area of each rounded rectangle."""
+    r = g.radius
+    return g.length * g.width - (4.0 - math.pi) * r * r
+
+
+def hard_core_grains(
+    template: Grains, window: Window, rng: np.random.Generator | int | None = None
+) -> Grains:
+    """The template's grains (sizes, shapes and angles kept) at random places, no two
+    outlines overlapping: random sequential adsorption in a random order.
+
+    Each proposal is uniform in the window. Neighbours come from a grid of cells
+    one grain length wide; a neighbour closer than the two half-widths overlaps,
+    one further than the two half-diagonals cannot, and only the pairs between
+    are measured exactly (:func:`analysis.shapes.polygon_distance`). For disks
+    this is :func:`hard_core_pattern` with each grain's own diameter.
+
+    Examples
+    --------
+    >>> from analysis.shapes import grains, surface_gaps
+    >>> t = grains(np.zeros(150), 0, 0.3, length=0.006, width=0.0025, radius=5e-4)
+    >>> g = hard_core_grains(t, Window(0, 0.1, 0, 0.1), rng=1)
+    >>> i, j = np.triu_indices(150, 1)
+    >>> bool(surface_gaps(g, i, j).min() >= 0)
+    True
+    """
+    w = check_window(window)
+    n = template.x.size
+    coverage = float(_area(template).sum()) / w.area
+    if coverage > MAX_COVERAGE:
+        raise ValueError(
+            f"{n} grains cover {coverage:.0%} of the window: random sequential "
+            f"adsorption cannot place them (at most {MAX_COVERAGE:.0%})"
+        )
+    gen = np.random.default_rng(rng)
+    g = template._replace(x=np.zeros(n), y=np.zeros(n))
+    shape = cores(g)  # core corners about each grain's own centre
+    inner = 0.5 * g.width
+    reach = 0.5 * np.hypot(g.length, g.width)
+    cell = 2.0 * float(reach.max()) if n else 1.0
+    cells: dict[tuple[int, int], list[int]] = {}
+    xy = np.zeros((n, 2))
+    tries, limit = 0, 1000 * max(n, 1)
+    for k in gen.permutation(n):
+        while True:
+            tries += 1
+            if tries > limit:
+                raise ValueError(f"could not place {n} grains in {limit} tries")
+            x, y = gen.uniform((w.x0, w.y0), (w.x1, w.y1))
+            i, j = int((x - w.x0) // cell), int((y - w.y0) // cell)
+            near = [
+                m for di in (-1, 0, 1) for dj in (-1, 0, 1) for m in cells.get((i + di, j + dj), ())
+            ]
+            if near:
+                nb = np.asarray(near)
+                d = np.hypot(xy[nb, 0] - x, xy[nb, 1] - y)
+                if np.any(d < inner[k] + inner[nb]):
+                    continue
+                amb = nb[d < reach[k] + reach[nb]]
+                if amb.size:
+                    mine = np.broadcast_to(shape[k] + (x, y), (amb.size, 4, 2))
+                    theirs = shape[amb] + xy[amb][:, None, :]
+                    gap = polygon_distance(mine, theirs) - g.radius[k] - g.radius[amb]
+                    if np.any(gap < 0):
+                        continue
+            xy[k] = (x, y)
+            cells.setdefault((i, j), []).append(int(k))
+            break
+    return g._replace(x=xy[:, 0].copy(), y=xy[:, 1].copy())
+
+
 class NullSummary(NamedTuple):
     """A statistic against its hard-core null."""
 
@@ -100,12 +173,16 @@ class NullSummary(NamedTuple):
 def hard_core_null(
     points: ArrayLike,
     window: Window,
-    diameter: float,
+    diameter: float | Grains,
     statistic: Callable[[NDArray[np.float64], Window], float],
     trials: int = 50,
     rng: np.random.Generator | int | None = 0,
 ) -> NullSummary:
     """``statistic`` of ``points`` against random non-overlapping placements of as many.
+
+    ``diameter``: disks of one diameter, or the grains themselves (their shapes,
+    sizes and angles, in the order of ``points``) placed by :func:`hard_core_grains`;
+    the statistic sees the centres.
 
     Examples
     --------
@@ -120,9 +197,16 @@ def hard_core_null(
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
         raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
     gen = np.random.default_rng(rng)
-    vals = np.array(
-        [statistic(hard_core_pattern(p.shape[0], w, diameter, gen), w) for _ in range(trials)]
-    )
+
+    def pattern() -> NDArray[np.float64]:
+        if isinstance(diameter, Grains):
+            g = hard_core_grains(diameter, w, gen)
+            return np.column_stack([g.x, g.y])
+        return hard_core_pattern(p.shape[0], w, diameter, gen)
+
+    if isinstance(diameter, Grains) and diameter.x.size != p.shape[0]:
+        raise ValueError(f"{diameter.x.size} grains given for {p.shape[0]} points")
+    vals = np.array([statistic(pattern(), w) for _ in range(trials)])
     obs = float(statistic(p, w))
     mean, sd = float(vals.mean()), float(vals.std(ddof=1))
     return NullSummary(obs, mean, sd, (obs - mean) / sd if sd > 0 else math.nan, trials)

@@ -318,6 +318,7 @@ class ScoreConfig:
     (the thesis's D trials); each image is ``exit width x (scan speed x frame
     duration)``, with the scan speed the chute's mean exit speed unless
     ``scan_speed_m_s`` is set. Boxes of about ``box_m`` tile each image exactly.
+    Rice is scored by its outlines (collateral hits, hard-core null, touching groups).
     """
 
     frames: int = 20
@@ -325,6 +326,9 @@ class ScoreConfig:
     scan_speed_m_s: float = 0.0
     t_start_s: float = 0.0
     """Exits before this time are not scored (the start-up of a continuous feed)."""
+    touch_gap_m: float = 1e-4
+    """Grains whose outlines are closer than this in the image count as touching (about
+    a camera pixel: the camera sees them as one blob)."""
 
     def __post_init__(self) -> None:
         _check_int("score.frames", self.frames, lo=2, hi=10_000)
@@ -336,6 +340,7 @@ class ScoreConfig:
             unit="m/s; 0 means the chute's mean exit speed",
         )
         _check_number("score.t_start_s", self.t_start_s, lo=0, unit="seconds")
+        _check_number("score.touch_gap_m", self.touch_gap_m, lo=0, hi=0.1, unit="metres")
 
 
 @dataclass(frozen=True, kw_only=True)

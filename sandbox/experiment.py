@@ -28,7 +28,14 @@ from typing import Any
 import numpy as np
 
 from analysis.boxcount import discriminant
-from analysis.linescan import FeedScore, dispersion_ladder, frames_from_exits, score_exits
+from analysis.linescan import (
+    FeedScore,
+    LadderRung,
+    Outline,
+    dispersion_ladder,
+    frames_from_exits,
+    score_exits,
+)
 
 from . import config as cfgmod
 from . import render, results
@@ -270,6 +277,8 @@ def score_records(
     config: ExperimentConfig, exits: dict[str, dict[str, np.ndarray]]
 ) -> dict[str, FeedScore]:
     """Scores per chute: frames and boxes from the run's own configuration."""
+    gr = config.grains
+    outline = Outline(gr.length_m, gr.width_m, gr.corner_radius_m) if gr.rice else None
     out = {}
     for chute in config.chutes:
         ex = exits.get(chute.name)
@@ -291,6 +300,10 @@ def score_records(
             radius_m=config.grains.radius_m,
             ejector=config.ejector,
             scan_speed_m_s=config.score.scan_speed_m_s,
+            # the scan sees the front of a grain first: the image is the chute's mirrored in y
+            angle=-ex["angle"][keep],
+            outline=outline,
+            touch_gap_m=config.score.touch_gap_m,
         )
     return out
 
@@ -334,6 +347,32 @@ def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
     return sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
 
 
+def run_ladders(
+    config: ExperimentConfig,
+    exits: dict[str, dict[str, np.ndarray]],
+    scores: dict[str, dict[str, Any]],
+) -> dict[str, list[LadderRung]]:
+    """Per chute in ``scores``, the index of dispersion and Morisita's index over
+    ``LADDER_BOX_M``, on the frames its scores were computed on (their span, frame count
+    and scan speed)."""
+    out = {}
+    for chute in config.chutes:
+        if chute.name not in scores:
+            continue
+        ex, sc = exits[chute.name], scores[chute.name]
+        fr = frames_from_exits(
+            ex["x"],
+            ex["t"],
+            sc["exit_width_m"],
+            sc["frames"],
+            scan_speed_m_s=sc["scan_speed_m_s"],
+            t0_s=sc["t0_s"],
+            t1_s=sc["t1_s"],
+        )
+        out[chute.name] = dispersion_ladder(fr, LADDER_BOX_M)
+    return out
+
+
 def render_run(
     run_dir: Path, dpi: int = 150, scores: dict[str, dict[str, Any]] | None = None
 ) -> list[Path]:
@@ -373,19 +412,7 @@ def render_run(
     p = run_dir / "scores.png"
     render.scores_figure(p, scores, dpi)
     written.append(p)
-    ladders = {}
-    for chute in config.chutes:
-        ex, sc = exits[chute.name], scores[chute.name]
-        fr = frames_from_exits(
-            ex["x"],
-            ex["t"],
-            sc["exit_width_m"],
-            sc["frames"],
-            scan_speed_m_s=sc["scan_speed_m_s"],
-            t0_s=sc["t0_s"],
-            t1_s=sc["t1_s"],
-        )
-        ladders[chute.name] = dispersion_ladder(fr, LADDER_BOX_M)
+    ladders = run_ladders(config, exits, scores)
     p = run_dir / "dispersion.png"
     render.dispersion_figure(p, ladders, dpi)
     written.append(p)

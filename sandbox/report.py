@@ -27,7 +27,7 @@ from scipy import stats
 
 from analysis.boxcount import Signal, discriminant
 
-from . import results, sweep
+from . import experiment, results, sweep
 from .errors import ResultsError
 
 METRICS = (
@@ -280,6 +280,87 @@ def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, F
     return out
 
 
+LADDER_KEYS = (("dispersion", "index of dispersion"), ("morisita", "Morisita's index"))
+
+
+def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
+    """Per group, the count statistics against box size: at each box size the replicate
+    mean and 95% CI of each run's frame mean (from its exits, on its scored frames)."""
+    by_run: dict[Path, dict[str, dict[str, Any]]] = {}
+    for g in groups:
+        for r in g.records:
+            by_run.setdefault(r.run_dir, {})[r.chute] = r.scores
+    run_lad = {}
+    for run_dir, scores in by_run.items():
+        config, _ = experiment.load_run(run_dir)
+        exits = results.read_exits(run_dir / "exits.csv")
+        run_lad[run_dir] = experiment.run_ladders(config, exits, scores)
+    out = {}
+    for g in groups:
+        rungs: dict[float, dict[str, list[float]]] = {}
+        for r in g.records:
+            for rung in run_lad[r.run_dir][r.chute]:
+                at = rungs.setdefault(rung.box_m, {k: [] for k, _ in LADDER_KEYS})
+                for k, _ in LADDER_KEYS:
+                    at[k].append(getattr(rung, k))
+        out[(g.setting, g.chute)] = [
+            {
+                "box_m": b,
+                **{
+                    k: dict(zip(("mean", "lo", "hi"), mean_ci(np.array(v[k])), strict=True))
+                    for k, _ in LADDER_KEYS
+                },
+                "replicates": len(v["dispersion"]),
+            }
+            for b, v in sorted(rungs.items())
+        ]
+    return out
+
+
+def ladder_figures(
+    groups: list[Group], lad: dict[tuple[Any, str], list[dict[str, Any]]]
+) -> list[tuple[str, Figure]]:
+    """One figure per setting: index of dispersion and Morisita's index against box size,
+    a line per chute with the replicates' 95% CI."""
+    out = []
+    for s in dict.fromkeys(g.setting for g in groups):
+        fig = Figure(figsize=(9.5, 3.8))
+        axes = fig.subplots(1, 2)
+        gs = [g for g in groups if g.setting == s]
+        for n_line, g in enumerate(gs):
+            rungs = lad[(g.setting, g.chute)]
+            dodge = 1.0 + 0.015 * (n_line - 0.5 * (len(gs) - 1))  # error bars apart (log axis)
+            b = 1e3 * np.array([r["box_m"] for r in rungs]) * dodge
+            for ax, (key, _) in zip(axes, LADDER_KEYS, strict=True):
+                m = np.array([r[key]["mean"] for r in rungs])
+                e = np.nan_to_num(
+                    np.array(
+                        [
+                            [r[key]["mean"] - r[key]["lo"], r[key]["hi"] - r[key]["mean"]]
+                            for r in rungs
+                        ]
+                    ).T
+                )
+                ax.errorbar(b, m, yerr=e, marker="o", ms=3, capsize=2, label=g.chute)
+        ticks = sorted({1e3 * r["box_m"] for g in gs for r in lad[(g.setting, g.chute)]})
+        for ax, (_, title) in zip(axes, LADDER_KEYS, strict=True):
+            ax.axhline(1.0, color="k", lw=0.8, ls="--")
+            ax.set_xscale("log")
+            ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+            ax.minorticks_off()
+            ax.set_xlabel("box size (mm)")
+            ax.set_ylabel(title)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(
+            f"{_setting_text(s)}: box counts against box size (replicate means, 95% CI); "
+            "1 random, > 1 clustered",
+            fontsize=9,
+        )
+        fig.tight_layout()
+        out.append((_setting_text(s), fig))
+    return out
+
+
 def _fmt(v: float, scale: float = 1.0) -> str:
     return "–" if not math.isfinite(v) else f"{v * scale:.4g}"
 
@@ -289,6 +370,7 @@ def build(folder: Path) -> tuple[str, dict[str, Any]]:
     records, info = collect(folder)
     groups = group(records)
     numbers: dict[str, Any] = {"folder": info, "groups": [], "pairs": [], "ranking": []}
+    lad = ladders(groups)
     for g in groups:
         entry: dict[str, Any] = {
             "setting": dict(g.setting),
@@ -300,6 +382,7 @@ def build(folder: Path) -> tuple[str, dict[str, Any]]:
         for key, *_ in METRICS:
             m, lo, hi = mean_ci(g.values(key))
             entry["metrics"][key] = {"mean": m, "ci": [lo, hi], "values": g.values(key).tolist()}
+        entry["ladder"] = lad[(g.setting, g.chute)]
         numbers["groups"].append(entry)
     settings = list(dict.fromkeys(g.setting for g in groups))
     for s in settings:
@@ -343,7 +426,7 @@ def build(folder: Path) -> tuple[str, dict[str, Any]]:
                         "replicates": len(ds),
                     }
                 )
-    return _html(folder, info, groups, numbers), numbers
+    return _html(folder, info, groups, numbers, lad), numbers
 
 
 _CSS = """
@@ -454,7 +537,13 @@ def _linescans_html(groups: list[Group], limit: int = 12) -> str:
     return "\n".join(parts)
 
 
-def _html(folder: Path, info: dict[str, Any], groups: list[Group], n: dict[str, Any]) -> str:
+def _html(
+    folder: Path,
+    info: dict[str, Any],
+    groups: list[Group],
+    n: dict[str, Any],
+    lad: dict[tuple[Any, str], list[dict[str, Any]]],
+) -> str:
     esc = html.escape
     missing = ", ".join(f"{i['run']} ({i['status']})" for i in info["incomplete"])
     parts = [
@@ -475,6 +564,15 @@ def _html(folder: Path, info: dict[str, Any], groups: list[Group], n: dict[str, 
     if figs:
         parts.append("<h2>Scores against the swept parameters</h2>")
         parts.extend(_img(_png(fig), f"scores against {key}") for key, fig in figs)
+    parts.append(
+        "<h2>Box counts against box size</h2><p class='note'>The index of dispersion and "
+        "Morisita's index are 1 for a random feed at every box size; a rise with box size "
+        "shows clusters of about that size, and values below 1 at grain-sized boxes come "
+        "from grains not overlapping.</p>"
+    )
+    parts.extend(
+        _img(_png(fig), f"box counts, {name}") for name, fig in ladder_figures(groups, lad)
+    )
     parts.append(_linescans_html(groups))
     parts.append("</body></html>")
     return "\n".join(parts)

@@ -84,18 +84,48 @@ def test_report_page_is_self_contained_with_every_section(replicated: Path) -> N
         "Collateral ejection",
         "Discriminant between chutes",
         "Scores against the swept parameters",
+        "Box counts against box size",
         "Line-scan images",
     ):
         assert f"<h2>{heading}</h2>" in page
     assert not re.search(r"(src|href)=\"(http|file|/)", page)  # nothing outside the page
     images = re.findall(r"data:image/png;base64,([A-Za-z0-9+/=]+)", page)
-    assert len(images) == 1 + 1 + 4  # yield figure, one parameter plot, 2 x 2 line scans
+    # yield figure, one parameter plot, a box-size plot per setting, 2 x 2 line scans
+    assert len(images) == 1 + 1 + 2 + 4
     for b64 in images:
         Image.open(io.BytesIO(base64.b64decode(b64))).verify()
     numbers = json.loads(path.with_suffix(".json").read_text())
     for block in numbers["ranking"]:
         for c in block["comparisons"]:
             assert c["text"].replace("&", "&amp;") in page.replace("&#x27;", "'")
+
+
+def test_box_size_ladder_is_the_replicates_t_interval(replicated: Path) -> None:
+    """The report's dispersion and Morisita at each box size: the Student-t interval of
+    the replicate runs' own ladders (each recomputed here from its exits and scores)."""
+    from sandbox import results
+    from sandbox.experiment import load_run, run_ladders
+
+    numbers = json.loads(report.write_report(replicated).with_suffix(".json").read_text())
+    for g in numbers["groups"]:
+        per_run = []
+        for run in g["runs"]:
+            folder = replicated / "runs" / run
+            config, _ = load_run(folder)
+            scores = json.loads((folder / "summary.json").read_text())["chutes"]
+            exits = results.read_exits(folder / "exits.csv")
+            per_run.append(
+                run_ladders(config, exits, {g["chute"]: scores[g["chute"]]["scores"]})[g["chute"]]
+            )
+        assert [r["box_m"] for r in g["ladder"]] == [r.box_m for r in per_run[0]]
+        for k, rung in enumerate(g["ladder"]):
+            for key in ("dispersion", "morisita"):
+                v = np.array([getattr(ladder[k], key) for ladder in per_run])
+                half = stats.t.ppf(0.975, len(v) - 1) * stats.sem(v)
+                assert rung[key]["mean"] == pytest.approx(v.mean(), rel=1e-12)
+                assert rung[key]["lo"] == pytest.approx(v.mean() - half, rel=1e-9)
+                assert rung[key]["hi"] == pytest.approx(v.mean() + half, rel=1e-9)
+            assert rung["replicates"] == 2
 
 
 def test_report_of_one_run_folder(replicated: Path, tmp_path: Path) -> None:
