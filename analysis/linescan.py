@@ -10,6 +10,7 @@ one image ``[0, W] x [0, v (t1 - t0) / D]``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import Any, NamedTuple
@@ -18,11 +19,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
-from .boxcount import Signal, box_counts, box_sd, grid_for, signal
+from .boxcount import Grid, Signal, box_counts, box_sd, grid_for, signal
 from .counts import count_stats
 from .ejection import EjectorArray, collateral
 from .nearest import donnelly, guard_corrected, kaplan_meier, nearest_neighbour
-from .nulls import hard_core_null
+from .nulls import NullSummary, hard_core_nulls
 from .patterns import Window
 from .shapes import Grains, cluster_size_counts, grains, touching_clusters
 
@@ -100,6 +101,14 @@ class FeedScore(NamedTuple):
     """Spread of that null's frame mean."""
     c_km_z: float
     """(c_km - c_km_null) / c_km_null_sd: 0 for a random feed of real grains, < 0 clustered."""
+    dispersion_null: float
+    """The index of dispersion of the hard-core null (below 1: grains do not overlap)."""
+    dispersion_null_sd: float
+    dispersion_z: float
+    """(ID - null) / null sd over the frames with a null: 0 random, > 0 clustered."""
+    morisita_null: float
+    morisita_null_sd: float
+    morisita_z: float
     dispersion: float
     """Index of dispersion of the box counts, mean over frames (1 random)."""
     dispersion_noise: float
@@ -194,6 +203,41 @@ def frames_from_exits(
     return Frames(pts, window, scan_speed_m_s, t0_s, t1_s, angles)
 
 
+def _km(points: NDArray[np.float64], window: Window, grid: Grid) -> float:
+    return _or_nan(kaplan_meier, points, window)
+
+
+def _count(key: str) -> Callable[..., float]:
+    def f(points: NDArray[np.float64], window: Window, grid: Grid) -> float:
+        c = box_counts(points, window, grid)
+        return float(getattr(count_stats(c), key)) if c.sum() >= 2 else math.nan
+
+    return f
+
+
+_NULL_STATS: dict[str, Callable[..., float]] = {
+    "c_km": _km,
+    "dispersion": _count("dispersion"),
+    "morisita": _count("morisita"),
+}
+"""The statistics read against the hard-core null, per frame."""
+
+
+def _against_null(per_frame: list[NullSummary]) -> NullSummary:
+    """Frame means of a statistic and of its null; the null's spread is the standard
+    deviation of a mean of that many null frames."""
+    obs = [h.observed for h in per_frame]
+    means = [h.null_mean for h in per_frame]
+    var = [h.null_sd**2 for h in per_frame]
+    ok = np.isfinite(obs) & np.isfinite(means) & np.isfinite(var)
+    if not ok.any():
+        return NullSummary(math.nan, math.nan, math.nan, math.nan, NULL_TRIALS)
+    o = float(np.mean(np.asarray(obs)[ok]))
+    m = float(np.mean(np.asarray(means)[ok]))
+    sd = float(np.sqrt(np.mean(np.asarray(var)[ok]) / ok.sum()))
+    return NullSummary(o, m, sd, (o - m) / sd if sd > 0 else math.nan, NULL_TRIALS)
+
+
 def _mean_se(values: list[float]) -> tuple[float, float]:
     if not values:
         return float("nan"), float("nan")
@@ -238,25 +282,27 @@ def score_frames(
         raise ValueError("no frame holds two grains: too few exits to score")
     cd = [donnelly(p, fr.window).c for p in fr.points if len(p) >= 7]
     cg = [_or_nan(guard_corrected, p, fr.window) for p in fr.points if len(p) >= 7]
-    # c_km and its hard-core null in one pass: hard_core_null measures the frame too.
-    # A child stream: the null draws leave the ejector timing draws below unchanged.
+    # c_km, ID and Morisita against their hard-core null in one pass (hard_core_nulls
+    # measures the frame too). A child stream: the null draws leave the ejector
+    # timing draws below unchanged.
     gen = np.random.default_rng(rng).spawn(1)[0]
-    ck, null_means, null_vars = [], [], []
+    nulls: dict[str, list[NullSummary]] = {k: [] for k in _NULL_STATS}
     for k, p in enumerate(fr.points):
         if len(p) >= 7:
-            h = hard_core_null(
+            h = hard_core_nulls(
                 p,
                 fr.window,
                 2 * radius_m
                 if outline is None or fr.angles is None
                 else outline.grains(p, fr.angles[k]),
-                lambda q, w: _or_nan(kaplan_meier, q, w),
+                {key: functools.partial(f, grid=grid) for key, f in _NULL_STATS.items()},
                 NULL_TRIALS,
                 gen,
             )
-            ck.append(h.observed)
-            null_means.append(h.null_mean)
-            null_vars.append(h.null_sd**2)
+            for key in _NULL_STATS:
+                nulls[key].append(h[key])
+    against = {key: _against_null(v) for key, v in nulls.items()}
+    ck = [h.observed for h in nulls["c_km"]]
     grids = [box_counts(p, fr.window, grid) for p in fr.points]
     s = signal([box_sd(g) for g in grids])
     cstats = [count_stats(g) for g in grids if g.sum() >= 2]
@@ -289,8 +335,6 @@ def score_frames(
     cd_mean, cd_se = _mean_se(cd)
     cg_mean, cg_se = _mean_se([v for v in cg if np.isfinite(v)])
     ck_mean, ck_se = _mean_se([v for v in ck if np.isfinite(v)])
-    kn = float(np.nanmean(null_means)) if null_means else math.nan
-    kn_sd = float(np.sqrt(np.nanmean(null_vars) / len(null_vars))) if null_vars else math.nan
     return FeedScore(
         n=int(sum(len(p) for p in fr.points)),
         c=c_mean,
@@ -303,9 +347,17 @@ def score_frames(
         c_guard_se=cg_se,
         c_km=ck_mean,
         c_km_se=ck_se,
-        c_km_null=kn,
-        c_km_null_sd=kn_sd,
-        c_km_z=(ck_mean - kn) / kn_sd if kn_sd > 0 else math.nan,
+        c_km_null=against["c_km"].null_mean,
+        c_km_null_sd=against["c_km"].null_sd,
+        c_km_z=(ck_mean - against["c_km"].null_mean) / against["c_km"].null_sd
+        if against["c_km"].null_sd > 0
+        else math.nan,
+        dispersion_null=against["dispersion"].null_mean,
+        dispersion_null_sd=against["dispersion"].null_sd,
+        dispersion_z=against["dispersion"].z,
+        morisita_null=against["morisita"].null_mean,
+        morisita_null_sd=against["morisita"].null_sd,
+        morisita_z=against["morisita"].z,
         dispersion=disp.m,
         dispersion_noise=disp.noise,
         morisita=float(np.mean([c.morisita for c in cstats])),
@@ -387,12 +439,19 @@ class LadderRung(NamedTuple):
     dispersion_se: float
     morisita: float
     morisita_se: float
+    morisita_std: float
+    """Smith-Gill standardised Morisita index, mean over frames (0 random, > 0.5
+    clustered, < -0.5 regular at 95%)."""
+    morisita_std_se: float
+    chi2_p: float
+    """Upper-tail p-value of the frames' chi-square statistics pooled (small: clustered)."""
 
 
 def dispersion_ladder(fr: Frames, box_sizes: ArrayLike) -> list[LadderRung]:
-    """Index of dispersion and Morisita's index over a ladder of box sizes.
+    """Index of dispersion, Morisita's index (plain and standardised) and the pooled
+    chi-square p-value over a ladder of box sizes.
 
-    Both are 1 for a random feed at every box size; a rise with box size shows
+    ID and Morisita are 1 for a random feed at every box size; a rise with box size shows
     clusters of about that size. Box sizes larger than a frame are skipped.
     """
     out = []
@@ -409,5 +468,7 @@ def dispersion_ladder(fr: Frames, box_sizes: ArrayLike) -> list[LadderRung]:
         ]
         d_mean, d_se = _mean_se([s.dispersion for s in st])
         m_mean, m_se = _mean_se([s.morisita for s in st])
-        out.append(LadderRung(float(b), d_mean, d_se, m_mean, m_se))
+        ms_mean, ms_se = _mean_se([s.morisita_std for s in st])
+        p = float(stats.chi2.sf(sum(s.chi2 for s in st), sum(s.boxes - 1 for s in st)))
+        out.append(LadderRung(float(b), d_mean, d_se, m_mean, m_se, ms_mean, ms_se, p))
     return out

@@ -170,6 +170,43 @@ class NullSummary(NamedTuple):
     trials: int
 
 
+def hard_core_nulls(
+    points: ArrayLike,
+    window: Window,
+    diameter: float | Grains,
+    statistics: dict[str, Callable[[NDArray[np.float64], Window], float]],
+    trials: int = 50,
+    rng: np.random.Generator | int | None = 0,
+) -> dict[str, NullSummary]:
+    """Several statistics of ``points`` against the same random non-overlapping
+    placements of as many (see :func:`hard_core_null`), keyed as ``statistics``.
+    A statistic that is nan on any placement has a nan null (not a mean of the
+    placements where it happens to be defined, which would be a different null)."""
+    p, w = as_points(points, window)
+    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
+        raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
+    if isinstance(diameter, Grains) and diameter.x.size != p.shape[0]:
+        raise ValueError(f"{diameter.x.size} grains given for {p.shape[0]} points")
+    gen = np.random.default_rng(rng)
+
+    def pattern() -> NDArray[np.float64]:
+        if isinstance(diameter, Grains):
+            g = hard_core_grains(diameter, w, gen)
+            return np.column_stack([g.x, g.y])
+        return hard_core_pattern(p.shape[0], w, diameter, gen)
+
+    vals = np.array(
+        [[f(q, w) for f in statistics.values()] for q in (pattern() for _ in range(trials))]
+    )
+    out = {}
+    for k, (name, f) in enumerate(statistics.items()):
+        v = vals[:, k]
+        obs = float(f(p, w))
+        mean, sd = float(v.mean()), float(v.std(ddof=1))
+        out[name] = NullSummary(obs, mean, sd, (obs - mean) / sd if sd > 0 else math.nan, trials)
+    return out
+
+
 def hard_core_null(
     points: ArrayLike,
     window: Window,
@@ -193,20 +230,4 @@ def hard_core_null(
     >>> s.null_mean > 0.1 and abs(s.z) < 4
     True
     """
-    p, w = as_points(points, window)
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
-        raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
-    gen = np.random.default_rng(rng)
-
-    def pattern() -> NDArray[np.float64]:
-        if isinstance(diameter, Grains):
-            g = hard_core_grains(diameter, w, gen)
-            return np.column_stack([g.x, g.y])
-        return hard_core_pattern(p.shape[0], w, diameter, gen)
-
-    if isinstance(diameter, Grains) and diameter.x.size != p.shape[0]:
-        raise ValueError(f"{diameter.x.size} grains given for {p.shape[0]} points")
-    vals = np.array([statistic(pattern(), w) for _ in range(trials)])
-    obs = float(statistic(p, w))
-    mean, sd = float(vals.mean()), float(vals.std(ddof=1))
-    return NullSummary(obs, mean, sd, (obs - mean) / sd if sd > 0 else math.nan, trials)
+    return hard_core_nulls(points, window, diameter, {"s": statistic}, trials, rng)["s"]

@@ -216,35 +216,50 @@ def scores_figure(path: Path, scores: dict[str, dict[str, Any]], dpi: int = 150)
 
 
 def dispersion_figure(path: Path, ladders: dict[str, list[Any]], dpi: int = 150) -> None:
-    """Index of dispersion and Morisita's index against box size, per chute."""
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9.5, 3.9))
+    """Index of dispersion, Morisita's index (plain and standardised) and the chi-square
+    p-value against box size, per chute (error bars: standard errors over frames)."""
+    fig, axes = plt.subplots(2, 2, figsize=(9.5, 7.0))
+    panels = (
+        ("dispersion", "index of dispersion (variance / mean)", 1.0),
+        ("morisita", "Morisita's index", 1.0),
+        ("morisita_std", "standardised Morisita (Smith-Gill)", 0.0),
+        ("chi2_p", "chi-square p-value (small: clustered)", None),
+    )
     for name, rungs in ladders.items():
         b = 1e3 * np.array([r.box_m for r in rungs])
-        for ax, key in ((a1, "dispersion"), (a2, "morisita")):
+        for ax, (key, _, _) in zip(axes.flat, panels, strict=True):
+            se = [getattr(r, f"{key}_se") for r in rungs] if key != "chi2_p" else None
             ax.errorbar(
                 b,
                 [getattr(r, key) for r in rungs],
-                yerr=[getattr(r, f"{key}_se") for r in rungs],
+                yerr=se,
                 marker="o",
                 ms=3,
                 capsize=2,
                 label=name,
             )
-    for ax, what in ((a1, "index of dispersion (variance / mean)"), (a2, "Morisita's index")):
-        ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
+    for ax, (key, what, random_value) in zip(axes.flat, panels, strict=True):
+        if random_value is not None:
+            ax.axhline(random_value, color="k", lw=0.8, ls="--")
+        if key == "morisita_std":
+            for v in (-0.5, 0.5):
+                ax.axhline(v, color="k", lw=0.6, ls=":")
+        if key == "chi2_p":
+            ax.set_yscale("log")
+            ax.axhline(0.05, color="k", lw=0.6, ls=":")
         ax.set_xscale("log")
-        ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
         ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
         ax.minorticks_off()
         ax.set_xlabel("box size (mm)")
         ax.set_ylabel(what)
         ax.set_title(what.split(" (")[0], fontsize=9)
     fig.suptitle(
-        "1 for a random feed at every box size (dashes), > 1 clustered; below 1 at "
-        "grain-sized boxes because grains cannot overlap",
+        "random feed: ID and Morisita 1 (dashes), standardised Morisita within +-0.5 (dots); "
+        "clustered above\nbelow at grain-sized boxes because grains cannot overlap",
         fontsize=9,
     )
-    a1.legend(fontsize=8)
+    axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     save_figure(fig, path, dpi)
 

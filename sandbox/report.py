@@ -280,7 +280,12 @@ def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, F
     return out
 
 
-LADDER_KEYS = (("dispersion", "index of dispersion"), ("morisita", "Morisita's index"))
+LADDER_KEYS = (
+    ("dispersion", "index of dispersion", 1.0),
+    ("morisita", "Morisita's index", 1.0),
+    ("morisita_std", "standardised Morisita", 0.0),
+)
+"""Per count statistic on the box-size plots: key, axis title, its value for a random feed."""
 
 
 def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
@@ -300,15 +305,15 @@ def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
         rungs: dict[float, dict[str, list[float]]] = {}
         for r in g.records:
             for rung in run_lad[r.run_dir][r.chute]:
-                at = rungs.setdefault(rung.box_m, {k: [] for k, _ in LADDER_KEYS})
-                for k, _ in LADDER_KEYS:
+                at = rungs.setdefault(rung.box_m, {k: [] for k, *_ in LADDER_KEYS})
+                for k, *_ in LADDER_KEYS:
                     at[k].append(getattr(rung, k))
         out[(g.setting, g.chute)] = [
             {
                 "box_m": b,
                 **{
                     k: dict(zip(("mean", "lo", "hi"), mean_ci(np.array(v[k])), strict=True))
-                    for k, _ in LADDER_KEYS
+                    for k, *_ in LADDER_KEYS
                 },
                 "replicates": len(v["dispersion"]),
             }
@@ -320,18 +325,18 @@ def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
 def ladder_figures(
     groups: list[Group], lad: dict[tuple[Any, str], list[dict[str, Any]]]
 ) -> list[tuple[str, Figure]]:
-    """One figure per setting: index of dispersion and Morisita's index against box size,
+    """One figure per setting: the count statistics of ``LADDER_KEYS`` against box size,
     a line per chute with the replicates' 95% CI."""
     out = []
     for s in dict.fromkeys(g.setting for g in groups):
-        fig = Figure(figsize=(9.5, 3.8))
-        axes = fig.subplots(1, 2)
+        fig = Figure(figsize=(12.5, 3.8))
+        axes = fig.subplots(1, len(LADDER_KEYS))
         gs = [g for g in groups if g.setting == s]
         for n_line, g in enumerate(gs):
             rungs = lad[(g.setting, g.chute)]
             dodge = 1.0 + 0.015 * (n_line - 0.5 * (len(gs) - 1))  # error bars apart (log axis)
             b = 1e3 * np.array([r["box_m"] for r in rungs]) * dodge
-            for ax, (key, _) in zip(axes, LADDER_KEYS, strict=True):
+            for ax, (key, *_) in zip(axes, LADDER_KEYS, strict=True):
                 m = np.array([r[key]["mean"] for r in rungs])
                 e = np.nan_to_num(
                     np.array(
@@ -343,8 +348,8 @@ def ladder_figures(
                 )
                 ax.errorbar(b, m, yerr=e, marker="o", ms=3, capsize=2, label=g.chute)
         ticks = sorted({1e3 * r["box_m"] for g in gs for r in lad[(g.setting, g.chute)]})
-        for ax, (_, title) in zip(axes, LADDER_KEYS, strict=True):
-            ax.axhline(1.0, color="k", lw=0.8, ls="--")
+        for ax, (_, title, random_value) in zip(axes, LADDER_KEYS, strict=True):
+            ax.axhline(random_value, color="k", lw=0.8, ls="--")
             ax.set_xscale("log")
             ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
             ax.minorticks_off()

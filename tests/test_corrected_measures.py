@@ -165,6 +165,14 @@ def test_dispersion_ladder_is_flat_at_one_for_poisson() -> None:
     for r in rungs:
         assert abs(r.dispersion - 1) < 3 * r.dispersion_se
         assert abs(r.morisita - 1) < 3 * r.morisita_se
+        assert abs(r.morisita_std) < 3 * r.morisita_std_se
+    # the pooled chi-square p-value is scipy's on the frames' counts laid end to end
+    for r in rungs:
+        grid = grid_for(fr.window, r.box_m)
+        counts = [box_counts(p, fr.window, grid).ravel() for p in fr.points]
+        chi2 = sum(stats.chisquare(c).statistic for c in counts)
+        dof = sum(c.size - 1 for c in counts)
+        assert r.chi2_p == pytest.approx(stats.chi2.sf(chi2, dof), rel=1e-9)
 
 
 def test_last_exit_on_the_top_edge_survives_round_off() -> None:

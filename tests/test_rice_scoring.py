@@ -213,3 +213,24 @@ def test_outline_scoring_needs_angles_and_a_sane_gap() -> None:
         score_frames(fr, 0.01, 1e-3, EjectorArray(), outline=RICE)
     with pytest.raises(ValueError, match="touch gap"):
         score_frames(fr, 0.01, 1e-3, EjectorArray(), touch_gap_m=-1.0)
+
+
+def test_box_counts_against_the_hard_core_null() -> None:
+    """Box counts of random non-overlapping disks (30% coverage, 4 mm boxes) read as
+    their hard-core null (mean z over 10 feeds 0 within the 99.9% t bound; ID below 1),
+    and Poisson points at the same density as clustered against it (z > 0)."""
+    w = Window(0, 0.1, 0, 0.2)
+    d, n = 2e-3, 1900
+    hard, poisson, null_id = [], [], []
+    for s in range(10):
+        pts = hard_core_pattern(n, w, d, rng=s)
+        sc = score_frames(_frames(pts, np.zeros(n), w, 4), 0.004, d / 2, EjectorArray(), rng=s)
+        hard.append(sc.dispersion_z)
+        null_id.append(sc.dispersion_null)
+        rnd = np.random.default_rng(50 + s).uniform((0, 0), (0.1, 0.2), (n, 2))
+        poisson.append(
+            score_frames(_frames(rnd, np.zeros(n), w, 4), 0.004, d / 2, EjectorArray()).dispersion_z
+        )
+    assert abs(np.mean(hard)) < stats.t.ppf(0.9995, 9) * stats.sem(hard)
+    assert np.mean(null_id) < 0.8
+    assert np.mean(poisson) > stats.t.ppf(0.9995, 9) * stats.sem(poisson)
