@@ -155,8 +155,9 @@ class _State:
     exited: int = 0
     next_batch: int = 0
     step: int = 0
-    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read:
-    # between reads the grains present at both may only lose it (no friction, e <= 1)
+    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read
+    # (times m / m_nominal where masses differ): between reads the grains present at both
+    # may only lose it (no friction, e <= 1)
     prev_ids: NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=np.uintp))
     prev_e: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     energy_gain: float = 0.0  # the largest rise of the summed e between two reads (J/kg)
@@ -221,6 +222,19 @@ def _crossed_ridge(
     for i in np.flatnonzero(~beside):
         lanes.pop(int(ids[i]), None)
     return crossed
+
+
+def _mass_ratio(
+    grains: dict[int, tuple[int, int, Any, Any]], ids: NDArray[Any], gr: Any
+) -> NDArray[np.float64] | float:
+    """Each read body's mass over the nominal grain's (1 when every grain has it): the
+    energy invariant weighs each grain's energy per unit mass by it, since a collision
+    conserves the sum of m e, not of e (a heavy grain hitting a light one raises the
+    plain sum of v^2 / 2)."""
+    if gr.size_spread == 0:
+        return 1.0
+    m0 = gr.mass_nominal_kg
+    return np.array([grains[int(b)][2].mass / m0 for b in ids])
 
 
 def _moment_per_mass(
@@ -349,14 +363,19 @@ def simulate_chute(
                 if gr.rice:  # rotation holds energy too: I omega^2 / 2 per unit mass
                     kinetic = kinetic + 0.5 * _moment_per_mass(grains, ids, gr) * state[:, 5] ** 2
                 e_now = kinetic - accel * state[:, 1]
+                weight = _mass_ratio(grains, ids, gr)
+                if not isinstance(weight, float):
+                    kinetic, e_now = weight * kinetic, weight * e_now
                 common, ia, ib = np.intersect1d(
                     ids, st.prev_ids, assume_unique=True, return_indices=True
                 )
                 if common.size:
-                    gain = float(np.sum(e_now[ia]) - np.sum(st.prev_e[ib]))
+                    # exact sums: the read order of bodies varies between runs, and a
+                    # rounded sum would make this figure differ in its last digits
+                    gain = math.fsum(e_now[ia]) - math.fsum(st.prev_e[ib])
                     if gain > st.energy_gain:
                         st.energy_gain = gain
-                        st.energy_scale = float(np.sum(kinetic[ia]))
+                        st.energy_scale = math.fsum(kinetic[ia])
             y = state[:, 1]
             past = y >= chute.exit_y
             inside_y = np.clip(y, 0.0, chute.exit_y)

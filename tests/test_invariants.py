@@ -128,3 +128,21 @@ def test_trajectories_of_a_subset_of_grains() -> None:
     for k in part.trajectories:  # the same rows as the full record's, for those grains
         np.testing.assert_array_equal(part.trajectories[k], full.trajectories[k][keep])
     assert all(np.array_equal(part.exits[k], full.exits[k]) for k in full.exits)
+
+
+def test_energy_invariant_weighs_grains_of_different_mass() -> None:
+    """Grains of sizes 0.6-1.4 x nominal (masses 0.36-1.96 x) in a dense, nearly
+    inelastic batch: a heavy grain hitting a light one raises the plain sum of v^2 / 2
+    while the mass-weighted sum falls. The run's energy figure must be the weighted
+    one: below 1e-5 of the kinetic energy, as for equal grains (3.7e-6 on this feed;
+    the unweighted sum read 7.3e-5), and the same to the last digit on a rerun."""
+    base = small_config()
+    config = dataclasses.replace(
+        base,
+        grains=GrainConfig(diameter_m=1e-3, size_spread=0.4),
+        feed=dataclasses.replace(base.feed, batches=6, u_fluctuation_m_s=0.05, spacing_m=1.5e-3),
+        physics=dataclasses.replace(base.physics, restitution_grain_grain=0.1),
+    )
+    runs = [simulate_chute(config, config.chutes[0], np.random.default_rng(1)) for _ in range(2)]
+    assert runs[0].invariants["energy_gain_relative"] < 1e-5
+    assert runs[0].invariants == runs[1].invariants
