@@ -39,9 +39,9 @@ from analysis.linescan import (
 
 from . import config as cfgmod
 from . import render, results
-from .config import ExperimentConfig
+from .config import ExperimentConfig, GrainConfig
 from .errors import ResultsError
-from .run import INVARIANT_LIMITS, ChuteResult, Progress, simulate_chute, violations
+from .run import INVARIANT_LIMITS, STOP, ChuteResult, Progress, simulate_chute, violations
 
 STATUS = ("running", "complete", "failed", "interrupted")
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
@@ -204,13 +204,24 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
         return
 
     def handler(signum: int, frame: Any) -> None:
+        STOP.exc = exc
         raise exc
 
+    def interrupt(signum: int, frame: Any) -> None:
+        STOP.exc = KeyboardInterrupt
+        raise KeyboardInterrupt
+
     old = signal.signal(signal.SIGTERM, handler)
+    old_int = signal.getsignal(signal.SIGINT)
+    if old_int is signal.default_int_handler:  # not where interrupts are ignored (workers)
+        signal.signal(signal.SIGINT, interrupt)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, old)
+        if old_int is signal.default_int_handler:
+            signal.signal(signal.SIGINT, old_int)
+        STOP.exc = None
 
 
 def stop_pool(pool: ProcessPoolExecutor, *, wait: bool) -> None:

@@ -53,6 +53,18 @@ TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
 """Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
 
 
+class StopRequest:
+    """A stop asked for by a signal. The signal handler raises at once, but an
+    exception raised while pymunk runs a Python callback (the restitution handlers)
+    is printed and dropped by pymunk; so the handler also leaves the exception here
+    and the run loop raises it at its next step."""
+
+    exc: type[BaseException] | None = None
+
+
+STOP = StopRequest()
+
+
 INVARIANT_LIMITS = {"max_overlap_fraction": 0.05, "energy_gain_relative": 1e-4}
 """A run whose invariant exceeds its limit is marked failed. Deepest contact overlap /
 diameter (0.002 in the default run) and the largest rise of the grains' summed
@@ -334,6 +346,8 @@ def simulate_chute(
     last_report = last_checkpoint = start
 
     while st.step < max_steps:
+        if STOP.exc is not None:
+            raise STOP.exc
         if continuous:
             if st.step < feed_steps:
                 _feed_continuously(st, space, gr, fd, xs_line, rate * dt)

@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from sandbox import config as cfgmod
 
 from .conftest import small_config
@@ -48,3 +50,32 @@ def test_sigterm_marks_the_run_interrupted(tmp_path: Path) -> None:
     assert data["end"] is not None
     assert not (out / "exits.csv").exists()  # never a half-written results file
     assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # pymunk drops it
+def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypatch) -> None:
+    """pymunk prints and drops an exception raised in a Python callback, so a SIGTERM
+    whose handler runs inside the restitution handler would be lost and the run would
+    go on to the end: the loop must raise it at its next step."""
+    import os
+
+    import numpy as np
+
+    from sandbox import experiment, world
+    from sandbox.run import simulate_chute
+
+    original = world._set_restitution
+    sent = []
+
+    def set_and_signal(arbiter, space, log):  # type: ignore[no-untyped-def]
+        original(arbiter, space, log)
+        if not sent:
+            sent.append(True)
+            os.kill(os.getpid(), signal.SIGTERM)  # its handler runs here, in the callback
+
+    monkeypatch.setattr(world, "_set_restitution", set_and_signal)
+    cfg = small_config()
+    with experiment.sigterm_raises(experiment._Terminated):
+        with pytest.raises(experiment._Terminated):
+            simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
+    assert sent
