@@ -59,6 +59,29 @@ class Outline(NamedTuple):
         )
 
 
+Outlines = Outline | tuple[Outline, ...]
+"""One outline for every grain, or one per grain type (with each grain's type)."""
+
+
+def _outlines_of(
+    outline: Outlines, points: NDArray[np.float64], angle: ArrayLike, kind: ArrayLike | None
+) -> Grains:
+    """The grains at ``points``: one outline, or each grain its type's."""
+    if isinstance(outline, Outline):
+        return outline.grains(points, angle)
+    if kind is None:
+        raise ValueError("scoring a mixture of grain types needs each grain's type")
+    k = np.asarray(kind, dtype=np.int64)
+    if k.size and (k.min() < 0 or k.max() >= len(outline)):
+        raise ValueError(
+            f"grain types {sorted(set(k.tolist()))} outside the {len(outline)} outlines"
+        )
+    table = np.array(outline, dtype=np.float64).reshape(-1, 3)
+    return grains(
+        points[:, 0], points[:, 1], angle, length=table[k, 0], width=table[k, 1], radius=table[k, 2]
+    )
+
+
 class Frames(NamedTuple):
     """Frame images cut from one chute's exit records."""
 
@@ -71,6 +94,8 @@ class Frames(NamedTuple):
     t1_s: float
     angles: list[NDArray[np.float64]] | None = None
     """Per frame, each grain's angle in the image (radians from the x axis), if known."""
+    kinds: list[NDArray[np.int64]] | None = None
+    """Per frame, each grain's type (an index into the outlines scored with), if mixed."""
 
 
 class FeedScore(NamedTuple):
@@ -173,9 +198,10 @@ def frames_from_exits(
     t0_s: float,
     t1_s: float,
     angle: ArrayLike | None = None,
+    kind: ArrayLike | None = None,
 ) -> Frames:
     """Cut exit records (``x`` metres from the left wall, ``t`` seconds, and
-    optionally each grain's ``angle`` in the image) into frames."""
+    optionally each grain's ``angle`` in the image and type index ``kind``) into frames."""
     xa = np.asarray(x, dtype=np.float64).ravel()
     ta = np.asarray(t, dtype=np.float64).ravel()
     if xa.shape != ta.shape:
@@ -183,6 +209,9 @@ def frames_from_exits(
     aa = None if angle is None else np.asarray(angle, dtype=np.float64).ravel()
     if aa is not None and (aa.shape != xa.shape or not np.all(np.isfinite(aa))):
         raise ValueError(f"angle must be {xa.size} finite numbers, one per grain")
+    ka = None if kind is None else np.asarray(kind).ravel()
+    if ka is not None and (ka.shape != xa.shape or not np.issubdtype(ka.dtype, np.integer)):
+        raise ValueError(f"kind must be {xa.size} whole numbers, one per grain")
     if not (np.isfinite(t0_s) and np.isfinite(t1_s) and t1_s > t0_s):
         raise ValueError(f"time span [{t0_s}, {t1_s}] must be finite with t1 > t0")
     if not scan_speed_m_s > 0:
@@ -200,7 +229,8 @@ def frames_from_exits(
     y = np.clip(y, 0.0, window.y1)  # round-off at frame edges
     pts = [np.column_stack([xa[k == i], y[k == i]]) for i in range(frames)]
     angles = None if aa is None else [aa[inside][k == i] for i in range(frames)]
-    return Frames(pts, window, scan_speed_m_s, t0_s, t1_s, angles)
+    kinds = None if ka is None else [ka[inside][k == i].astype(np.int64) for i in range(frames)]
+    return Frames(pts, window, scan_speed_m_s, t0_s, t1_s, angles, kinds)
 
 
 def _km(points: NDArray[np.float64], window: Window, grid: Grid) -> float:
@@ -261,14 +291,15 @@ def score_frames(
     radius_m: float,
     ejector: EjectorArray,
     rng: np.random.Generator | int | None = 0,
-    outline: Outline | None = None,
+    outline: Outlines | None = None,
     touch_gap_m: float = TOUCH_GAP_M,
 ) -> FeedScore:
     """All scores over the frames; the collateral figures over the whole span.
 
     Grains are disks of ``radius_m`` unless ``outline`` is given (then the frames
     must carry angles): the hard-core null, the collateral hits and the touching
-    groups then use each grain's rounded rectangle. ``rng`` draws the ejector
+    groups then use each grain's rounded rectangle (a tuple of outlines: one per
+    grain type, with the frames' ``kinds``). ``rng`` draws the ejector
     timing errors and the nulls (seeded by default: a score is a pure function
     of the records).
     """
@@ -294,7 +325,7 @@ def score_frames(
                 fr.window,
                 2 * radius_m
                 if outline is None or fr.angles is None
-                else outline.grains(p, fr.angles[k]),
+                else _outlines_of(outline, p, fr.angles[k], fr.kinds[k] if fr.kinds else None),
                 {key: functools.partial(f, grid=grid) for key, f in _NULL_STATS.items()},
                 NULL_TRIALS,
                 gen,
@@ -318,7 +349,9 @@ def score_frames(
     shapes = (
         Outline.disk(radius_m).grains(pts, 0.0)
         if outline is None or fr.angles is None
-        else outline.grains(pts, np.concatenate(fr.angles))
+        else _outlines_of(
+            outline, pts, np.concatenate(fr.angles), np.concatenate(fr.kinds) if fr.kinds else None
+        )
     )
     col = collateral(
         pts,
@@ -374,7 +407,11 @@ def score_frames(
         touching_mean_size=float((np.arange(sizes.size) * in_groups).sum() / in_groups.sum()),
         cluster_sizes=tuple(int(v) for v in sizes),
         touch_gap_m=float(touch_gap_m),
-        outlines="disk" if outline is None else "rounded rectangle",
+        outlines="disk"
+        if outline is None
+        else "rounded rectangle"
+        if isinstance(outline, Outline)
+        else "per grain type",
         frames=len(fr.points),
         frames_scored_c=len(cs),
         grid=(grid.nx, grid.ny),
@@ -400,15 +437,17 @@ def score_exits(
     t0_s: float | None = None,
     t1_s: float | None = None,
     angle: ArrayLike | None = None,
-    outline: Outline | None = None,
+    outline: Outlines | None = None,
     touch_gap_m: float = TOUCH_GAP_M,
+    kind: ArrayLike | None = None,
 ) -> FeedScore:
     """Score one chute's exit records.
 
     The scan speed defaults (``0``) to the mean exit speed ``vy``; the time
     span defaults to the first and last exit times; grains are disks of
     ``radius_m`` for the collateral, null and touching figures unless an
-    ``outline`` and each grain's image ``angle`` are given.
+    ``outline`` and each grain's image ``angle`` are given (and, for one outline
+    per grain type, each grain's type index ``kind``).
     """
     ta = np.asarray(t, dtype=np.float64)
     if ta.size < 2:
@@ -425,6 +464,7 @@ def score_exits(
         t0_s=float(ta.min()) if t0_s is None else t0_s,
         t1_s=float(ta.max()) if t1_s is None else t1_s,
         angle=angle,
+        kind=kind,
     )
     return score_frames(
         fr, box_m, radius_m, ejector or EjectorArray(), outline=outline, touch_gap_m=touch_gap_m

@@ -86,6 +86,10 @@ class PhysicsConfig:
     impulses leave the restitution 5e-4 off and a spurious spin; 30 make it exact)."""
     restitution_grain_grain: float = 0.4
     restitution_grain_wall: float = 0.4
+    restitution_pairs: dict[str, float] = field(default_factory=dict)
+    """Restitution of named pairs of grain types, ``"a-b"`` (or ``"a-wall"``), where
+    several types are mixed; a pair not named takes ``restitution_grain_grain`` (or
+    ``restitution_grain_wall``)."""
     collision_slop_fraction: float = 0.01
     t_max_s: float = 3.0
     friction_grain_grain: float = 0.0
@@ -111,11 +115,17 @@ class PhysicsConfig:
         )
         _check_number("physics.dt_s", self.dt_s, lo=0, hi=1e-3, lo_open=True, unit="seconds")
         _check_int("physics.iterations", self.iterations, lo=0, hi=1000)
-        for name in ("restitution_grain_grain", "restitution_grain_wall"):
-            _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=1)
-            if getattr(self, name) > 0.95:
+        if not isinstance(self.restitution_pairs, dict):
+            raise bad("physics.restitution_pairs", self.restitution_pairs, 'a table of "a-b" = e')
+        values = {
+            **{n: getattr(self, n) for n in ("restitution_grain_grain", "restitution_grain_wall")},
+            **{f"restitution_pairs.{k}": v for k, v in self.restitution_pairs.items()},
+        }
+        for name, value in values.items():
+            _check_number(f"physics.{name}", value, lo=0, hi=1)
+            if value > 0.95:
                 warnings.warn(
-                    f"physics.{name} = {getattr(self, name)} is above 0.95: near e = 1 "
+                    f"physics.{name} = {value} is above 0.95: near e = 1 "
                     "a hard-contact solver can gain energy in lasting contacts; check "
                     "energy_gain_relative in summary.json",
                     UserWarning,
@@ -167,8 +177,14 @@ class GrainConfig:
     [1 - s, 1 + s] (0: all equal). Mass from ``density_kg_m3`` as a 2-D slab of
     ``thickness_m`` (rice ~1036 kg/m^3), or ``mass_kg`` per grain of nominal size
     when > 0 (scaled with the area for other sizes); moment of inertia from the shape.
+
+    Several types can be mixed: ``[grains]`` is the first, named ``name``, and each
+    ``[[grain_types]]`` table another with its ``fraction`` of the grains fed (the
+    first takes the rest; its own ``fraction`` stays 0).
     """
 
+    name: str = "grain"
+    fraction: float = 0.0
     shape: str = "disk"
     diameter_m: float = 1e-3
     length_m: float = 6e-3
@@ -181,6 +197,16 @@ class GrainConfig:
     mass_kg: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (
+            isinstance(self.name, str)
+            and self.name.replace("_", "").isalnum()
+            and self.name.isascii()
+            and self.name != "wall"
+        ):
+            raise bad("grains.name", self.name, "a name of letters, digits and _ other than 'wall'")
+        _check_number(
+            "grains.fraction", self.fraction, lo=0, hi=1, lo_open=False, unit="of the feed"
+        )
         _check_choice("grains.shape", self.shape, ("disk", "rice"))
         for key in ("diameter_m", "length_m", "width_m"):
             _check_number(
@@ -361,6 +387,8 @@ class ExperimentConfig:
     trajectory_every_grain: int = 1
     physics: PhysicsConfig = field(default_factory=PhysicsConfig)
     grains: GrainConfig = field(default_factory=GrainConfig)
+    #: Further grain types mixed into the feed, each with its share ``fraction``.
+    grain_types: tuple[GrainConfig, ...] = ()
     feed: FeedConfig = field(default_factory=FeedConfig)
     score: ScoreConfig = field(default_factory=ScoreConfig)
     ejector: EjectorArray = field(default_factory=EjectorArray)
@@ -398,6 +426,7 @@ class ExperimentConfig:
                 self.trajectory_interval_s,
                 f"0, or at least one time step (physics.dt_s = {self.physics.dt_s})",
             )
+        self._check_mixture()
         if self.physics.iterations == 0:  # resolved here, so that config.toml records it
             object.__setattr__(
                 self,
@@ -409,10 +438,113 @@ class ExperimentConfig:
         for chute in self.chutes:
             check_feed(self, chute)
 
+    def _check_mixture(self) -> None:
+        if self.grains.fraction != 0:
+            raise bad(
+                "grains.fraction",
+                self.grains.fraction,
+                "0: the first grain type takes what [[grain_types]] leave",
+            )
+        names = [t.name for t in self.types]
+        for i, t in enumerate(self.grain_types):
+            if t.name in names[: i + 1]:
+                raise bad(f"grain_types[{i}].name", t.name, "a name no other grain type has")
+            if not t.fraction > 0:
+                raise bad(f"grain_types[{i}].fraction", t.fraction, "a share of the feed > 0")
+        rest = 1.0 - sum(t.fraction for t in self.grain_types)
+        if rest <= 0:
+            raise bad(
+                "grain_types.fraction",
+                [t.fraction for t in self.grain_types],
+                f"shares adding to less than 1, leaving some for [grains] ({self.grains.name!r})",
+            )
+        seen: dict[frozenset[str], str] = {}
+        for key in self.physics.restitution_pairs:
+            parts = key.split("-")
+            if (
+                len(parts) != 2
+                or parts[0] == "wall"
+                or parts[1] not in (*names, "wall")
+                or (parts[0] not in names)
+            ):
+                raise bad(
+                    f"physics.restitution_pairs.{key}",
+                    self.physics.restitution_pairs[key],
+                    f'a key "a-b" or "a-wall" with a and b among the grain types {names}',
+                )
+            pair = frozenset(parts)
+            if pair in seen:
+                raise bad(
+                    f"physics.restitution_pairs.{key}",
+                    self.physics.restitution_pairs[key],
+                    f"one value per pair: {seen[pair]!r} names the same pair",
+                )
+            seen[pair] = key
+
+    @property
+    def types(self) -> tuple[GrainConfig, ...]:
+        """Every grain type, ``[grains]`` first."""
+        return (self.grains, *self.grain_types)
+
+    @property
+    def mixture(self) -> Mixture:
+        return Mixture(self.types, self.physics)
+
+
+class Mixture:
+    """The grain types of a feed and what follows from them together: the bounds the
+    feed checks and the world need (largest, thinnest), the shares, and the
+    restitution of every pair. One type is the plain case."""
+
+    def __init__(self, types: tuple[GrainConfig, ...], physics: PhysicsConfig) -> None:
+        self.types = types
+        self.physics = physics
+        rest = 1.0 - sum(t.fraction for t in types[1:])
+        self.fractions = (rest, *(t.fraction for t in types[1:]))
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(t.name for t in self.types)
+
+    @property
+    def uniform(self) -> bool:
+        """One type of one size: every grain has the same mass and moment."""
+        return len(self.types) == 1 and self.types[0].size_spread == 0
+
+    @property
+    def rice(self) -> bool:
+        return any(t.rice for t in self.types)
+
+    @property
+    def size_m(self) -> float:
+        return max(t.size_m for t in self.types)
+
+    @property
+    def thin_m(self) -> float:
+        return min(t.thin_m for t in self.types)
+
+    @property
+    def reach_m(self) -> float:
+        return max(t.reach_m for t in self.types)
+
+    @property
+    def mass_mean_kg(self) -> float:
+        """Mean mass of a grain fed (nominal sizes)."""
+        return sum(f * t.mass_nominal_kg for f, t in zip(self.fractions, self.types, strict=True))
+
+    def restitution(self, a: str, b: str) -> float:
+        """e of a contact between types ``a`` and ``b`` (``b = "wall"``: with a wall)."""
+        pairs = self.physics.restitution_pairs
+        for key in (f"{a}-{b}", f"{b}-{a}"):
+            if key in pairs:
+                return float(pairs[key])
+        ph = self.physics
+        return ph.restitution_grain_wall if b == "wall" else ph.restitution_grain_grain
+
 
 def solver_iterations(config: ExperimentConfig) -> int:
-    """``physics.iterations``, with 0 resolved by the grain shape."""
-    return config.physics.iterations or (30 if config.grains.rice else 10)
+    """``physics.iterations``, with 0 resolved by the grain shapes (30 if any is rice)."""
+    return config.physics.iterations or (30 if config.mixture.rice else 10)
 
 
 _SECTIONS: dict[str, type] = {
@@ -460,6 +592,15 @@ def _chute_from_table(table: Any, i: int) -> Chute:
     return _build(CHUTE_KINDS[kind], rest, where)
 
 
+def _grain_type(table: Any, i: int) -> GrainConfig:
+    """One [[grain_types]] table; its errors name it, not [grains]."""
+    where = f"grain_types[{i}]"
+    try:
+        return _build(GrainConfig, table, where)
+    except ConfigError as exc:
+        raise ConfigError(str(exc).replace("grains.", f"{where}.", 1)) from None
+
+
 def from_dict(data: dict[str, Any]) -> ExperimentConfig:
     """Build and validate an :class:`ExperimentConfig` from parsed TOML."""
     top = {f.name for f in fields(ExperimentConfig)}
@@ -476,6 +617,10 @@ def from_dict(data: dict[str, Any]) -> ExperimentConfig:
             if not isinstance(value, list):
                 raise bad("chutes", value, "a list of [[chutes]] tables")
             kwargs[key] = tuple(_chute_from_table(t, i) for i, t in enumerate(value))
+        elif key == "grain_types":
+            if not isinstance(value, list):
+                raise bad("grain_types", value, "a list of [[grain_types]] tables")
+            kwargs[key] = tuple(_grain_type(t, i) for i, t in enumerate(value))
         elif key == "snapshot_times_s":
             if not isinstance(value, list):
                 raise bad(key, value, "a list of times in seconds")
@@ -521,6 +666,8 @@ def to_dict(config: ExperimentConfig) -> dict[str, Any]:
     }
     for key in _SECTIONS:
         out[key] = dataclasses.asdict(getattr(config, key))
+    if config.grain_types:
+        out["grain_types"] = [dataclasses.asdict(t) for t in config.grain_types]
     out["chutes"] = [{"kind": c.kind, **dataclasses.asdict(c)} for c in config.chutes]
     return out
 

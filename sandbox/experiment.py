@@ -197,8 +197,10 @@ class ProgressLine(StatusLine):
 
 @contextlib.contextmanager
 def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
-    """Inside, a SIGTERM raises ``exc`` instead of ending the process unrecorded (in the
-    main thread only: other threads cannot set signal handlers)."""
+    """Inside, a SIGTERM raises ``exc`` instead of ending the process unrecorded, and
+    Ctrl-C raises KeyboardInterrupt as usual; either also stops a running chute at its
+    next step (:class:`sandbox.run.StopRequest`: pymunk drops exceptions raised in its
+    callbacks). In the main thread only: other threads cannot set signal handlers."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -288,8 +290,8 @@ def score_records(
     config: ExperimentConfig, exits: dict[str, dict[str, np.ndarray]]
 ) -> dict[str, FeedScore]:
     """Scores per chute: frames and boxes from the run's own configuration."""
-    gr = config.grains
-    outline = Outline(gr.length_m, gr.width_m, gr.corner_radius_m) if gr.rice else None
+    outline = grain_outlines(config)
+    names = {t.name: k for k, t in enumerate(config.types)} | {"": 0}  # "": one type
     out = {}
     for chute in config.chutes:
         ex = exits.get(chute.name)
@@ -315,8 +317,48 @@ def score_records(
             angle=-ex["angle"][keep],
             outline=outline,
             touch_gap_m=config.score.touch_gap_m,
+            kind=_kinds(ex, names, chute.name)[keep] if len(config.types) > 1 else None,
         )
     return out
+
+
+def grain_outlines(config: ExperimentConfig) -> Outline | tuple[Outline, ...] | None:
+    """How the scores see the grains: None for one type of disks (the exact disk
+    formulas), one outline for one type of rice, one outline per type for a mixture."""
+
+    def outline(t: GrainConfig) -> Outline:
+        return (
+            Outline(t.length_m, t.width_m, t.corner_radius_m)
+            if t.rice
+            else Outline.disk(0.5 * t.diameter_m)
+        )
+
+    if len(config.types) > 1:
+        return tuple(outline(t) for t in config.types)
+    return outline(config.grains) if config.grains.rice else None
+
+
+def _mixture_sizes(
+    config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str
+) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
+    """Each exit's width and length and type name, for drawing a mixture (None: one type)."""
+    if len(config.types) == 1:
+        return None
+    k = _kinds(ex, {t.name: i for i, t in enumerate(config.types)}, chute)
+    widths = np.array([t.width_m if t.rice else t.diameter_m for t in config.types])
+    lengths = np.array([t.length_m if t.rice else t.diameter_m for t in config.types])
+    return widths[k], lengths[k], [config.types[i].name for i in k]
+
+
+def _kinds(ex: dict[str, np.ndarray], names: dict[str, int], chute: str) -> np.ndarray:
+    """Each exit's grain type index from its type name."""
+    unknown = sorted(set(ex["type"].tolist()) - set(names))
+    if unknown:
+        raise ResultsError(
+            f"chute {chute!r}: exit records name grain types {unknown} that the "
+            f"configuration does not have ({sorted(n for n in names if n)})"
+        )
+    return np.array([names[str(n)] for n in ex["type"]], dtype=np.int64)
 
 
 def load_run(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
@@ -418,6 +460,7 @@ def render_run(
             dpi,
             length,
             -ex["angle"],
+            _mixture_sizes(config, ex, chute.name),
         )
         written.append(p)
     p = run_dir / "scores.png"
@@ -540,7 +583,11 @@ def _run_experiment(
         exits = {r.chute: r.exits for r in sims}
         results.write_atomic(
             out_dir / "exits.csv",
-            results.exits_csv(config.name, config.grains.shape, ((r.chute, r.exits) for r in sims)),
+            results.exits_csv(
+                config.name,
+                {t.name: t.shape for t in config.types},
+                ((r.chute, r.exits) for r in sims),
+            ),
         )
         results.write_snapshots(out_dir / "snapshots.npz", {r.chute: r.snapshots for r in sims})
         if config.trajectory_interval_s > 0:

@@ -12,7 +12,7 @@ from .errors import bad
 from .geometry import Chute
 
 if TYPE_CHECKING:
-    from .config import ExperimentConfig, FeedConfig, GrainConfig
+    from .config import ExperimentConfig, FeedConfig, GrainConfig, Mixture
 
 
 def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.float64]:
@@ -82,6 +82,23 @@ def grain_draws(
     return scale, 0.5 * math.pi + turn
 
 
+def mixture_draws(
+    rng: np.random.Generator, n: int, mix: Mixture
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """Type indices, size factors and angles of ``n`` new grains: each grain's type
+    drawn by the mixture's shares, then each type's grains drawn as
+    :func:`grain_draws`, type by type. One type draws no type numbers, so a plain
+    feed uses the stream as before."""
+    if len(mix.types) == 1:
+        return np.zeros(n, dtype=np.int64), *grain_draws(rng, n, mix.types[0])
+    kinds = rng.choice(len(mix.types), size=n, p=np.asarray(mix.fractions))
+    scale, angle = np.ones(n), np.zeros(n)
+    for k, t in enumerate(mix.types):
+        mine = kinds == k
+        scale[mine], angle[mine] = grain_draws(rng, int(mine.sum()), t)
+    return kinds.astype(np.int64), scale, angle
+
+
 def _turned(grains: GrainConfig) -> float:
     """The largest turn of a released rice grain from the chute direction, radians."""
     return min(0.5 * math.radians(grains.angle_spread_deg), 0.5 * math.pi)
@@ -119,7 +136,7 @@ def rate_grains_s(config: ExperimentConfig) -> float:
     f = config.feed
     if f.rate_grains_s > 0:
         return f.rate_grains_s
-    return f.rate_t_h * 1000.0 / 3600.0 / config.grains.mass_nominal_kg
+    return f.rate_t_h * 1000.0 / 3600.0 / config.mixture.mass_mean_kg
 
 
 def duration_s(config: ExperimentConfig) -> float:
@@ -132,7 +149,7 @@ def clear_time_s(config: ExperimentConfig) -> float:
     down the chute (a diameter for disks), clearing its place on the feed line:
     v t + g t^2 / 2 = 1.05 d."""
     v, g = config.feed.v_mean_m_s, config.physics.g_along_m_s2
-    d = 1.05 * along_m(config.grains)
+    d = 1.05 * max(along_m(t) for t in config.types)
     if g == 0:
         return d / v if v > 0 else math.inf
     return 2.0 * d / (v + math.sqrt(v * v + 2.0 * g * d))
@@ -153,10 +170,14 @@ def max_speed_m_s(config: ExperimentConfig, chute: Chute) -> float:
 def check_feed(config: ExperimentConfig, chute: Chute) -> None:
     """Refuse feeds that cannot work: grains overlapping each other or a wall,
     batches landing on the previous one, or a step long enough to tunnel."""
-    f, g = config.feed, config.grains
+    f, g = config.feed, config.mixture
     where = f"chutes.{chute.name}"
-    across, along, gap = across_m(g), along_m(g), pass_m(g)
+    across = max(across_m(t) for t in g.types)
+    along = max(along_m(t) for t in g.types)
+    gap = max(pass_m(t) for t in g.types)
     what = "the grain diameter" if not g.rice else "the widest a released rice grain is across"
+    if len(g.types) > 1:
+        what = "the widest grain of any type across"
     if f.spacing_m < across:
         raise bad(
             "feed.spacing_m",

@@ -40,26 +40,28 @@ def _disks(
     ax: Any,
     x: NDArray[np.float64],
     y: NDArray[np.float64],
-    d: float,
-    color: str = "tab:brown",
+    d: float | NDArray[np.float64],
+    color: Any = "tab:brown",
     min_px: float = 1.6,
-    length: float | None = None,
+    length: float | NDArray[np.float64] | None = None,
     angles: NDArray[np.float64] | None = None,
 ) -> bool:
     """Disks of diameter ``d`` in data units (or, with ``length``, ellipses ``length``
     x ``d`` turned by ``angles`` radians: rice), drawn at least ``min_px`` pixels wide
-    so that grains stay visible on a whole-chute view. Returns True when enlarged."""
+    so that grains stay visible on a whole-chute view. ``d``, ``length`` and ``color``
+    may be given per grain (a mixture). Returns True when enlarged."""
     fig = ax.figure
     fig.canvas.draw()  # fix the axes' data-to-pixel scale
     px_per_m = abs(ax.transData.transform((1.0, 0.0))[0] - ax.transData.transform((0.0, 0.0))[0])
     least = min_px / px_per_m if px_per_m > 0 else 0.0
-    size = max(d, least)
-    long = max(length, least) if length is not None else size
+    dd = np.broadcast_to(np.asarray(d, dtype=np.float64), x.shape)
+    size = np.maximum(dd, least)
+    long = np.maximum(np.broadcast_to(length, x.shape), least) if length is not None else size
     turn = np.degrees(angles) if angles is not None and length is not None else np.zeros(x.size)
     ax.add_collection(
         EllipseCollection(
-            np.full(x.size, long),
-            np.full(x.size, size),
+            long,
+            size,
             turn,
             units="xy",
             offsets=np.column_stack([x, y]),
@@ -68,7 +70,10 @@ def _disks(
             edgecolors="none",
         )
     )
-    return size > d
+    return bool(np.any(size > dd))
+
+
+_COLOUR_WORDS = {"k": "black", "tab:red": "red", "tab:blue": "blue", "tab:green": "green"}
 
 
 def snapshot_figure(
@@ -140,11 +145,14 @@ def linescan_figure(
     dpi: int = 150,
     length_m: float | None = None,
     angles: NDArray[np.float64] | None = None,
+    mixture: tuple[NDArray[np.float64], NDArray[np.float64], list[str]] | None = None,
 ) -> None:
     """The line-scan exit image: x across against y = scan speed x (t - t0).
 
     Left: the whole recorded span with the frame boundaries; right: the
     middle frame's left third at true scale, where single grains show.
+    ``mixture``: each grain's width and length and its type's name, for grains of
+    several types (each type drawn in its own colour).
     """
     v, t0, t1 = score["scan_speed_m_s"], score["t0_s"], score["t1_s"]
     width = score["exit_width_m"]
@@ -176,9 +184,26 @@ def linescan_figure(
     az.set_ylabel("v (t - t0) (m)")
     fig.tight_layout()
     turn = angles if angles is not None else np.zeros(x.size)
-    enlarged = _disks(ax, x, y, diameter_m, color="k", length=length_m, angles=turn)
+    d: float | NDArray[np.float64] = diameter_m
+    long: float | NDArray[np.float64] | None = length_m
+    colour: Any = "k"
+    if mixture is not None:
+        d, long, types = mixture
+        names = list(dict.fromkeys(types))
+        palette = ["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple"]
+        by_name = {n: palette[i % len(palette)] for i, n in enumerate(names)}
+        colour = np.array([by_name[n] for n in types], dtype=object)
+        fig.text(
+            0.99,
+            0.005,
+            "  ".join(f"{n}: {_COLOUR_WORDS.get(by_name[n], by_name[n])}" for n in names),
+            fontsize=8,
+            ha="right",
+        )
+    sub = (lambda a: a[sel]) if mixture is not None else (lambda a: a)
+    enlarged = _disks(ax, x, y, d, color=colour, length=long, angles=turn)
     zoom_enlarged = _disks(
-        az, x[sel], y[sel], diameter_m, color="k", length=length_m, angles=turn[sel]
+        az, x[sel], y[sel], sub(d), color=sub(colour), length=sub(long), angles=turn[sel]
     )
     az.set_title(
         f"frame {k + 1} of {frames}, x < {zx:.3g} m, grains "

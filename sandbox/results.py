@@ -40,7 +40,9 @@ EXITS_HEADER = (
     "vy",
     "angle",
     "omega",
+    "type",
 )
+"""``shape`` is the grain's shape (disk or rice) and ``type`` its grain type's name."""
 _NUMERIC = ("t", "x", "y", "vx", "vy", "angle", "omega")
 _INTEGER = ("grain_id", "batch")
 
@@ -99,23 +101,33 @@ def write_json(path: Path, obj: Any) -> None:
 
 
 def exits_csv(
-    run: str, shape: str, per_chute: Iterable[tuple[str, dict[str, NDArray[Any]]]]
+    run: str, shapes: dict[str, str], per_chute: Iterable[tuple[str, dict[str, NDArray[Any]]]]
 ) -> str:
-    """CSV text of the exit records, floats with 17 significant digits (exact)."""
+    """CSV text of the exit records, floats with 17 significant digits (exact);
+    ``shapes`` maps each grain type's name to its shape."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(EXITS_HEADER)
     for chute, ex in per_chute:
         cols = [ex[c] for c in ("grain_id", "batch", *_NUMERIC)]
-        for row in zip(*cols, strict=True):
+        for kind, *row in zip(ex["type"], *cols, strict=True):
             w.writerow(
-                [run, chute, int(row[0]), int(row[1]), shape, *(repr(float(v)) for v in row[2:])]
+                [
+                    run,
+                    chute,
+                    int(row[0]),
+                    int(row[1]),
+                    shapes[str(kind)],
+                    *(repr(float(v)) for v in row[2:]),
+                    kind,
+                ]
             )
     return buf.getvalue()
 
 
 def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
-    """Exit records per chute from ``exits.csv``, with clear errors for bad files."""
+    """Exit records per chute from ``exits.csv``, with clear errors for bad files
+    (``type``: each grain's type name; "" in files written before grain mixtures)."""
     path = Path(path)
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
@@ -124,11 +136,13 @@ def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
         header = next(reader, None)
         if header is None:
             raise ResultsError(f"{path} is empty: expected a header row {','.join(EXITS_HEADER)}")
-        missing = [c for c in EXITS_HEADER if c not in header]
+        # "type" came with grain mixtures: a file without it has one type, the first
+        missing = [c for c in EXITS_HEADER if c not in header and c != "type"]
         if missing:
             raise ResultsError(f"{path}: missing columns {missing}; header is {header}")
-        idx = {c: header.index(c) for c in EXITS_HEADER}
+        idx = {c: header.index(c) for c in EXITS_HEADER if c in header}
         rows: dict[str, list[list[float]]] = {}
+        types: dict[str, list[str]] = {}
         for lineno, row in enumerate(reader, start=2):
             if len(row) != len(header):
                 raise ResultsError(
@@ -147,11 +161,15 @@ def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
                     raise ResultsError(f"{path}, line {lineno}, column {c}: {cell!r} is not finite")
                 vals.append(v)
             rows.setdefault(row[idx["chute"]], []).append(vals)
+            types.setdefault(row[idx["chute"]], []).append(
+                row[idx["type"]] if "type" in idx else ""
+            )
     out: dict[str, dict[str, NDArray[Any]]] = {}
     for chute, table in rows.items():
         a = np.array(table)
         d: dict[str, NDArray[Any]] = {c: a[:, i].astype(np.int64) for i, c in enumerate(_INTEGER)}
         d.update({c: a[:, len(_INTEGER) + i] for i, c in enumerate(_NUMERIC)})
+        d["type"] = np.array(types[chute], dtype=str)
         out[chute] = d
     return out
 

@@ -32,9 +32,9 @@ from .config import ExperimentConfig
 from .feed import (
     batch_velocities,
     duration_s,
-    grain_draws,
     line_x,
     max_speed_m_s,
+    mixture_draws,
     rate_grains_s,
 )
 from .geometry import Chute
@@ -46,8 +46,9 @@ that matches the grains of two reads costs as much as the rest of a read)."""
 _GRAINS_ONLY = world.pymunk.ShapeFilter(mask=world.GRAIN_CATEGORY)
 """Point queries of the feed line see grains, not walls."""
 
-EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega")
-"""Columns of an exit record, SI units; ``x`` from the left wall at the exit."""
+EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega", "kind")
+"""Columns of an exit record, SI units; ``x`` from the left wall at the exit; ``kind``
+the grain type's index among the configuration's types."""
 
 TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
 """Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
@@ -243,9 +244,9 @@ def _mass_ratio(
     energy invariant weighs each grain's energy per unit mass by it, since a collision
     conserves the sum of m e, not of e (a heavy grain hitting a light one raises the
     plain sum of v^2 / 2)."""
-    if gr.size_spread == 0:
+    if gr.uniform:
         return 1.0
-    m0 = gr.mass_nominal_kg
+    m0 = gr.types[0].mass_nominal_kg
     return np.array([grains[int(b)][2].mass / m0 for b in ids])
 
 
@@ -253,7 +254,7 @@ def _moment_per_mass(
     grains: dict[int, tuple[int, int, Any, Any]], ids: NDArray[Any], gr: Any
 ) -> NDArray[np.float64] | float:
     """I / m of each read body (one number when every grain has the nominal size)."""
-    if gr.size_spread == 0:
+    if gr.uniform:
         body = next(iter(grains.values()))[2] if grains else None
         return body.moment / body.mass if body is not None else 0.0
     return np.array([grains[int(b)][2].moment / grains[int(b)][2].mass for b in ids])
@@ -278,9 +279,17 @@ def _feed_continuously(
             x = float(xs_line[k])
             if space.point_query_nearest((x, fd.spawn_y_m), gr.reach_m, _GRAINS_ONLY) is None:
                 u, v = batch_velocities(st.rng, 1, fd, xs_line[k : k + 1] - xs_line[0])
-                scale, angle = grain_draws(st.rng, 1, gr)
+                kind, scale, angle = mixture_draws(st.rng, 1, gr)
                 body, shape = world.add_grain(
-                    space, gr, x, fd.spawn_y_m, float(u[0]), float(v[0]), scale[0], angle[0]
+                    space,
+                    gr.types[kind[0]],
+                    x,
+                    fd.spawn_y_m,
+                    float(u[0]),
+                    float(v[0]),
+                    scale[0],
+                    angle[0],
+                    int(kind[0]),
                 )
                 st.grains[body.id] = (st.entered, 0, body, shape)
                 st.entered += 1
@@ -311,7 +320,7 @@ def simulate_chute(
     the run; a resumed run continues from the checkpoint's records, but Chipmunk's
     contact caches are not pickled, so it is not bit-identical to an unbroken run.
     """
-    ph, gr, fd = config.physics, config.grains, config.feed
+    ph, gr, fd = config.physics, config.mixture, config.feed
     start = time.perf_counter()
     xs_line = line_x(chute, fd)
     continuous = fd.kind == "continuous"
@@ -339,6 +348,8 @@ def simulate_chute(
         int(round(config.trajectory_interval_s / dt)) if config.trajectory_interval_s else 0
     )
     max_steps = int(math.ceil(ph.t_max_s / dt))
+    # rice turns in any contact; disks only under contact friction
+    spins = gr.rice or ph.friction_grain_grain > 0 or ph.friction_grain_wall > 0
     wall_left, wall_right = chute.walls()
     exit_left = chute.exit[0]
     accel = ph.g_along_m_s2
@@ -353,10 +364,18 @@ def simulate_chute(
                 _feed_continuously(st, space, gr, fd, xs_line, rate * dt)
         elif st.next_batch < fd.batches and st.step >= release_steps[st.next_batch]:
             u, v = batch_velocities(st.rng, xs_line.size, fd, xs_line - xs_line[0])
-            scale, angle = grain_draws(st.rng, xs_line.size, gr)
-            for x0, u0, v0, s0, a0 in zip(xs_line, u, v, scale, angle, strict=True):
+            kinds, scale, angle = mixture_draws(st.rng, xs_line.size, gr)
+            for x0, u0, v0, s0, a0, k0 in zip(xs_line, u, v, scale, angle, kinds, strict=True):
                 body, shape = world.add_grain(
-                    space, gr, float(x0), fd.spawn_y_m, float(u0), float(v0), s0, a0
+                    space,
+                    gr.types[k0],
+                    float(x0),
+                    fd.spawn_y_m,
+                    float(u0),
+                    float(v0),
+                    s0,
+                    a0,
+                    int(k0),
                 )
                 grains[body.id] = (st.entered, st.next_batch, body, shape)
                 st.entered += 1
@@ -374,7 +393,7 @@ def simulate_chute(
             energy = st.reads % ENERGY_EVERY == 0
             if energy:
                 kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
-                if gr.rice:  # rotation holds energy too: I omega^2 / 2 per unit mass
+                if spins:  # rotation holds energy too: I omega^2 / 2 per unit mass
                     kinetic = kinetic + 0.5 * _moment_per_mass(grains, ids, gr) * state[:, 5] ** 2
                 e_now = kinetic - accel * state[:, 1]
                 weight = _mass_ratio(grains, ids, gr)
@@ -406,7 +425,7 @@ def simulate_chute(
                 for bid, row in zip(ids[past], cross, strict=True):
                     st.lanes.pop(int(bid), None)
                     gid, batch, body, shape = grains.pop(int(bid))
-                    st.rows.append(np.concatenate([[gid, batch], row]))
+                    st.rows.append(np.concatenate([[gid, batch], row, [world.kind_of(shape)]]))
                     world.remove(space, body, shape)
                     st.exited += 1
             for bid, row in zip(ids[out], state[out], strict=True):
@@ -445,7 +464,10 @@ def simulate_chute(
     table = np.array(st.rows) if st.rows else np.empty((0, len(EXIT_COLUMNS)))
     order = np.lexsort((table[:, 0], table[:, 2])) if len(table) else np.arange(0)
     table = table[order]
-    exits = {name: table[:, i] for i, name in enumerate(EXIT_COLUMNS)}
+    exits: dict[str, NDArray[Any]] = {
+        name: table[:, i] for i, name in enumerate(EXIT_COLUMNS) if name != "kind"
+    }
+    exits["type"] = np.array(gr.names)[table[:, EXIT_COLUMNS.index("kind")].astype(np.int64)]
     gg, gw = world.contact_logs(space)
     invariants = {
         "max_overlap_fraction": max(gg.max_depth_m, gw.max_depth_m) / gr.thin_m,

@@ -4,7 +4,8 @@ SI units throughout (metres, seconds, kilograms), in the chute plane: ``x``
 across, ``y`` down the chute, gravity ``g sin(incline)`` along ``+y``.
 
 Restitution is set per contact on the arbiter in ``pre_solve`` handlers, one
-for grain-grain and one for grain-wall contacts: Chipmunk would otherwise
+per pair of grain types and one per grain type with the walls (a single type:
+one grain-grain and one grain-wall handler): Chipmunk would otherwise
 use the product of the two shapes' elasticities, which is not what users
 configure. Shapes carry elasticity 0, so a contact that no handler reached
 would show up as a dead stop in the restitution tests.
@@ -20,13 +21,28 @@ import pymunk
 import pymunk.batch
 from numpy.typing import NDArray
 
-from .config import GrainConfig, PhysicsConfig
+from .config import GrainConfig, Mixture, PhysicsConfig
 from .geometry import Chute
 
 GRAIN = 1
-"""Collision type of every grain shape."""
+"""Collision type of the first grain type's shapes."""
 WALL = 2
 """Collision type of every wall segment."""
+_MORE_TYPES = 100
+"""Grain type k > 0 has collision type ``_MORE_TYPES + k``."""
+
+
+def collision_type(kind: int) -> int:
+    """The collision type of grain type ``kind`` (0: the first)."""
+    return GRAIN if kind == 0 else _MORE_TYPES + kind
+
+
+def kind_of(shape: pymunk.Shape) -> int:
+    """The grain type of a grain's shape (inverse of :func:`collision_type`)."""
+    ct = int(shape.collision_type)
+    return 0 if ct == GRAIN else ct - _MORE_TYPES
+
+
 GRAIN_CATEGORY = 0b01
 WALL_CATEGORY = 0b10
 """Shape-filter categories, so that queries can ask for grains only; every pair
@@ -86,9 +102,17 @@ def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts
 
 
 def make_space(
-    physics: PhysicsConfig, grains: GrainConfig, n_grains_hint: int, *, gravity: bool = True
+    physics: PhysicsConfig,
+    grains: GrainConfig | Mixture,
+    n_grains_hint: int,
+    *,
+    gravity: bool = True,
 ) -> pymunk.Space:
     """A space with a spatial hash sized to the grains and restitution handlers.
+
+    ``grains``: one grain type, or a mixture; each pair of types (and each type with
+    the walls) gets its own handler with its own restitution, so exactly one
+    handler writes any contact.
 
     The hash cell is one grain size (diameter, or rice length) and the table holds about ten cells
     per grain (pymunk's advice); the default bounding-box tree is orders of
@@ -98,22 +122,52 @@ def make_space(
     """
     space = pymunk.Space()
     space.gravity = (0.0, physics.g_along_m_s2 if gravity else 0.0)
-    space.iterations = physics.iterations or (30 if grains.rice else 10)  # 0: by shape
-    space.collision_slop = physics.collision_slop_fraction * grains.thin_m
-    space.use_spatial_hash(grains.size_m, max(1000, 10 * n_grains_hint))
-    logs = (
-        Contacts(physics.restitution_grain_grain, physics.friction_grain_grain),
-        Contacts(physics.restitution_grain_wall, physics.friction_grain_wall),
-    )
-    space.on_collision(GRAIN, GRAIN, pre_solve=_set_restitution, data=logs[0])
-    space.on_collision(GRAIN, WALL, pre_solve=_set_restitution, data=logs[1])
+    mix = grains if isinstance(grains, Mixture) else Mixture((grains,), physics)
+    space.iterations = physics.iterations or (30 if mix.rice else 10)  # 0: by shape
+    space.collision_slop = physics.collision_slop_fraction * mix.thin_m
+    space.use_spatial_hash(mix.size_m, max(1000, 10 * n_grains_hint))
+    names = mix.names
+    logs: dict[tuple[str, str], Contacts] = {}
+    for i, a in enumerate(names):
+        for j in range(i, len(names)):
+            b = names[j]
+            logs[(a, b)] = Contacts(mix.restitution(a, b), physics.friction_grain_grain)
+            space.on_collision(
+                collision_type(i), collision_type(j), pre_solve=_set_restitution, data=logs[(a, b)]
+            )
+    for i, a in enumerate(names):
+        logs[(a, "wall")] = Contacts(mix.restitution(a, "wall"), physics.friction_grain_wall)
+        space.on_collision(
+            collision_type(i), WALL, pre_solve=_set_restitution, data=logs[(a, "wall")]
+        )
     space.contact_logs = logs  # type: ignore[attr-defined]  # read back by the run
     return space
 
 
-def contact_logs(space: pymunk.Space) -> tuple[Contacts, ...]:
-    """The handlers' logs of a space made by :func:`make_space` (grain-grain, grain-wall)."""
-    return tuple(getattr(space, "contact_logs", ()))
+def pair_logs(space: pymunk.Space) -> dict[tuple[str, str], Contacts]:
+    """Each handler's log of a space made by :func:`make_space`, keyed by the pair of
+    type names (``(a, "wall")`` for walls)."""
+    return dict(getattr(space, "contact_logs", {}))
+
+
+def contact_logs(space: pymunk.Space) -> tuple[Contacts, Contacts]:
+    """All grain-grain and all grain-wall contacts, each pooled over the grain types
+    (one type: the handlers' own logs, which go on counting; a mixture: a copy
+    pooled now)."""
+    pooled = []
+    for wall in (False, True):
+        logs = [c for (_, b), c in pair_logs(space).items() if (b == "wall") == wall]
+        if len(logs) == 1:
+            pooled.append(logs[0])
+            continue
+        out = Contacts(math.nan)
+        for c in logs:
+            out.max_depth_m = max(out.max_depth_m, c.max_depth_m)
+            out.max_approach_m_s = max(out.max_approach_m_s, c.max_approach_m_s)
+            out.approaches += c.approaches
+            out.calls += c.calls
+        pooled.append(out)
+    return pooled[0], pooled[1]
 
 
 def split_polyline(points: NDArray[np.float64], max_piece_m: float) -> NDArray[np.float64]:
@@ -130,7 +184,9 @@ def split_polyline(points: NDArray[np.float64], max_piece_m: float) -> NDArray[n
     return np.array(out)
 
 
-def add_walls(space: pymunk.Space, chute: Chute, grains: GrainConfig) -> list[pymunk.Segment]:
+def add_walls(
+    space: pymunk.Space, chute: Chute, grains: GrainConfig | Mixture
+) -> list[pymunk.Segment]:
     """Both walls, and any ridges, as chains of zero-radius frictionless segments.
 
     Neighbouring segments are joined with ``Segment.set_neighbors`` so that a
@@ -191,9 +247,11 @@ def add_grain(
     v: float,
     scale: float = 1.0,
     angle: float = 0.0,
+    kind: int = 0,
 ) -> tuple[pymunk.Body, pymunk.Shape]:
     """One frictionless grain at ``(x, y)`` moving at ``(u, v)`` m/s, ``scale`` times the
-    nominal size; a rice grain's long axis at ``angle`` radians from the x axis."""
+    nominal size; a rice grain's long axis at ``angle`` radians from the x axis;
+    ``kind``: its index among the mixture's grain types (``grains`` is that type)."""
     m = grains.mass_nominal_kg * scale * scale
     shape: pymunk.Shape
     if grains.rice:
@@ -211,7 +269,7 @@ def add_grain(
     body.velocity = (u, v)
     shape.friction = 0.0
     shape.elasticity = 0.0
-    shape.collision_type = GRAIN
+    shape.collision_type = collision_type(kind)
     shape.filter = pymunk.ShapeFilter(categories=GRAIN_CATEGORY)
     space.add(body, shape)
     return body, shape

@@ -29,7 +29,7 @@ CASES: list[tuple[str, Callable[[Path], None], str]] = [
     ("empty exits", lambda d: (d / "exits.csv").write_text(""), "is empty"),
     (
         "missing column",
-        lambda d: _lines(d / "exits.csv", lambda ls: [ln.rsplit(",", 1)[0] for ln in ls]),
+        lambda d: _lines(d / "exits.csv", lambda ls: [ln.rsplit(",", 2)[0] for ln in ls]),
         "missing columns ['omega']",
     ),
     (
