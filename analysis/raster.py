@@ -44,8 +44,15 @@ def rasterise(
     speed_m_s: float,
     t0_s: float | None = None,
     t1_s: float | None = None,
+    *,
+    rice: tuple[float, float, float] | None = None,
+    angle: ArrayLike | None = None,
 ) -> Raster:
-    """The raster of disks crossing the scan line at (x, t), all at ``speed_m_s``.
+    """The raster of disks crossing the scan line at (x, t), all at ``speed_m_s``; with
+    ``rice = (length, width, corner radius)`` and each grain's image ``angle``, of
+    those rounded rectangles instead (``radius_m`` is then unused: a pixel is lit
+    where its centre lies inside a grain's outline, i.e. within the corner radius of
+    its core rectangle).
 
     Examples
     --------
@@ -60,13 +67,18 @@ def rasterise(
     if xs.shape != ts.shape:
         raise ValueError(f"x {xs.shape} and t {ts.shape} must have the same shape")
     for name, v in (
-        ("radius_m", radius_m),
+        ("radius_m", radius_m if rice is None else 1.0),  # unused for rice
         ("width_m", width_m),
         ("pixel_m", pixel_m),
         ("speed_m_s", speed_m_s),
     ):
         if not (v > 0 and np.isfinite(v)):
             raise ValueError(f"{name} = {v!r} is not allowed: a finite number > 0")
+    if rice is not None:
+        if angle is None:
+            raise ValueError("a raster of rice outlines needs each grain's angle")
+        return _rasterise_rice(xs, ts, rice, np.asarray(angle, dtype=float).ravel(),
+                               width_m, pixel_m, speed_m_s, t0_s, t1_s)  # fmt: skip
     if pixel_m > radius_m:
         raise ValueError(
             f"pixel_m = {pixel_m!r} is not allowed: pixels must be smaller than the grain "
@@ -92,6 +104,52 @@ def rasterise(
         on = np.abs(col_x[None, c_lo:c_hi] - xi) <= half[:, None]
         on &= half[:, None] > 0
         img[r_lo:r_hi, c_lo:c_hi] |= on
+    return Raster(img, float(pixel_m), float(rate), start, float(speed_m_s))
+
+
+def _rasterise_rice(
+    xs: NDArray[np.float64],
+    ts: NDArray[np.float64],
+    rice: tuple[float, float, float],
+    angle: NDArray[np.float64],
+    width_m: float,
+    pixel_m: float,
+    speed_m_s: float,
+    t0_s: float | None,
+    t1_s: float | None,
+) -> Raster:
+    length, width, r = rice
+    if not (0 <= 2 * r <= width <= length) or not np.isfinite(length):
+        raise ValueError(f"rice = {rice!r} is not allowed: need 0 <= 2 r <= width <= length")
+    if pixel_m > 0.5 * width:
+        raise ValueError(
+            f"pixel_m = {pixel_m!r} is not allowed: pixels must be smaller than half the "
+            f"grain width ({0.5 * width}) to resolve grains"
+        )
+    if angle.shape != xs.shape or not np.all(np.isfinite(angle)):
+        raise ValueError(f"angle must be {xs.size} finite numbers, one per grain")
+    reach = 0.5 * float(np.hypot(length, width))
+    rate = speed_m_s / pixel_m
+    start = float(ts.min() - reach / speed_m_s) if t0_s is None and ts.size else (t0_s or 0.0)
+    stop = float(ts.max() + reach / speed_m_s) if t1_s is None and ts.size else (t1_s or start)
+    rows = max(1, int(np.ceil((stop - start) * rate)))
+    cols = max(1, int(np.ceil(width_m / pixel_m)))
+    img = np.zeros((rows, cols), dtype=bool)
+    a, b = 0.5 * length - r, 0.5 * width - r  # the core rectangle's half sides
+    n = int(np.ceil(reach / pixel_m)) + 1
+    for xi, ti, th in zip(xs, ts, angle, strict=True):
+        yi = speed_m_s * (ti - start)  # the centre along the scan, metres
+        ki, ci = int(yi / pixel_m), int(xi / pixel_m)
+        r_lo, r_hi = max(0, ki - n), min(rows, ki + n + 1)
+        c_lo, c_hi = max(0, ci - n), min(cols, ci + n + 1)
+        if r_lo >= r_hi or c_lo >= c_hi:
+            continue
+        py = (np.arange(r_lo, r_hi) + 0.5)[:, None] * pixel_m - yi
+        px = (np.arange(c_lo, c_hi) + 0.5)[None, :] * pixel_m - xi
+        c, s = np.cos(th), np.sin(th)
+        u, v = px * c + py * s, -px * s + py * c  # pixel centres in the grain's frame
+        du, dv = np.maximum(np.abs(u) - a, 0.0), np.maximum(np.abs(v) - b, 0.0)
+        img[r_lo:r_hi, c_lo:c_hi] |= du * du + dv * dv <= r * r
     return Raster(img, float(pixel_m), float(rate), start, float(speed_m_s))
 
 

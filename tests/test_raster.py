@@ -54,3 +54,51 @@ def test_bad_raster_input() -> None:
         rasterise([0.0], [0.0], R, 0.01, 2 * R, V)
     with pytest.raises(ValueError, match="speed_m_s"):
         rasterise([0.0], [0.0], R, 0.01, PIX, 0.0)
+
+
+RICE = (6e-3, 2.5e-3, 5e-4)
+RICE_AREA = 6e-3 * 2.5e-3 - (4 - math.pi) * 25e-8
+
+
+def test_a_disk_as_a_degenerate_rounded_rectangle_rasterises_as_the_disk() -> None:
+    rng = np.random.default_rng(4)
+    x, t = rng.uniform(0.002, 0.018, 30), np.sort(rng.uniform(0.0, 0.05, 30))
+    disk = rasterise(x, t, 5e-4, 0.02, 5e-5, 4.0, 0.0, 0.06)
+    as_rice = rasterise(x, t, 5e-4, 0.02, 5e-5, 4.0, 0.0, 0.06, rice=(1e-3, 1e-3, 5e-4),
+                        angle=rng.uniform(0, math.pi, 30))  # fmt: skip
+    # the same pixels, but for centres that sit on the circle to round-off
+    assert np.sum(disk.image != as_rice.image) <= 2
+
+
+def test_rice_raster_area_and_blobs_follow_the_outlines() -> None:
+    """One grain: lit area within (perimeter x pixel) of the rounded rectangle's area
+    (only boundary pixels can be wrong). Two grains end to end along the scan, 0.05 mm
+    apart: one blob at 0.1 mm pixels (the gap is under a pixel), while the disks of
+    equal area at the same centres stay two; side by side 0.4 mm apart: two blobs, while
+    those disks overlap into one."""
+    px = 2.5e-5
+    one = rasterise([0.01], [0.01], 0.0, 0.02, px, 4.0, 0.0, 0.02, rice=RICE, angle=[0.7])
+    perimeter = 2 * (6e-3 - 1e-3) + 2 * (2.5e-3 - 1e-3) + 2 * math.pi * 5e-4
+    assert abs(one.image.sum() * px * px - RICE_AREA) < perimeter * px
+    assert blobs(one).n == 1
+    r_eq = math.sqrt(RICE_AREA / math.pi)
+    v = 4.0
+    ends = [0.01, 0.01 + (6e-3 + 5e-5) / v]  # along the scan: y = v t
+    end_to_end = rasterise([0.01, 0.01], ends, 0.0, 0.02, 1e-4, v, 0.0, 0.02, rice=RICE,
+                           angle=[math.pi / 2] * 2)  # fmt: skip
+    assert blobs(end_to_end).n == 1
+    assert blobs(rasterise([0.01, 0.01], ends, r_eq, 0.02, 1e-4, v, 0.0, 0.02)).n == 2
+    side = [0.01, 0.01 + 2.5e-3 + 4e-4]
+    side_by_side = rasterise(side, [0.01, 0.01], 0.0, 0.02, 1e-4, v, 0.0, 0.02, rice=RICE,
+                             angle=[math.pi / 2] * 2)  # fmt: skip
+    assert blobs(side_by_side).n == 2
+    assert blobs(rasterise(side, [0.01, 0.01], r_eq, 0.02, 1e-4, v, 0.0, 0.02)).n == 1
+
+
+def test_bad_rice_raster_input() -> None:
+    with pytest.raises(ValueError, match="angle"):
+        rasterise([0.01], [0.01], 0.0, 0.02, 1e-4, 4.0, rice=RICE)
+    with pytest.raises(ValueError, match="rice"):
+        rasterise([0.01], [0.01], 0.0, 0.02, 1e-4, 4.0, rice=(1e-3, 2e-3, 0.0), angle=[0])
+    with pytest.raises(ValueError, match="half the grain width"):
+        rasterise([0.01], [0.01], 0.0, 0.02, 2e-3, 4.0, rice=RICE, angle=[0])
