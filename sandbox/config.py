@@ -91,6 +91,11 @@ class PhysicsConfig:
     several types are mixed; a pair not named takes ``restitution_grain_grain`` (or
     ``restitution_grain_wall``)."""
     collision_slop_fraction: float = 0.01
+    touching_normal: bool = True
+    """Turn each new disk-disk contact's normal (and contact points) to where the disks
+    touched, rewound along their relative velocity within the step: the oblique-impact
+    error falls from first order in ``v_rel dt / d`` (0.55 v_rel dt / d) to round-off.
+    False: Chipmunk's normal at the overlapped position."""
     t_max_s: float = 3.0
     friction_grain_grain: float = 0.0
     """Coulomb friction coefficient of grain-grain contacts (0: frictionless, the thesis)."""
@@ -138,6 +143,8 @@ class PhysicsConfig:
             hi=0.1,
             unit="fraction of the grain diameter",
         )
+        if not isinstance(self.touching_normal, bool):
+            raise bad("physics.touching_normal", self.touching_normal, "true or false")
         _check_number("physics.t_max_s", self.t_max_s, lo=0, lo_open=True, unit="seconds")
         for name in ("friction_grain_grain", "friction_grain_wall", "base_friction"):
             _check_number(f"physics.{name}", getattr(self, name), lo=0, hi=10)

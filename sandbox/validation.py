@@ -348,15 +348,19 @@ def oblique_error(
     e: float = 0.4,
     offsets: tuple[float, ...] = (0.3, 0.6, 0.9),
     phases: int = 8,
+    touching_normal: bool = True,
 ) -> float:
     """Worst error of an oblique frictionless disk-disk impact in the sandbox against the
     hard-disk law (3.9)-(3.12) with the normal at the moment of touching: |v' - v'_exact|
     / v_rel over impact offsets b / d and over where within a step the touching falls.
-    The contact is found only once the disks overlap, so the normal the solver uses is
-    off by an angle of order v_rel dt / d."""
+    The contact is found only once the disks overlap, so the normal Chipmunk uses is
+    off by an angle of order v_rel dt / d (``touching_normal = False``: a first-order
+    error); the sandbox turns it to the touching normal, which makes the impact exact."""
     grains = GrainConfig()
     d = grains.diameter_m
-    physics = dataclasses.replace(PhysicsConfig(), restitution_grain_grain=e, dt_s=dt)
+    physics = dataclasses.replace(
+        PhysicsConfig(), restitution_grain_grain=e, dt_s=dt, touching_normal=touching_normal
+    )
     worst = 0.0
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", "physics.restitution_", UserWarning)

@@ -63,9 +63,14 @@ class Contacts:
     run), so reading the contact depths there is nearly free.
     """
 
-    def __init__(self, e: float, mu: float = 0.0) -> None:
+    def __init__(
+        self, e: float, mu: float = 0.0, touching_normal: bool = False, dt: float = 0.0
+    ) -> None:
         self.e = e
         self.mu = mu
+        self.touching_normal = touching_normal
+        """Disk-disk pairs: turn each new contact's normal to where the disks touched."""
+        self.dt = dt
         self.max_depth_m = 0.0
         self.max_approach_m_s = 0.0
         self.approaches = np.zeros(APPROACH_BINS + 2, dtype=np.int64)  # a histogram
@@ -85,11 +90,48 @@ class Contacts:
         return APPROACH_LO * math.exp(_APPROACH_STEP * k)
 
 
+def _touching_normal(arbiter: pymunk.Arbiter, reach: float, dt: float) -> None:
+    """Turn a new disk-disk contact's normal to where the disks touched.
+
+    Chipmunk finds a contact only once the disks overlap, up to ``v_rel dt`` deep,
+    and takes the normal along the line of centres there: off by an angle of order
+    ``v_rel dt / d`` in an oblique impact, which makes the rebound first-order wrong
+    in the step. The disks moved in a straight line over the step (positions are
+    integrated with the velocities Chipmunk still holds in ``pre_solve``, and gravity
+    moves both alike), so the touching instant is ``tau`` back along the relative
+    velocity ``w``, where ``|r - w tau| = reach``, and the normal there is
+    ``(r - w tau) / reach``: the rebound is then the hard-disk law's to round-off.
+    Pairs that overlapped before this step (``tau > dt``) keep Chipmunk's normal."""
+    a, b = arbiter.bodies
+    rx, ry = b.position.x - a.position.x, b.position.y - a.position.y
+    wx, wy = b.velocity.x - a.velocity.x, b.velocity.y - a.velocity.y
+    rw, ww, rr = rx * wx + ry * wy, wx * wx + wy * wy, rx * rx + ry * ry
+    if rw >= 0 or ww == 0 or rr >= reach * reach:
+        return
+    tau = (rw + math.sqrt(rw * rw + ww * (reach * reach - rr))) / ww
+    if not 0 < tau <= dt:
+        return
+    nx, ny = (rx - wx * tau) / reach, (ry - wy * tau) / reach
+    ps = arbiter.contact_point_set
+    sa, sb = arbiter.shapes
+    ps.normal = pymunk.Vec2d(nx, ny)
+    # the contact points with it: on each disk's outline along the normal, so that the
+    # impulse passes through both centres (points left where Chipmunk put them would
+    # put a lever arm under it and spin the disks)
+    p = ps.points[0]
+    p.point_a = a.position + pymunk.Vec2d(nx, ny) * sa.radius
+    p.point_b = b.position - pymunk.Vec2d(nx, ny) * sb.radius
+    arbiter.contact_point_set = ps
+
+
 def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
     arbiter.restitution = log.e
     arbiter.friction = log.mu
     log.calls += 1
     if arbiter.is_first_contact:  # the normal speed at which the pair met
+        if log.touching_normal:
+            sa, sb = arbiter.shapes
+            _touching_normal(arbiter, sa.radius + sb.radius, log.dt)
         a, b = arbiter.bodies
         n = arbiter.normal
         w = (b.velocity.x - a.velocity.x) * n.x + (b.velocity.y - a.velocity.y) * n.y
@@ -131,7 +173,10 @@ def make_space(
     for i, a in enumerate(names):
         for j in range(i, len(names)):
             b = names[j]
-            logs[(a, b)] = Contacts(mix.restitution(a, b), physics.friction_grain_grain)
+            disks = physics.touching_normal and not (mix.types[i].rice or mix.types[j].rice)
+            logs[(a, b)] = Contacts(
+                mix.restitution(a, b), physics.friction_grain_grain, disks, physics.dt_s
+            )
             space.on_collision(
                 collision_type(i), collision_type(j), pre_solve=_set_restitution, data=logs[(a, b)]
             )
