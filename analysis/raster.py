@@ -84,12 +84,8 @@ def rasterise(
             f"pixel_m = {pixel_m!r} is not allowed: pixels must be smaller than the grain "
             f"radius ({radius_m}) to resolve grains"
         )
-    rate = speed_m_s / pixel_m
-    start = float(ts.min() - radius_m / speed_m_s) if t0_s is None and ts.size else (t0_s or 0.0)
-    stop = float(ts.max() + radius_m / speed_m_s) if t1_s is None and ts.size else (t1_s or start)
-    rows = max(1, int(np.ceil((stop - start) * rate)))
-    cols = max(1, int(np.ceil(width_m / pixel_m)))
-    img = np.zeros((rows, cols), dtype=bool)
+    img, rate, start = _blank(ts, radius_m, width_m, pixel_m, speed_m_s, t0_s, t1_s)
+    rows, cols = img.shape
     col_x = (np.arange(cols) + 0.5) * pixel_m
     reach = int(np.ceil(radius_m / pixel_m)) + 1
     for xi, ti in zip(xs, ts, strict=True):
@@ -105,6 +101,25 @@ def rasterise(
         on &= half[:, None] > 0
         img[r_lo:r_hi, c_lo:c_hi] |= on
     return Raster(img, float(pixel_m), float(rate), start, float(speed_m_s))
+
+
+def _blank(
+    ts: NDArray[np.float64],
+    reach_m: float,
+    width_m: float,
+    pixel_m: float,
+    speed_m_s: float,
+    t0_s: float | None,
+    t1_s: float | None,
+) -> tuple[NDArray[np.bool_], float, float]:
+    """An unlit raster over [t0, t1] (default: the exits padded by a grain's reach), its
+    line rate and first line's time."""
+    rate = speed_m_s / pixel_m
+    start = float(ts.min() - reach_m / speed_m_s) if t0_s is None and ts.size else (t0_s or 0.0)
+    stop = float(ts.max() + reach_m / speed_m_s) if t1_s is None and ts.size else (t1_s or start)
+    rows = max(1, int(np.ceil((stop - start) * rate)))
+    cols = max(1, int(np.ceil(width_m / pixel_m)))
+    return np.zeros((rows, cols), dtype=bool), rate, start
 
 
 def _rasterise_rice(
@@ -129,12 +144,8 @@ def _rasterise_rice(
     if angle.shape != xs.shape or not np.all(np.isfinite(angle)):
         raise ValueError(f"angle must be {xs.size} finite numbers, one per grain")
     reach = 0.5 * float(np.hypot(length, width))
-    rate = speed_m_s / pixel_m
-    start = float(ts.min() - reach / speed_m_s) if t0_s is None and ts.size else (t0_s or 0.0)
-    stop = float(ts.max() + reach / speed_m_s) if t1_s is None and ts.size else (t1_s or start)
-    rows = max(1, int(np.ceil((stop - start) * rate)))
-    cols = max(1, int(np.ceil(width_m / pixel_m)))
-    img = np.zeros((rows, cols), dtype=bool)
+    img, rate, start = _blank(ts, reach, width_m, pixel_m, speed_m_s, t0_s, t1_s)
+    rows, cols = img.shape
     a, b = 0.5 * length - r, 0.5 * width - r  # the core rectangle's half sides
     n = int(np.ceil(reach / pixel_m)) + 1
     for xi, ti, th in zip(xs, ts, angle, strict=True):
