@@ -178,32 +178,88 @@ def cluster_spacing(x: NDArray[np.float64], diameter: float) -> float:
     return float(np.median(np.diff(centres))) if centres.size >= 2 else math.nan
 
 
-def appendix_b_spacing(m: int, e: float = 0.01, spacing_m: float = 0.002) -> float:
-    """Thesis App. B / Table B.1: 150 disks 2 mm apart across a 0.3 m chute with
-    u = A cos(2 pi x / (m d)), A = 0.01 m/s, no vertical fluctuation, restitution ``e``;
-    the cluster spacing along the row at t = 0.29 s (expected m d as e -> 0)."""
+APPB_A_M_S = 0.01
+"""The amplitude A of the App. B cosine feed (m/s)."""
+
+
+def _appendix_b_row(
+    m: int, e: float, spacing_m: float, times_s: tuple[float, ...]
+) -> dict[float, NDArray[np.float64]]:
+    """The App. B row's grain positions x (sorted) at ``times_s``."""
     from .config import ExperimentConfig, FeedConfig
     from .run import simulate_chute
 
     config = ExperimentConfig(
         name="appb",
-        snapshot_times_s=(0.29,),
+        snapshot_times_s=times_s,
         trajectory_interval_s=0.0,
         physics=dataclasses.replace(
-            PhysicsConfig(), restitution_grain_grain=e, restitution_grain_wall=e, t_max_s=0.3
+            PhysicsConfig(),
+            restitution_grain_grain=e,
+            restitution_grain_wall=e,
+            t_max_s=max(times_s) + 0.01,
         ),
         feed=FeedConfig(
             batches=1,
             spacing_m=spacing_m,
             u_distribution="cosine",
-            u_fluctuation_m_s=0.01,
+            u_fluctuation_m_s=APPB_A_M_S,
             u_wavelength_m=m * spacing_m,
             v_fluctuation_m_s=0.0,
         ),
         chutes=(StraightChute(name="row", width_m=0.3, length_m=1.0),),
     )
     res = simulate_chute(config, config.chutes[0], np.random.default_rng(0))
-    return cluster_spacing(res.snapshots[0.29][:, 0], config.grains.diameter_m)
+    return {t: np.sort(res.snapshots[t][:, 0]) for t in times_s}
+
+
+def appendix_b_spacing(m: int, e: float = 0.01, spacing_m: float = 0.002) -> float:
+    """Thesis App. B / Table B.1: 150 disks 2 mm apart across a 0.3 m chute with
+    u = A cos(2 pi x / (m d)), A = 0.01 m/s, no vertical fluctuation, restitution ``e``;
+    the cluster spacing along the row at t = 0.29 s (expected m d as e -> 0)."""
+    x = _appendix_b_row(m, e, spacing_m, (0.29,))[0.29]
+    return cluster_spacing(x, GrainConfig().diameter_m)
+
+
+class Rebound(NamedTuple):
+    """App. B at m = 2 with e > 0: the two grains of each cluster after they met."""
+
+    gap_m: float
+    """Median surface gap between the two grains of a cluster."""
+    gap_expected_m: float
+    """The thesis's s = e (u1 - u2) (t - t_meet) = 2 e A (t - t_meet)."""
+    intact: float
+    """Fraction of clusters whose two grains are still moving apart from their meeting
+    (1: clustered; 0: each has met the next cluster's grain at the void between them
+    and turned back)."""
+    e_lost: float
+    """The restitution above which, by this time, every cluster has dissolved into
+    the voids: the gap reaches the void's half-wavelength, 2 e A (t - t_meet) = lambda / 2."""
+
+
+def appendix_b_rebound(e: float, t_s: float, spacing_m: float = 0.002) -> Rebound:
+    """Thesis App. B, the loss of clustering as e rises: with m = 2 neighbours move at
+    +A and -A, meet at t_meet = (spacing - d) / 2A and rebound at e (u1 - u2) = 2 e A, so
+    at time t they are s = 2 e A (t - t_meet) apart; the cluster dissolves once s
+    reaches lambda / 2 (the rebounding grains meet the next cluster's at the void):
+    at the thesis's t = 0.29 s that is e > 0.42, its "~0.4"."""
+    d = GrainConfig().diameter_m
+    dt = PhysicsConfig().dt_s
+    later = t_s + 50 * dt  # 1 ms on: which way each grain is moving
+    rows = _appendix_b_row(2, e, spacing_m, (t_s, later))
+    x = rows[t_s]
+    moved = rows[later] - x  # the row keeps its order: grains cannot pass in 1-D
+    k = x.size // 2  # clusters: grains 2j and 2j + 1 met at the root between them
+    partner = x[1 : 2 * k : 2] - x[0 : 2 * k : 2] - d
+    apart = (moved[0 : 2 * k : 2] < 0) & (moved[1 : 2 * k : 2] > 0)  # still rebounding
+    inner = slice(2, k - 2)  # clusters away from the walls
+    t_meet = (spacing_m - d) / (2 * APPB_A_M_S)
+    return Rebound(
+        gap_m=float(np.median(partner[inner])),
+        gap_expected_m=2 * e * APPB_A_M_S * max(t_s - t_meet, 0.0),
+        intact=float(np.mean(apart[inner])),
+        e_lost=spacing_m / (2 * APPB_A_M_S * (t_s - t_meet)),
+    )
 
 
 # --- all cases, for ``chute validate`` ---------------------------------------------------
@@ -279,6 +335,17 @@ def run_cases(
     for m in (2, 3, 4) if not quick else (2, 4):
         out[f"appendix B cluster spacing m={m} (m)"] = _case(
             appendix_b_spacing(m), m * 0.002, 0.05 * m * 0.002, thesis_observed=observed[m]
+        )
+    note("appendix B: clusters rebound at 2 e A and dissolve once the gap reaches lambda / 2")
+    for e in (0.1, 0.4):
+        r = appendix_b_rebound(e, 0.2)
+        out[f"appendix B cluster gap at 0.2 s, e={e:g} (m)"] = _case(
+            r.gap_m, r.gap_expected_m, 0.01 * r.gap_expected_m, formula="2 e A (t - t_meet)"
+        )
+    for e in (0.3, 0.4, 0.45, 0.6) if not quick else (0.4, 0.45):
+        r = appendix_b_rebound(e, 0.29)
+        out[f"appendix B clusters intact at 0.29 s, e={e:g} (lost above {r.e_lost:.3g})"] = _case(
+            r.intact, 1.0 if e < r.e_lost else 0.0, 0.0
         )
     note("escapes through the walls at the default step" + (" (quick: 4 batches)" if quick else ""))
     escaped, passages, per_chute, p99 = escapes(quick)

@@ -21,3 +21,27 @@ SPACING = 0.002
 def test_cosine_feed_clusters_one_wavelength_apart(m: int) -> None:
     spacing = appendix_b_spacing(m, e=0.01, spacing_m=SPACING)
     assert spacing == pytest.approx(m * SPACING, rel=0.02)
+
+
+@pytest.mark.parametrize("e", [0.1, 0.4])
+def test_cluster_grains_rebound_at_e_times_their_closing_speed(e: float) -> None:
+    """m = 2: neighbours at +A and -A meet at t_meet = (spacing - d) / 2A = 0.05 s and
+    rebound at e (u1 - u2) = 2 e A; at 0.2 s they are 2 e A (t - t_meet) apart (the
+    thesis's s = e (u1 - u2) t), and still moving apart."""
+    from sandbox.validation import appendix_b_rebound
+
+    r = appendix_b_rebound(e, 0.2)
+    assert r.gap_m == pytest.approx(r.gap_expected_m, rel=1e-6)
+    assert r.intact == 1.0
+
+
+def test_clustering_is_lost_above_the_thesis_restitution() -> None:
+    """By the thesis's t = 0.29 s a cluster dissolves (its grains meet the next cluster's
+    at the void and turn back) once 2 e A (t - t_meet) reaches lambda / 2, i.e. for
+    e > spacing / (2 A (t - t_meet)) = 0.4167, the thesis's "~0.4": every cluster is
+    intact at e = 0.41 and none at e = 0.42."""
+    from sandbox.validation import appendix_b_rebound
+
+    below, above = appendix_b_rebound(0.41, 0.29), appendix_b_rebound(0.42, 0.29)
+    assert below.e_lost == pytest.approx(0.002 / (2 * 0.01 * 0.24))
+    assert (below.intact, above.intact) == (1.0, 0.0)
