@@ -242,7 +242,9 @@ def appendix_b_rebound(e: float, t_s: float, spacing_m: float = 0.002) -> Reboun
     +A and -A, meet at t_meet = (spacing - d) / 2A and rebound at e (u1 - u2) = 2 e A, so
     at time t they are s = 2 e A (t - t_meet) apart; the cluster dissolves once s
     reaches lambda / 2 (the rebounding grains meet the next cluster's at the void):
-    at the thesis's t = 0.29 s that is e > 0.42, its "~0.4"."""
+    at the thesis's t = 0.29 s that is e > 0.42, its "~0.4". The rebounds go on: at
+    e = 0.9 the grains have turned at the voids and met again at the sites by 0.29 s
+    (``intact`` reads 1 again), so the criterion holds for the first dissolution."""
     d = GrainConfig().diameter_m
     dt = PhysicsConfig().dt_s
     later = t_s + 50 * dt  # 1 ms on: which way each grain is moving
