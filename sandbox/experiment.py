@@ -405,7 +405,7 @@ def run_ladders(
     exits: dict[str, dict[str, np.ndarray]],
     scores: dict[str, dict[str, Any]],
 ) -> dict[str, list[LadderRung]]:
-    """Per chute in ``scores``, the index of dispersion and Morisita's index over
+    """Per chute in ``scores``, the count statistics (:class:`LadderRung`) over
     ``LADDER_BOX_M``, on the frames its scores were computed on (their span, frame count
     and scan speed)."""
     out = {}
