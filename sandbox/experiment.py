@@ -291,7 +291,6 @@ def score_records(
 ) -> dict[str, FeedScore]:
     """Scores per chute: frames and boxes from the run's own configuration."""
     outline = grain_outlines(config)
-    names = {t.name: k for k, t in enumerate(config.types)} | {"": 0}  # "": one type
     out = {}
     for chute in config.chutes:
         ex = exits.get(chute.name)
@@ -317,7 +316,7 @@ def score_records(
             angle=-ex["angle"][keep],
             outline=outline,
             touch_gap_m=config.score.touch_gap_m,
-            kind=_kinds(ex, names, chute.name)[keep] if len(config.types) > 1 else None,
+            kind=_kinds(config, ex, chute.name)[keep] if len(config.types) > 1 else None,
         )
     return out
 
@@ -342,16 +341,19 @@ def _mixture_sizes(
     config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str
 ) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
     """Each exit's width and length and type name, for drawing a mixture (None: one type)."""
-    if len(config.types) == 1:
+    outlines = grain_outlines(config)
+    if outlines is None or isinstance(outlines, Outline):  # one type (Outline is a tuple too)
         return None
-    k = _kinds(ex, {t.name: i for i, t in enumerate(config.types)}, chute)
-    widths = np.array([t.width_m if t.rice else t.diameter_m for t in config.types])
-    lengths = np.array([t.length_m if t.rice else t.diameter_m for t in config.types])
+    k = _kinds(config, ex, chute)
+    widths = np.array([o.width_m for o in outlines])
+    lengths = np.array([o.length_m for o in outlines])
     return widths[k], lengths[k], [config.types[i].name for i in k]
 
 
-def _kinds(ex: dict[str, np.ndarray], names: dict[str, int], chute: str) -> np.ndarray:
-    """Each exit's grain type index from its type name."""
+def _kinds(config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str) -> np.ndarray:
+    """Each exit's grain type index from its type name ("": a file from before
+    mixtures, one type)."""
+    names = {t.name: k for k, t in enumerate(config.types)} | {"": 0}
     unknown = sorted(set(ex["type"].tolist()) - set(names))
     if unknown:
         raise ResultsError(

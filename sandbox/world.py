@@ -90,7 +90,7 @@ class Contacts:
         return APPROACH_LO * math.exp(_APPROACH_STEP * k)
 
 
-def _touching_normal(arbiter: pymunk.Arbiter, reach: float, dt: float) -> None:
+def _touching_normal(arbiter: pymunk.Arbiter, dt: float) -> None:
     """Turn a new disk-disk contact's normal to where the disks touched.
 
     Chipmunk finds a contact only once the disks overlap, up to ``v_rel dt`` deep,
@@ -102,7 +102,9 @@ def _touching_normal(arbiter: pymunk.Arbiter, reach: float, dt: float) -> None:
     velocity ``w``, where ``|r - w tau| = reach``, and the normal there is
     ``(r - w tau) / reach``: the rebound is then the hard-disk law's to round-off.
     Pairs that overlapped before this step (``tau > dt``) keep Chipmunk's normal."""
+    sa, sb = arbiter.shapes
     a, b = arbiter.bodies
+    reach = sa.radius + sb.radius  # disks: the sum of the two radii
     rx, ry = b.position.x - a.position.x, b.position.y - a.position.y
     wx, wy = b.velocity.x - a.velocity.x, b.velocity.y - a.velocity.y
     rw, ww, rr = rx * wx + ry * wy, wx * wx + wy * wy, rx * rx + ry * ry
@@ -113,7 +115,6 @@ def _touching_normal(arbiter: pymunk.Arbiter, reach: float, dt: float) -> None:
         return
     nx, ny = (rx - wx * tau) / reach, (ry - wy * tau) / reach
     ps = arbiter.contact_point_set
-    sa, sb = arbiter.shapes
     ps.normal = pymunk.Vec2d(nx, ny)
     # the contact points with it: on each disk's outline along the normal, so that the
     # impulse passes through both centres (points left where Chipmunk put them would
@@ -130,8 +131,7 @@ def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts
     log.calls += 1
     if arbiter.is_first_contact:  # the normal speed at which the pair met
         if log.touching_normal:
-            sa, sb = arbiter.shapes
-            _touching_normal(arbiter, sa.radius + sb.radius, log.dt)
+            _touching_normal(arbiter, log.dt)
         a, b = arbiter.bodies
         n = arbiter.normal
         w = (b.velocity.x - a.velocity.x) * n.x + (b.velocity.y - a.velocity.y) * n.y
