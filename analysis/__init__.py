@@ -3,18 +3,19 @@
 Pure functions on arrays (never pymunk): the nearest-neighbour statistic
 (:mod:`analysis.nearest`), box counts and the discriminant
 (:mod:`analysis.boxcount`), and exit records cut into line-scan frames and
-scored (:mod:`analysis.linescan`). Equations: REFERENCE.md section 4.
+scored (:mod:`analysis.linescan`, :mod:`analysis.scores`). Equations: docs/theory.md §4.
 """
 
-from .boxcount import Grid, Signal, box_counts, box_sd, discriminant, grid_for, signal
-from .linescan import FeedScore, Frames, frames_from_exits, score_exits, score_frames
+from .boxcount import BoxTiling, Signal, box_counts, box_sd, discriminant, signal, tiling_for
+from .linescan import Frames, frames_from_exits
 from .nearest import NearestNeighbour, nearest_neighbour
 from .patterns import Window, as_points
+from .scores import FeedScore, score_exits, score_frames
 
 __all__ = [
     "FeedScore",
     "Frames",
-    "Grid",
+    "BoxTiling",
     "NearestNeighbour",
     "Signal",
     "Window",
@@ -23,7 +24,7 @@ __all__ = [
     "box_sd",
     "discriminant",
     "frames_from_exits",
-    "grid_for",
+    "tiling_for",
     "nearest_neighbour",
     "score_exits",
     "score_frames",

@@ -1,4 +1,4 @@
-"""Box counts and the discriminant of thesis App. C (REFERENCE.md (C.4)-(C.7)).
+"""Box counts and the discriminant of thesis App. C (docs/theory.md §4.2, (C.4)-(C.7)).
 
 A grid of boxes over an image; s is the standard deviation of the counts per
 box (C.4, with N - 1). Over D images (trials) the signal m is the mean of the
@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 from .patterns import Window, as_points, check_window
 
 
-class Grid(NamedTuple):
+class BoxTiling(NamedTuple):
     """Boxes tiling a window exactly: ``nx`` across, ``ny`` along."""
 
     nx: int
@@ -34,17 +34,17 @@ class Signal(NamedTuple):
     d_images: int
 
 
-def grid_for(window: Window, box_m: float) -> Grid:
+def tiling_for(window: Window, box_m: float) -> BoxTiling:
     """The grid of boxes closest to ``box_m`` on a side that tiles ``window``."""
     w = check_window(window)
     if not box_m > 0:
         raise ValueError(f"box size {box_m!r} must be > 0")
     if box_m > w.width or box_m > w.height:
         raise ValueError(f"box size {box_m} is larger than the window ({w.width:g} x {w.height:g})")
-    return Grid(max(1, int(round(w.width / box_m))), max(1, int(round(w.height / box_m))))
+    return BoxTiling(max(1, int(round(w.width / box_m))), max(1, int(round(w.height / box_m))))
 
 
-def box_counts(points: ArrayLike, window: Window, grid: Grid) -> NDArray[np.int64]:
+def box_counts(points: ArrayLike, window: Window, grid: BoxTiling) -> NDArray[np.int64]:
     """Counts per box, shape (ny, nx); a point on an inner edge goes to the upper box."""
     p, w = as_points(points, window, min_points=0)
     if grid.nx < 1 or grid.ny < 1 or grid.nx * grid.ny < 2:

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .patterns import Window, as_points
-from .shapes import Grains, cores, polygon_distance
+from .shapes import PlacedOutlines, cores, polygon_distance
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -169,7 +169,7 @@ def collateral(
     scan_speed_m_s: float,
     rng: np.random.Generator | int | None = None,
     *,
-    outlines: Grains | None = None,
+    outlines: PlacedOutlines | None = None,
     null_trials: int = 10,
 ) -> Collateral:
     """Collateral-ejection figures of a line-scan point pattern (see the module doc).
@@ -269,7 +269,7 @@ def _disk_hits(
 
 
 def _outline_hits(
-    rects: NDArray[np.float64], g: Grains, own: bool = True
+    rects: NDArray[np.float64], g: PlacedOutlines, own: bool = True
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Pairs (footprint i, grain j) where grain j's outline meets footprint i."""
     pts = np.column_stack([g.x, g.y])

@@ -1,4 +1,4 @@
-"""The nearest-neighbour statistic c of thesis App. C (REFERENCE.md (C.1)).
+"""The nearest-neighbour statistic c of thesis App. C (docs/theory.md §4.1, (C.1)).
 
 c = 2 sqrt(N_A) (r - 1 / (2 sqrt(N_A))), with N_A the number of points per
 unit area of the image window and r the mean nearest-neighbour distance: the

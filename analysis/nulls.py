@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .patterns import Window, as_points, check_window
-from .shapes import Grains, cores, polygon_distance
+from .shapes import PlacedOutlines, cores, polygon_distance
 
 #: Random sequential adsorption jams near 55% coverage in 2-D; beyond this it is refused.
 MAX_COVERAGE = 0.45
@@ -87,15 +87,15 @@ def hard_core_pattern(
     return pts
 
 
-def _area(g: Grains) -> NDArray[np.float64]:
+def _area(g: PlacedOutlines) -> NDArray[np.float64]:
     """Area of each rounded rectangle."""
     r = g.radius
     return g.length * g.width - (4.0 - math.pi) * r * r
 
 
 def hard_core_grains(
-    template: Grains, window: Window, rng: np.random.Generator | int | None = None
-) -> Grains:
+    template: PlacedOutlines, window: Window, rng: np.random.Generator | int | None = None
+) -> PlacedOutlines:
     """The template's grains (sizes, shapes and angles kept) at random places, no two
     outlines overlapping: random sequential adsorption in a random order.
 
@@ -107,8 +107,8 @@ def hard_core_grains(
 
     Examples
     --------
-    >>> from analysis.shapes import grains, surface_gaps
-    >>> t = grains(np.zeros(150), 0, 0.3, length=0.006, width=0.0025, radius=5e-4)
+    >>> from analysis.shapes import placed_outlines, surface_gaps
+    >>> t = placed_outlines(np.zeros(150), 0, 0.3, length=0.006, width=0.0025, radius=5e-4)
     >>> g = hard_core_grains(t, Window(0, 0.1, 0, 0.1), rng=1)
     >>> i, j = np.triu_indices(150, 1)
     >>> bool(surface_gaps(g, i, j).min() >= 0)
@@ -173,7 +173,7 @@ class NullSummary(NamedTuple):
 def hard_core_nulls(
     points: ArrayLike,
     window: Window,
-    diameter: float | Grains,
+    diameter: float | PlacedOutlines,
     statistics: dict[str, Callable[[NDArray[np.float64], Window], float]],
     trials: int = 50,
     rng: np.random.Generator | int | None = 0,
@@ -185,12 +185,12 @@ def hard_core_nulls(
     p, w = as_points(points, window)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
         raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
-    if isinstance(diameter, Grains) and diameter.x.size != p.shape[0]:
+    if isinstance(diameter, PlacedOutlines) and diameter.x.size != p.shape[0]:
         raise ValueError(f"{diameter.x.size} grains given for {p.shape[0]} points")
     gen = np.random.default_rng(rng)
 
     def pattern() -> NDArray[np.float64]:
-        if isinstance(diameter, Grains):
+        if isinstance(diameter, PlacedOutlines):
             g = hard_core_grains(diameter, w, gen)
             return np.column_stack([g.x, g.y])
         return hard_core_pattern(p.shape[0], w, diameter, gen)
@@ -210,7 +210,7 @@ def hard_core_nulls(
 def hard_core_null(
     points: ArrayLike,
     window: Window,
-    diameter: float | Grains,
+    diameter: float | PlacedOutlines,
     statistic: Callable[[NDArray[np.float64], Window], float],
     trials: int = 50,
     rng: np.random.Generator | int | None = 0,

@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 
-class Grains(NamedTuple):
+class PlacedOutlines(NamedTuple):
     """Rounded rectangles (metres, radians); per-grain arrays or scalars broadcast."""
 
     x: NDArray[np.float64]
@@ -40,7 +40,7 @@ class Grains(NamedTuple):
     radius: NDArray[np.float64]
 
 
-def grains(
+def placed_outlines(
     x: ArrayLike,
     y: ArrayLike,
     angle: ArrayLike = 0.0,
@@ -48,8 +48,8 @@ def grains(
     length: ArrayLike,
     width: ArrayLike,
     radius: ArrayLike,
-) -> Grains:
-    """Checked :class:`Grains`; disks: ``length = width = 2 radius``."""
+) -> PlacedOutlines:
+    """Checked :class:`PlacedOutlines`; disks: ``length = width = 2 radius``."""
     xa = np.asarray(x, dtype=np.float64).ravel()
     n = xa.size
     out = [xa] + [
@@ -60,13 +60,13 @@ def grains(
     for name, v in zip(names, out, strict=True):
         if v.shape != (n,) or not np.all(np.isfinite(v)):
             raise ValueError(f"grains.{name} must be {n} finite numbers")
-    g = Grains(*out)
+    g = PlacedOutlines(*out)
     if np.any(g.width > g.length) or np.any(g.radius < 0) or np.any(2 * g.radius > g.width):
         raise ValueError("grains need 0 <= 2 radius <= width <= length")
     return g
 
 
-def cores(g: Grains) -> NDArray[np.float64]:
+def cores(g: PlacedOutlines) -> NDArray[np.float64]:
     """Core rectangles, shape (n, 4, 2): corners counter-clockwise."""
     a = 0.5 * g.length - g.radius
     b = 0.5 * g.width - g.radius
@@ -135,7 +135,7 @@ def polygon_distance(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[
     return np.where(_overlap(p, q), 0.0, d)
 
 
-def surface_gaps(g: Grains, i: ArrayLike, j: ArrayLike) -> NDArray[np.float64]:
+def surface_gaps(g: PlacedOutlines, i: ArrayLike, j: ArrayLike) -> NDArray[np.float64]:
     """Outline-to-outline gaps of pairs ``(i[k], j[k])``: the cores' distance minus both
     radii (negative where the outlines overlap)."""
     ia, ja = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
@@ -143,13 +143,15 @@ def surface_gaps(g: Grains, i: ArrayLike, j: ArrayLike) -> NDArray[np.float64]:
     return polygon_distance(c[ia], c[ja]) - g.radius[ia] - g.radius[ja]
 
 
-def _candidate_pairs(g: Grains, max_gap: float) -> NDArray[np.int64]:
+def _candidate_pairs(g: PlacedOutlines, max_gap: float) -> NDArray[np.int64]:
     reach = float(np.max(g.length)) + max_gap  # two half-lengths and the gap
     tree = cKDTree(np.column_stack([g.x, g.y]))
     return tree.query_pairs(reach, output_type="ndarray").astype(np.int64)
 
 
-def nearest_by_surface(g: Grains, max_gap: float) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+def nearest_by_surface(
+    g: PlacedOutlines, max_gap: float
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Each grain's nearest neighbour by surface gap among those within ``max_gap``
     (index -1 and gap inf where there is none)."""
     n = g.x.size
@@ -169,7 +171,7 @@ def nearest_by_surface(g: Grains, max_gap: float) -> tuple[NDArray[np.int64], ND
     return who, best
 
 
-def touching_clusters(g: Grains, gap_m: float) -> NDArray[np.int64]:
+def touching_clusters(g: PlacedOutlines, gap_m: float) -> NDArray[np.int64]:
     """Cluster label of each grain: connected components of the pairs whose outlines are
     less than ``gap_m`` apart (a grain alone is its own cluster)."""
     if not gap_m >= 0:
@@ -189,8 +191,10 @@ def cluster_size_counts(labels: ArrayLike) -> NDArray[np.int64]:
     return np.bincount(sizes[sizes > 0])
 
 
-def outline_hits(g: Grains, x0: float, x1: float, y0: float, y1: float) -> NDArray[np.bool_]:
-    """Grains whose outline meets the rectangle [x0, x1] x [y0, y1] (an air jet's
+def outline_hits(
+    g: PlacedOutlines, x0: float, x1: float, y0: float, y1: float
+) -> NDArray[np.bool_]:
+    """PlacedOutlines whose outline meets the rectangle [x0, x1] x [y0, y1] (an air jet's
     footprint): the core's distance to it at most the grain's radius."""
     rect = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
     c = cores(g)

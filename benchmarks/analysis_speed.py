@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from analysis import Window, box_counts, grid_for
+from analysis import Window, box_counts, tiling_for
 from analysis.counts import count_stats
 from analysis.nearest import donnelly
 
@@ -36,7 +36,7 @@ def main(n: int = 1_000_000) -> None:
     rng = np.random.default_rng(0)
     w = Window(0.0, 0.3, 0.0, 100.0)  # a long line-scan strip, 0.3 m wide
     pts = np.column_stack([rng.uniform(0, w.width, n), rng.uniform(0, w.height, n)])
-    grid = grid_for(w, 0.01)
+    grid = tiling_for(w, 0.01)
 
     t_nn = best_of(lambda: donnelly(pts, w))
     t_box = best_of(lambda: count_stats(box_counts(pts, w, grid)))

@@ -2,7 +2,7 @@
 
 The scene: a straight chute 0.3 m wide and 1 m long at 60 degrees, 1 mm disks fed
 continuously at 10^4 grains/s (inlet speed 0.5 m/s, so that the feed line can take
-the rate) for the whole simulated time; the run is :func:`sandbox.run.simulate_chute`
+the rate) for the whole simulated time; the run is :func:`sandbox.model.run.simulate_chute`
 with everything on but trajectories. A chute runs in one process: a 2-core machine
 runs two such chutes (or sweep points) at this speed side by side.
 
@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from sandbox import config as cfgmod
-from sandbox.run import simulate_chute
+from sandbox.model.run import simulate_chute
 
 
 def run(sim_s: float, rice: bool) -> float:

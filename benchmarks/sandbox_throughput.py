@@ -4,7 +4,7 @@ The scene: ``n`` disks of 1 mm released in 20 batch lines (2 mm apart, 16 ms bet
 lines) down a straight chute 1 m long, whose width holds ``n / 20`` per line, for
 ``T`` simulated seconds. Two runs of the same scene in this process:
 
-- *full*: :func:`sandbox.run.simulate_chute`, everything a run does (feed, the
+- *full*: :func:`sandbox.model.run.simulate_chute`, everything a run does (feed, the
   restitution handlers, batch reads, exit records with interpolated crossings,
   invariants), with trajectories off;
 - *bare*: the same releases (same positions and velocities) and ``space.step`` only.
@@ -29,11 +29,12 @@ import time
 
 import numpy as np
 
-from sandbox import world
 from sandbox.config import ExperimentConfig, FeedConfig, GrainConfig, PhysicsConfig
-from sandbox.feed import batch_velocities, line_x
+from sandbox.config.feedline import line_x
 from sandbox.geometry import StraightChute
-from sandbox.run import simulate_chute
+from sandbox.model import world
+from sandbox.model.feed import batch_velocities
+from sandbox.model.run import simulate_chute
 
 BATCHES = 20
 

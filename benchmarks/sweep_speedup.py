@@ -21,7 +21,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from sandbox import sweep as sw
+from sandbox.app import sweep as sw
 
 BASE = {
     "name": "speedup",

@@ -3,7 +3,7 @@
 A diagram is the upper (rightward, q = +Q) branch ``Q(rho) >= 0`` on
 ``[0, rho_max]``; the lower (leftward) branch is ``-Q``. The two branches meet in
 cusps at ``rho = 0`` and ``rho = rho_max`` when the diagram is closed
-(``Q(0) = Q(rho_max) = 0``), REFERENCE.md section 5. Every diagram here has
+(``Q(0) = Q(rho_max) = 0``), docs/theory.md §5.2. Every diagram here has
 exactly one maximum, at ``rho_T``: that is what the closed-form Godunov flux
 (demand/supply) needs, and what the thesis postulates. Construction checks it.
 

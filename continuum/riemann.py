@@ -45,7 +45,7 @@ Array = NDArray[np.float64]
 HULL_SAMPLES = 4097
 
 
-class State(NamedTuple):
+class RiemannState(NamedTuple):
     """A density and its branch (+1 moving right, -1 moving left)."""
 
     rho: float
@@ -64,8 +64,8 @@ class Wave:
     """
 
     kind: str
-    left: State
-    right: State
+    left: RiemannState
+    right: RiemannState
     speed: float | None = None
     speeds: tuple[float, float] | None = None
     through: str | None = None
@@ -112,8 +112,8 @@ class RiemannSolution:
     """The exact self-similar solution rho(x/t) of one Riemann problem."""
 
     diagram: FundamentalDiagram
-    left: State
-    right: State
+    left: RiemannState
+    right: RiemannState
     waves: tuple[Wave, ...]
     pieces: tuple[_Piece, ...]
 
@@ -349,7 +349,9 @@ def _one_branch(d: FundamentalDiagram, rho_l: float, rho_r: float, branch: int) 
 
 
 def solve(
-    diagram: FundamentalDiagram, left: State | tuple[float, int], right: State | tuple[float, int]
+    diagram: FundamentalDiagram,
+    left: RiemannState | tuple[float, int],
+    right: RiemannState | tuple[float, int],
 ) -> RiemannSolution:
     """The exact entropy solution of the Riemann problem ``left | right``.
 
@@ -366,14 +368,17 @@ def solve(
     []
     """
     d = diagram
-    lt, rt = State(float(left[0]), int(left[1])), State(float(right[0]), int(right[1]))
+    lt, rt = (
+        RiemannState(float(left[0]), int(left[1])),
+        RiemannState(float(right[0]), int(right[1])),
+    )
     for name, st in (("left", lt), ("right", rt)):
         d.check_density(st.rho, f"{name} density")
         if st.branch not in (1, -1):
             raise ContinuumError(f"{name} branch = {st.branch!r} is not allowed: +1 or -1")
     cusp_tol = 1e-12 * (d.rho_max if math.isfinite(d.rho_max) else 1.0)
 
-    def at_cusp(st: State) -> bool:
+    def at_cusp(st: RiemannState) -> bool:
         return st.rho <= cusp_tol or (math.isfinite(d.rho_max) and st.rho >= d.rho_max - cusp_tol)
 
     lb, rb = lt.branch, rt.branch
@@ -396,13 +401,15 @@ def solve(
         through = "rho_max" if lb == 1 else "zero"
         pieces = _one_branch(d, lt.rho, cusp, lb) + _one_branch(d, cusp, rt.rho, rb)
     waves = _waves(d, pieces, through)
-    return RiemannSolution(d, State(lt.rho, lb), State(rt.rho, rb), tuple(waves), tuple(pieces))
+    return RiemannSolution(
+        d, RiemannState(lt.rho, lb), RiemannState(rt.rho, rb), tuple(waves), tuple(pieces)
+    )
 
 
 def _waves(d: FundamentalDiagram, pieces: list[_Piece], through: str | None) -> list[Wave]:
     waves: list[Wave] = []
     for p in pieces:
-        a, b = State(p.rho_a, p.branch), State(p.rho_b, p.branch)
+        a, b = RiemannState(p.rho_a, p.branch), RiemannState(p.rho_b, p.branch)
         if p.kind == "shock":
             waves.append(Wave("shock", a, b, speed=p.s_a))
             continue
@@ -421,7 +428,7 @@ def _waves(d: FundamentalDiagram, pieces: list[_Piece], through: str | None) -> 
     return waves
 
 
-def parse_state(text: str) -> State:
+def parse_state(text: str) -> RiemannState:
     """Parse ``"2.5+"`` / ``"13-"`` / ``"4"`` (upper branch by default)."""
     t = text.strip()
     branch = 1
@@ -435,4 +442,4 @@ def parse_state(text: str) -> State:
             f"state = {text!r} is not allowed: a density with an optional branch sign, "
             "e.g. 2.5+ (moving right) or 13- (moving left)"
         ) from None
-    return State(rho, branch)
+    return RiemannState(rho, branch)

@@ -1,10 +1,15 @@
 """The chute sandbox: a pymunk 2-D world of the chute plane.
 
-Chute geometries (:mod:`sandbox.geometry`), configuration
-(:mod:`sandbox.config`), the simulation loop (:mod:`sandbox.run`), the run
-folder (:mod:`sandbox.results`), pictures (:mod:`sandbox.render`), whole
-experiments (:mod:`sandbox.experiment`) and the ``chute`` command line
-(:mod:`sandbox.cli`).
+The rooms, from the bottom up (each imports only those below it):
+
+- :mod:`sandbox.errors`, :mod:`sandbox.geometry` (chutes, pure) and
+  :mod:`sandbox.config` (the configuration, its feed-line checks);
+- :mod:`sandbox.model`: the pymunk world and the simulation loop;
+- :mod:`sandbox.store`: the run folder and checkpoints;
+- :mod:`sandbox.checks`: validation cases, the reference hard-disk model, the
+  simulation against the continuum model;
+- :mod:`sandbox.draw`: figures and animations;
+- :mod:`sandbox.app`: the ``chute`` command line, experiments, sweeps, reports.
 """
 
 from .config import ExperimentConfig, load

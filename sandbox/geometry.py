@@ -4,7 +4,7 @@ Coordinates: ``x`` across the chute, ``y`` down the chute (along the incline),
 the inlet at ``y = 0`` and the exit line at ``y = length_m``. Each wall is a
 polyline ``x(y)`` with ``y`` strictly increasing from 0 to ``length_m``, so a
 point's side of a wall is found by interpolation. The shapes follow thesis
-Figs. 3.14-3.16 (REFERENCE.md section 3): straight; widening (narrow inlet,
+Figs. 3.14-3.16 (docs/theory.md §3.4): straight; widening (narrow inlet,
 wider below: only half as many grains fit at the top); tapered (narrows part
 way down); bent (a dog-leg: both walls shift sideways over a sloped stretch).
 """
@@ -22,14 +22,23 @@ from .errors import bad
 Polyline = NDArray[np.float64]
 
 
+def _number(value: object) -> bool:
+    """A finite int or float; a boolean is not a number here."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+
+
 def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and np.isfinite(value) and value > 0):
+    if not (_number(value) and value > 0):
         raise bad(name, value, "a finite number > 0 (metres)")
 
 
 def _ordered(
     prefix: str, start_name: str, start: float, end_name: str, end: float, length: float
 ) -> None:
+    _positive(f"{prefix}.length_m", length)
+    for name, value in ((start_name, start), (end_name, end)):
+        if not _number(value):
+            raise bad(f"{prefix}.{name}", value, "a finite number (metres down the chute)")
     if not 0 < start < end < length:
         raise bad(
             f"{prefix}.{start_name}",
@@ -61,6 +70,7 @@ class Chute:
                 "a non-empty name of letters, digits, '-' and '_'",
             )
         _positive(f"chutes.{self.name}.length_m", self.length_m)
+        self._check()
         left, right = self.walls()
         if np.any(right[:, 0] - np.interp(right[:, 1], left[:, 1], left[:, 0]) <= 0) or np.any(
             np.interp(left[:, 1], right[:, 1], right[:, 0]) - left[:, 0] <= 0
@@ -68,6 +78,9 @@ class Chute:
             raise bad(
                 f"chutes.{self.name}", "walls", "the left wall must stay left of the right wall"
             )
+
+    def _check(self) -> None:
+        """The kind's own checks, once the name and the length are known to be sound."""
 
     @property
     def _prefix(self) -> str:
@@ -136,9 +149,8 @@ class StraightChute(Chute):
     kind: ClassVar[str] = "straight"
     width_m: float = 0.3
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         _positive(f"{self._prefix}.width_m", self.width_m)
-        super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         y = [0.0, self.length_m]
@@ -185,9 +197,8 @@ class WideningChute(Chute):
     widen_start_m: float = 0.3
     widen_end_m: float = 0.5
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         _check_change(self, "top_width_m", "width_m", "widen_start_m", "widen_end_m", "widening")
-        super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         inset = 0.5 * (self.width_m - self.top_width_m)
@@ -206,9 +217,8 @@ class TaperedChute(Chute):
     taper_start_m: float = 0.3
     taper_end_m: float = 0.5
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         _check_change(self, "outlet_width_m", "width_m", "taper_start_m", "taper_end_m", "tapered")
-        super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         inset = 0.5 * (self.width_m - self.outlet_width_m)
@@ -231,17 +241,12 @@ class BentChute(Chute):
     bend_start_m: float = 0.35
     bend_end_m: float = 0.55
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         p = self._prefix
         _positive(f"{p}.width_m", self.width_m)
-        if not (
-            isinstance(self.shift_m, (int, float))
-            and np.isfinite(self.shift_m)
-            and self.shift_m != 0
-        ):
+        if not (_number(self.shift_m) and self.shift_m != 0):
             raise bad(f"{p}.shift_m", self.shift_m, "a finite non-zero number (metres)")
         _ordered(p, "bend_start_m", self.bend_start_m, "bend_end_m", self.bend_end_m, self.length_m)
-        super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         s = self.shift_m
@@ -265,7 +270,8 @@ class ChannelledChute(StraightChute):
     channels: int = 10
     ridge_start_m: float = 0.0
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
+        super()._check()
         p = self._prefix
         if (
             isinstance(self.channels, bool)
@@ -273,13 +279,10 @@ class ChannelledChute(StraightChute):
             or self.channels < 1
         ):
             raise bad(f"{p}.channels", self.channels, "a whole number >= 1")
-        if not (
-            isinstance(self.ridge_start_m, (int, float)) and 0 <= self.ridge_start_m < self.length_m
-        ):
+        if not (_number(self.ridge_start_m) and 0 <= self.ridge_start_m < self.length_m):
             raise bad(
                 f"{p}.ridge_start_m", self.ridge_start_m, f"in [0, length_m = {self.length_m})"
             )
-        super().__post_init__()
 
     def ridges(self) -> tuple[Polyline, ...]:
         pitch = self.width_m / self.channels
@@ -302,7 +305,7 @@ class PolylineChute(Chute):
     left: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 1.0))
     right: tuple[tuple[float, float], ...] = ((0.3, 0.0), (0.3, 1.0))
 
-    def __post_init__(self) -> None:
+    def _check(self) -> None:
         p = self._prefix
         for side in ("left", "right"):
             pts = getattr(self, side)
@@ -335,7 +338,6 @@ class PolylineChute(Chute):
                 f"the walls touch or cross at y = {y_bad:g} m: the right wall must stay right "
                 "of the left one",
             )
-        super().__post_init__()
 
     def walls(self) -> tuple[Polyline, Polyline]:
         return np.array(self.left, dtype=float), np.array(self.right, dtype=float)

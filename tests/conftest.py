@@ -2,14 +2,11 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import pytest
 
-from sandbox.cli import main
-from sandbox.config import ExperimentConfig, FeedConfig
-from sandbox.geometry import StraightChute
+from sandbox.app.cli import main
 
 
 @pytest.fixture(scope="session")
@@ -18,21 +15,6 @@ def default_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("default") / "run"
     assert main(["run", "--out", str(out), "--quiet"]) == 0
     return out
-
-
-def small_config(**feed: object) -> ExperimentConfig:
-    """Two short chutes and a few batches: seconds, not minutes."""
-    base = ExperimentConfig()
-    return dataclasses.replace(
-        base,
-        name="small",
-        snapshot_times_s=(0.2,),
-        feed=dataclasses.replace(FeedConfig(), batches=2, **feed),  # type: ignore[arg-type]
-        chutes=(
-            StraightChute(name="straight", width_m=0.1, length_m=0.3),
-            StraightChute(name="narrow", width_m=0.05, length_m=0.3),
-        ),
-    )
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

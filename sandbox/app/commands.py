@@ -1,0 +1,394 @@
+"""The ``chute`` commands: each takes the parsed arguments, checks the command-line
+options (naming the flag), calls the library and prints what the user reads."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime as _dt
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .. import config as cfgmod
+from ..errors import ConfigError
+
+
+def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
+    return f"{v:{width}.{prec}f}" if math.isfinite(v) else f"{'-':>{width}}"
+
+
+def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
+    """A readable table of the scores, least collateral ejection first."""
+    from .experiment import ranking as rank_chutes
+
+    names = list(ranking) if ranking is not None else rank_chutes(scores)
+    has_d = any("d" in scores[n] for n in names)
+    cols = [
+        ("hits/def", "collateral_hits", 3),
+        ("P(none)", "p_no_collateral", 3),
+        ("loss %", "yield_loss", 3),
+        ("index", "collateral_index", 3),
+        ("c", "c", 3),
+        ("c_corr", "c_donnelly", 3),
+        ("+-se", "c_donnelly_se", 3),
+        ("ID", "dispersion", 3),
+        ("m", "m", 3),
+        ("noise", "noise", 3),
+    ]
+    if has_d:
+        cols += [("d", "d", 2), ("d_ID", "d_id", 2)]
+    head = f"{'rank':>4}  {'chute':<12}{'n':>6}" + "".join(f"{h:>9}" for h, _, _ in cols)
+    lines = [head, "-" * len(head)]
+    for i, n in enumerate(names, 1):
+        sc = scores[n]
+        vals = []
+        for _, key, prec in cols:
+            v = sc.get(key, float("nan"))
+            vals.append(_fmt(100 * v if key == "yield_loss" else v, prec=prec))
+        lines.append(f"{i:>4}  {n:<12}{sc['n']:>6d}" + "".join(vals))
+    lines += [
+        "Ranked by yield loss: good grains blown out with defects / good grains, for the "
+        "configured [ejector].",
+        "hits/def: good grains hit per defect; P(none): defects with no collateral; index: "
+        "hits / hits of a random feed (1 random, > 1 clustered).",
+        "c: nearest-neighbour statistic (C.1) as in the thesis, biased up by the image edges; "
+        "c_corr: edge-corrected (Donnelly), 0 random, < 0 clustered.",
+        "ID: index of dispersion of the box counts (1 random, > 1 clustered); m, noise: "
+        "box-count signal (C.5) and noise (C.6), which grow with density too.",
+    ]
+    if has_d:
+        lines.append(
+            "d (C.7) and d_ID (the same on ID, robust to density), A = first run: "
+            "negative means the first run's feed is the more uniform."
+        )
+    return "\n".join(lines)
+
+
+def _default_out(name: str) -> Path:
+    """``runs/<name>-<UTC time>``: the default output folder of every command that makes one."""
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{name}-{stamp}"
+
+
+def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .experiment import ranking, run_experiment
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
+    if not (args.checkpoint_every > 0 and math.isfinite(args.checkpoint_every)):
+        raise ConfigError(
+            f"--checkpoint-every = {args.checkpoint_every} is not allowed: seconds > 0"
+        )
+    options = dict(
+        workers=args.workers,
+        show_progress=not args.quiet,
+        checkpoint_every_s=args.checkpoint_every,
+    )
+    if args.resume is not None:
+        from .experiment import resume_run
+
+        given = [o for o, v in (("CONFIG", args.config), ("--out", args.out)) if v] + (
+            ["--seed"] if args.seed is not None else []
+        )
+        if given:
+            raise ConfigError(
+                f"--resume DIR takes the folder's own configuration; drop {', '.join(given)}"
+            )
+        out = args.resume
+        print(f"chute run: resuming {out}", file=sys.stderr)
+        summary = resume_run(out, argv=["chute", *argv], **options)
+    else:
+        config = cfgmod.load(args.config) if args.config else cfgmod.ExperimentConfig()
+        if args.seed is not None:
+            config = dataclasses.replace(config, seed=args.seed)
+        out = args.out or _default_out(config.name)
+        print(
+            f"chute run: experiment {config.name!r}, seed {config.seed}, "
+            f"{len(config.chutes)} chutes -> {out}",
+            file=sys.stderr,
+        )
+        summary = run_experiment(config, out, argv=["chute", *argv], **options)
+    scores = {n: c["scores"] for n, c in summary["chutes"].items()}
+    counts = summary["chutes"]
+    print(f"{'chute':<12}{'entered':>9}{'exited':>9}{'remaining':>11}{'escaped':>9}")
+    for n, c in counts.items():
+        print(f"{n:<12}{c['entered']:>9}{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}")
+    print()
+    print(score_table(scores, ranking(scores)))
+    print(f"\nresults in {out}")
+    wrong = [f"{n}: {v}" for n, c in counts.items() for v in c["violations"]]
+    if wrong:
+        print("error: the run is marked failed: " + "; ".join(wrong), file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_score(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .experiment import score_run
+
+    scores = score_run(args.run_dir, args.other_dir)
+    if args.json:
+        print(json.dumps(scores, indent=2))
+    else:
+        print(score_table(scores))
+    return 0
+
+
+def cmd_render(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .experiment import render_run
+
+    if args.dpi is not None and not 10 <= args.dpi <= 1200:
+        raise ConfigError(f"--dpi = {args.dpi} is not allowed: a whole number from 10 to 1200")
+    if args.animate is not None:
+        from .experiment import animate_run
+
+        _check_animation_flags(args)
+        print(animate_run(args.run_dir, args.animate, fps=args.fps, dpi=args.dpi, every=args.every))
+        return 0
+    for p in render_run(args.run_dir, dpi=args.dpi or 150):
+        print(p)
+    return 0
+
+
+def _check_animation_flags(args: argparse.Namespace) -> None:
+    """The animation's own checks name its parameters; these name the flags."""
+    if not 1 <= args.fps <= 100:
+        raise ConfigError(f"--fps = {args.fps} is not allowed: a whole number from 1 to 100")
+    if args.every < 1:
+        raise ConfigError(f"--every = {args.every} is not allowed: a whole number >= 1")
+
+
+def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import os
+
+    from . import sweep as sw
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
+    spec = sw.load(args.sweep)
+    out = args.out or Path("sweeps") / spec.name
+    address = args.scheduler or os.environ.get(sw.SCHEDULER_ENV)
+    n = len(spec.settings) * spec.replicates
+    where = f"Dask scheduler {address}" if address else "local processes"
+    print(f"chute sweep: {spec.name!r}, {n} runs on {where} -> {out}", file=sys.stderr)
+    client = None
+    executor = None
+    if address:
+        executor, client = sw.dask_executor(address)
+    try:
+        done = sw.run_sweep(
+            spec,
+            out,
+            workers=args.workers,
+            executor=executor,
+            progress=not args.quiet,
+            verbose=args.verbose,
+        )
+    finally:
+        if client is not None:
+            client.close()
+    print(
+        f"{done.total} runs: {done.complete} complete ({done.skipped} from before), "
+        f"{done.failed} failed, {done.interrupted} interrupted; {done.wall_s:.1f} s"
+    )
+    print(f"table: {done.table}")
+    if done.failed or done.interrupted:
+        print(
+            "error: some runs did not complete (see the status and error columns); "
+            "run the same command again to redo them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from ..checks.validation import run_cases
+
+    cases = run_cases(
+        quick=args.quick, say=None if args.json else lambda s: print(f"... {s}", file=sys.stderr)
+    )
+    if args.json:
+        print(json.dumps(cases, indent=2))
+    else:
+        width = max(len(k) for k in cases)
+        print(f"{'case':<{width}}  {'measured':>12}  {'expected':>12}  {'tolerance':>10}  result")
+        for name, c in cases.items():
+            print(
+                f"{name:<{width}}  {c['measured']:>12.6g}  {c['expected']:>12.6g}  "
+                f"{c['tolerance']:>10.3g}  {'pass' if c['pass'] else 'FAIL'}"
+            )
+        failed = [k for k, c in cases.items() if not c["pass"]]
+        print(f"\n{len(cases) - len(failed)} of {len(cases)} cases pass")
+    return 1 if any(not c["pass"] for c in cases.values()) else 0
+
+
+def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from .report import write_report
+
+    print(write_report(args.dir, args.out))
+    return 0
+
+
+def cmd_riemann(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from continuum import diagrams, riemann
+
+    d = diagrams.named(args.diagram, args.rho_max, args.rho_t)
+    sol = riemann.solve(d, riemann.parse_state(args.left), riemann.parse_state(args.right))
+    problems = sol.verify()
+    if args.json:
+        print(json.dumps(sol.to_dict(), indent=2))
+    else:
+        print(f"diagram {d.name}: {sol.left.label()} | {sol.right.label()}")
+        print(f"{'wave':<7}{'speed(s)':>26}   left -> right")
+        for w in sol.waves:
+            lo, hi = w.speed_range
+            sp = f"{lo:.6g}" if w.kind == "shock" else f"{lo:.6g} .. {hi:.6g}"
+            via = f"  (through {w.through})" if w.through else ""
+            print(f"{w.kind:<7}{sp:>26}   {w.left.label()} -> {w.right.label()}{via}")
+        if not sol.waves:
+            print("(no wave: the states are equal)")
+    if args.plot:
+        if not (args.t > 0):
+            raise ValueError(f"--t = {args.t} is not allowed: must be > 0")
+        from continuum.plots import riemann_figure
+
+        from ..store.folder import save_figure
+
+        save_figure(riemann_figure(sol, args.t), args.plot, 150)
+        print(f"wrote {args.plot}", file=sys.stderr)
+    if problems:
+        print("error: the solution failed its own checks: " + "; ".join(problems), file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    import shutil
+
+    import numpy as np
+
+    from continuum import case as casemod
+    from continuum.plots import march_figure
+
+    from ..store.folder import new_output_folder, save_figure, write_json, write_npz
+    from .progress import MarchProgress
+
+    case = casemod.load(args.config)
+    out = new_output_folder(args.out or _default_out(f"continuum-{case.name}"))
+    shutil.copyfile(args.config, out / "config.toml")
+    p = case.problem
+    print(
+        f"chute continuum: {case.name!r}, {p.diagram.name}, {case.scheme.name} scheme, "
+        f"{p.grid.cells} cells, nu = {p.nu:g} -> {out}",
+        file=sys.stderr,
+    )
+    bar = None if args.quiet else MarchProgress()
+    try:
+        result = casemod.run(case, bar)
+    except (ArithmeticError, ValueError, KeyboardInterrupt) as exc:
+        status = "interrupted" if isinstance(exc, KeyboardInterrupt) else "failed"
+        write_json(out / "summary.json", {"format_version": 1, "status": status, "error": str(exc)})
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    arrays: dict[str, Any] = {
+        "x": result.x,
+        "times": result.times,
+        "rho": result.rho,
+        "branch": result.branch,
+    }
+    write_npz(out / "profiles.npz", arrays)
+    summary = {
+        "format_version": 1,
+        "status": "complete",
+        "name": case.name,
+        "diagram": p.diagram.name,
+        "scheme": case.scheme.name,
+        "cells": p.grid.cells,
+        "nu": p.nu,
+        "times": result.times.tolist(),
+        "mass": result.mass.tolist(),
+        "mass0": result.mass0,
+        "entered": result.entered.tolist(),
+        "mass_error": result.mass_error.tolist(),
+        "steps": result.steps,
+        "retries": result.retries,
+        "wall_s": result.wall_s,
+    }
+    write_json(out / "summary.json", summary)
+    save_figure(march_figure(result, p.diagram, case.name), out / "profiles.png", 150)
+    err = float(np.max(np.abs(result.mass_error)))
+    print(f"{result.steps} steps in {result.wall_s:.2f} s; max relative mass error {err:.2e}")
+    print(f"results in {out}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from ..checks.compare import CompareSettings, Comparison, compare_run
+    from ..draw.figures import compare_figure
+    from ..store.folder import read_trajectories, save_figure, write_json
+
+    run_dir = Path(args.run_dir)
+    config = cfgmod.load(run_dir / "config.toml")
+    traj = read_trajectories(run_dir / "trajectories.npz")
+    settings = CompareSettings(
+        cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
+    )
+    diagram = None
+    if args.diagram:
+        from continuum import diagrams as dg
+
+        diagram = dg.named(args.diagram)
+        if not diagram.closed:
+            raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
+    results = compare_run(config, traj, settings, diagram)
+    out = {name: r.as_dict() for name, r in results.items()}
+    summary = {"format_version": 1, "settings": dataclasses.asdict(settings), "chutes": out}
+    write_json(run_dir / "compare.json", summary)
+    for name, r in results.items():
+        if isinstance(r, Comparison):
+            save_figure(compare_figure(name, r), run_dir / f"compare_{name}.png", 150)
+    if args.json:
+        print(json.dumps(out, indent=2, allow_nan=True))
+        return 0
+    print(f"{'chute':<10}{'nu m2/s':>10}{'batches':>8}   L1/mass at tau (s): continuum | constant")
+    for name, r in results.items():
+        if not isinstance(r, Comparison):
+            print(f"{name:<10}  skipped: {r.skipped}")
+            continue
+        pts = "  ".join(
+            f"{t:.2f}: {a:.3f}|{b:.3f}"
+            for t, a, b in list(zip(r.times, r.l1, r.l1_baseline, strict=True))[1::3]
+        )
+        print(f"{name:<10}{r.nu_m2_s:>10.2e}{r.batches:>8}   {pts}")
+        c, v = r.clusters, r.voids
+        print(
+            f"{'':<10}clusters: {c.predicted_per_batch:.1f} predicted, "
+            f"{c.observed_per_batch:.1f} observed per batch, "
+            f"{100 * c.matched_fraction:.0f}% of predictions matched; voids: "
+            f"{v.predicted_per_batch:.1f} / {v.observed_per_batch:.1f}, "
+            f"{100 * v.matched_fraction:.0f}%"
+        )
+    print(f"\nwritten: {run_dir / 'compare.json'} and compare_<chute>.png")
+    return 0
+
+
+COMMANDS: dict[str, Callable[[argparse.Namespace, Sequence[str]], int]] = {
+    "run": cmd_run,
+    "score": cmd_score,
+    "render": cmd_render,
+    "sweep": cmd_sweep,
+    "validate": cmd_validate,
+    "report": cmd_report,
+    "riemann": cmd_riemann,
+    "continuum": cmd_continuum,
+    "compare": cmd_compare,
+}
+"""Each command by its name: a function of the parsed arguments and the raw ``argv``
+(which ``chute run`` records in the manifest) returning the exit status."""

@@ -1,0 +1,326 @@
+"""``chute report``: one self-contained HTML page about a sweep (or one run), with its
+numbers (:mod:`sandbox.app.report_data`) in ``report.json`` beside it; the images are
+inline, so the page stands alone."""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..errors import ResultsError
+from ..store import folder as results
+from .report_data import (
+    IGNORED_KEYS,
+    LADDER_KEYS,
+    METRICS,
+    Group,
+    mean_ci,
+    report_numbers,
+    setting_text,
+)
+
+
+def _png(fig: Figure) -> str:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return base64.b64encode(buf.getvalue()).decode()
+
+
+def _img(b64: str, alt: str) -> str:
+    src = f"data:image/png;base64,{b64}"
+    return f'<img alt="{html.escape(alt)}" style="max-width:100%" src="{src}">'
+
+
+def yield_figure(groups: list[Group]) -> Figure:
+    """Yield loss per setting (groups of bars) and chute (colours): replicate means, 95% CI."""
+    settings = list(dict.fromkeys(g.setting for g in groups))
+    chutes = list(dict.fromkeys(g.chute for g in groups))
+    width = 0.8 / len(chutes)
+    fig = Figure(figsize=(max(5.5, 0.35 * len(groups) + 3), 3.9))
+    ax = fig.add_subplot()
+    for k, chute in enumerate(chutes):
+        xs, means, errs = [], [], []
+        for i, s in enumerate(settings):
+            g = next((g for g in groups if g.setting == s and g.chute == chute), None)
+            if g is None:
+                continue
+            m, lo, hi = mean_ci(g.values("yield_loss"))
+            xs.append(i - 0.4 + (k + 0.5) * width)
+            means.append(100 * m)
+            errs.append([100 * (m - lo), 100 * (hi - m)])
+        err = np.nan_to_num(np.array(errs).T) if errs else None
+        ax.bar(xs, means, width * 0.95, yerr=err, capsize=3, label=chute)
+    ax.set_xticks(range(len(settings)), [setting_text(s) for s in settings], fontsize=8)
+    ax.set_ylabel("yield loss (%)")
+    ax.set_title("collateral ejection: replicate mean and 95% CI (lower is better)", fontsize=9)
+    ax.legend(fontsize=8, ncols=min(4, len(chutes)))
+    ax.margins(y=0.15)
+    fig.tight_layout()
+    return fig
+
+
+def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, Figure]]:
+    """Scores against each numeric swept key, one line per chute and other setting."""
+    out = []
+    for key in keys:
+        if key in IGNORED_KEYS:
+            continue
+        try:
+            xs = {float(dict(g.setting)[key]) for g in groups if key in dict(g.setting)}
+        except ValueError:
+            continue
+        if len(xs) < 2:
+            continue
+        fig = Figure(figsize=(9.5, 3.8))
+        axes = fig.subplots(1, 2)
+        lines: dict[tuple[Any, ...], list[tuple[float, Group]]] = {}
+        for g in groups:
+            s = dict(g.setting)
+            rest = tuple((k, v) for k, v in g.setting if k != key)
+            lines.setdefault((g.chute, rest), []).append((float(s[key]), g))
+        span = (max(xs) - min(xs)) or 1.0
+        for n_line, ((chute, rest), pts) in enumerate(lines.items()):
+            pts.sort(key=lambda p: p[0])
+            dodge = 0.008 * span * (n_line - 0.5 * (len(lines) - 1))  # error bars apart
+            name = chute + (f" ({setting_text(rest)})" if rest else "")
+            for ax, metric, scale in ((axes[0], "yield_loss", 100.0), (axes[1], "c_donnelly", 1)):
+                st = [mean_ci(g.values(metric)) for _, g in pts]
+                m = np.array([s[0] for s in st]) * scale
+                e = np.nan_to_num(np.array([[s[0] - s[1], s[2] - s[0]] for s in st]).T * scale)
+                x = [p[0] + dodge for p in pts]
+                ax.errorbar(x, m, yerr=e, marker="o", capsize=3, label=name)
+        axes[0].set_ylabel("yield loss (%)")
+        axes[1].set_ylabel("edge-corrected c (0 random, < 0 clustered)")
+        axes[1].axhline(0, color="k", lw=0.8)
+        for ax in axes:
+            ax.set_xlabel(key)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(f"scores against {key} (replicate means, 95% CI)", fontsize=9)
+        fig.tight_layout()
+        out.append((key, fig))
+    return out
+
+
+def ladder_figures(
+    groups: list[Group], lad: dict[tuple[Any, str], list[dict[str, Any]]]
+) -> list[tuple[str, Figure]]:
+    """One figure per setting: the count statistics of ``LADDER_KEYS`` against box size,
+    a line per chute with the replicates' 95% CI."""
+    out = []
+    for s in dict.fromkeys(g.setting for g in groups):
+        fig = Figure(figsize=(12.5, 3.8))
+        axes = fig.subplots(1, len(LADDER_KEYS))
+        gs = [g for g in groups if g.setting == s]
+        for n_line, g in enumerate(gs):
+            rungs = lad[(g.setting, g.chute)]
+            dodge = 1.0 + 0.015 * (n_line - 0.5 * (len(gs) - 1))  # error bars apart (log axis)
+            b = 1e3 * np.array([r["box_m"] for r in rungs]) * dodge
+            for ax, (key, *_) in zip(axes, LADDER_KEYS, strict=True):
+                m = np.array([r[key]["mean"] for r in rungs])
+                e = np.nan_to_num(
+                    np.array(
+                        [
+                            [r[key]["mean"] - r[key]["lo"], r[key]["hi"] - r[key]["mean"]]
+                            for r in rungs
+                        ]
+                    ).T
+                )
+                ax.errorbar(b, m, yerr=e, marker="o", ms=3, capsize=2, label=g.chute)
+        ticks = sorted({1e3 * r["box_m"] for g in gs for r in lad[(g.setting, g.chute)]})
+        for ax, (_, title, random_value) in zip(axes, LADDER_KEYS, strict=True):
+            ax.axhline(random_value, color="k", lw=0.8, ls="--")
+            ax.set_xscale("log")
+            ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+            ax.minorticks_off()
+            ax.set_xlabel("box size (mm)")
+            ax.set_ylabel(title)
+        axes[0].legend(fontsize=7)
+        fig.suptitle(
+            f"{setting_text(s)}: box counts against box size (replicate means, 95% CI); "
+            "1 random, > 1 clustered",
+            fontsize=9,
+        )
+        fig.tight_layout()
+        out.append((setting_text(s), fig))
+    return out
+
+
+def _fmt(v: float, scale: float = 1.0) -> str:
+    return "–" if not math.isfinite(v) else f"{v * scale:.4g}"
+
+
+def build(folder: Path) -> tuple[str, dict[str, Any]]:
+    """The report's HTML and its numbers."""
+    info, groups, numbers, lad = report_numbers(folder)
+    return _html(folder, info, groups, numbers, lad), numbers
+
+
+_CSS = """
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:72em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:90%}
+th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}
+th{background:#f2f2f2} td.l,th.l{text-align:left}
+.row{display:flex;flex-wrap:wrap;gap:1em} .row figure{margin:0;flex:1 1 20em}
+figcaption{font-size:85%;color:#555} .note{color:#555;font-size:90%}
+"""
+
+
+def _row(cells: list[str], head: bool = False, left: int = 0) -> str:
+    """A table row of already-escaped cells; the first ``left`` are left-aligned."""
+    tag = "th" if head else "td"
+    out = [
+        f"<{tag} class='l'>{c}</{tag}>" if i < left else f"<{tag}>{c}</{tag}>"
+        for i, c in enumerate(cells)
+    ]
+    return "<tr>" + "".join(out) + "</tr>"
+
+
+def _ranking_html(n: dict[str, Any]) -> str:
+    esc = html.escape
+    parts = [
+        "<h2>Ranking</h2><p>Chutes ranked by the yield lost to collateral ejection, "
+        "the figure a sorter engineer acts on.</p><ul>"
+    ]
+    for block in n["ranking"]:
+        order = " &lt; ".join(esc(c) for c in block["order"])
+        where = esc(setting_text(tuple(block["setting"].items())))
+        parts.append(f"<li><b>{where}</b>: {order}<ul>")
+        parts.extend(f"<li>{esc(c['text'])}</li>" for c in block["comparisons"])
+        parts.append("</ul></li>")
+    parts.append("</ul>")
+    return "\n".join(parts)
+
+
+def _scores_html(groups: list[Group], n: dict[str, Any]) -> str:
+    esc = html.escape
+    head = ["setting", "chute", "replicates"]
+    for _, title, meaning, _, unit in METRICS:
+        text = esc(title) + (f" ({unit})" if unit else "")
+        head.append(f"<span title='{esc(meaning)}'>{text}</span>")
+    parts = ["<h2>Scores</h2><table>", _row(head, head=True, left=2)]
+    for g, entry in zip(groups, n["groups"], strict=True):
+        cells = [esc(setting_text(g.setting)), esc(g.chute), str(entry["replicates"])]
+        for key, _, _, scale, _ in METRICS:
+            m = entry["metrics"][key]
+            lo, hi = m["ci"]
+            ci = f"<br><small>[{_fmt(lo, scale)}, {_fmt(hi, scale)}]</small>"
+            cells.append(_fmt(m["mean"], scale) + (ci if math.isfinite(lo) else ""))
+        parts.append(_row(cells, left=2))
+    parts.append(
+        "</table><p class='note'>Replicate means; brackets: 95% CI. Hover a column "
+        "title for its meaning.</p>"
+    )
+    return "\n".join(parts)
+
+
+def _pairs_html(n: dict[str, Any]) -> str:
+    esc = html.escape
+    if not n["pairs"]:
+        return ""
+    parts = [
+        "<h2>Discriminant between chutes</h2><p>d = (m<sub>A</sub> - m<sub>B</sub>) / "
+        "(noise<sub>A</sub> + noise<sub>B</sub>) (thesis C.7), mean over replicates: d &lt; 0 "
+        "means A is the more uniform; |d| below about 1 is within the noise. "
+        "d<sub>ID</sub> is the same with the index of dispersion, which does not depend on "
+        "the density as m does.</p><table>",
+        _row(
+            ["setting", "A", "B", "d", "noise (grains per box)", "d<sub>ID</sub>", "in words"],
+            head=True,
+            left=3,
+        ),
+    ]
+    for p in n["pairs"]:
+        d = p["d"][0]
+        words = "A more uniform" if d < 0 else "B more uniform" if d > 0 else "equal"
+        if abs(d) < 1:
+            words += " (within the noise)"
+        cells = [esc(setting_text(tuple(p["setting"].items()))), esc(p["a"]), esc(p["b"])]
+        cells += [_fmt(d), _fmt(p["noise"]), _fmt(p["d_id"][0]), words]
+        parts.append(_row(cells, left=3))
+    parts.append("</table>")
+    return "\n".join(parts)
+
+
+def _linescans_html(groups: list[Group], limit: int = 12) -> str:
+    esc = html.escape
+    parts = [
+        "<h2>Line-scan images</h2><p>First replicate of each setting: position across the "
+        "exit against exit time, as the camera sees the feed.</p>"
+    ]
+    for k, s in enumerate(dict.fromkeys(g.setting for g in groups)):
+        if k == limit:
+            parts.append(f"<p class='note'>(settings after the first {limit} left out)</p>")
+            break
+        parts.append(f"<h3>{esc(setting_text(s))}</h3><div class='row'>")
+        for g in (g for g in groups if g.setting == s):
+            r = min(g.records, key=lambda r: r.replicate)
+            png = r.run_dir / f"linescan_{g.chute}.png"
+            if png.exists():
+                b64 = base64.b64encode(png.read_bytes()).decode()
+                caption = f"<figcaption>{esc(g.chute)}</figcaption>"
+                parts.append(f"<figure>{_img(b64, png.name)}{caption}</figure>")
+        parts.append("</div>")
+    return "\n".join(parts)
+
+
+def _html(
+    folder: Path,
+    info: dict[str, Any],
+    groups: list[Group],
+    n: dict[str, Any],
+    lad: dict[tuple[Any, str], list[dict[str, Any]]],
+) -> str:
+    esc = html.escape
+    missing = ", ".join(f"{i['run']} ({i['status']})" for i in info["incomplete"])
+    parts = [
+        "<!DOCTYPE html><html><head><meta charset='utf-8'>",
+        f"<title>chute report: {esc(info['name'])}</title><style>{_CSS}</style></head><body>",
+        f"<h1>Chute report: {esc(info['name'])}</h1>",
+        f"<p class='note'>{esc(info['kind'])} folder <code>{esc(str(folder))}</code>: "
+        f"{info['runs']} runs, {len(info['incomplete'])} not complete and left out"
+        + (f": {esc(missing)}" if missing else "")
+        + ". Means are over seed replicates; 95% confidence intervals are Student-t over "
+        "the replicates (none with one replicate).</p>",
+        _ranking_html(n),
+        _scores_html(groups, n),
+        "<h2>Collateral ejection</h2>" + _img(_png(yield_figure(groups)), "yield loss"),
+        _pairs_html(n),
+    ]
+    figs = parameter_figures(groups, info["keys"])
+    if figs:
+        parts.append("<h2>Scores against the swept parameters</h2>")
+        parts.extend(_img(_png(fig), f"scores against {key}") for key, fig in figs)
+    parts.append(
+        "<h2>Box counts against box size</h2><p class='note'>The index of dispersion and "
+        "Morisita's index are 1 for a random feed at every box size; a rise with box size "
+        "shows clusters of about that size, and values below 1 at grain-sized boxes come "
+        "from grains not overlapping.</p>"
+    )
+    parts.extend(
+        _img(_png(fig), f"box counts, {name}") for name, fig in ladder_figures(groups, lad)
+    )
+    parts.append(_linescans_html(groups))
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_report(folder: Path, out: Path | None = None) -> Path:
+    """Write the HTML report (default ``folder/report.html``) and ``report.json`` beside it."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultsError(f"{folder} is not a folder")
+    page, numbers = build(folder)
+    out = Path(out) if out is not None else folder / "report.html"
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise ResultsError(f"--out {out}: the report is HTML; give a file name ending in .html")
+    results.write_atomic(out, page)
+    results.write_atomic(out.with_suffix(".json"), json.dumps(numbers, indent=2, default=float))
+    return out

@@ -1,0 +1,317 @@
+"""The numbers of ``chute report``: a sweep's (or one run's) records, grouped and compared.
+
+The numbers come from each complete run's ``summary.json`` (the scores that
+``chute score`` computes from the same ``exits.csv``) and are written to
+``report.json`` beside the page. Runs are grouped by their *setting* (the
+swept values other than the chutes and the seed) and *chute*; the replicates of
+a group give a mean and a 95% confidence interval (Student's t on the
+replicate values; none with one replicate). Differences between chutes at one
+setting are paired by replicate: replicate ``r`` of every point has the same
+seed, so the paired difference cancels the shared part of the noise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from analysis.boxcount import Signal, discriminant
+
+from ..errors import ResultsError
+from ..store import folder as results
+from . import experiment, sweep
+
+METRICS = (
+    ("yield_loss", "yield loss", "good grains ejected / good grains", 100.0, "%"),
+    ("collateral_hits", "hits per defect", "good grains hit per defect", 1.0, ""),
+    ("p_no_collateral", "P(no collateral)", "defects that hit no good grain", 1.0, ""),
+    ("collateral_index", "collateral index", "hits / hits of a random feed (1 random)", 1.0, ""),
+    ("c_donnelly", "c (Donnelly)", "edge-corrected nearest-neighbour c (0 random)", 1.0, ""),
+    ("c_km_z", "c z vs hard-core", "(c_km - null) / null sd; < 0 clustered", 1.0, ""),
+    ("dispersion", "dispersion", "variance / mean of box counts (1 random)", 1.0, ""),
+    ("m", "m (C.5)", "box-count signal, grains per box", 1.0, ""),
+)
+
+
+"""Per metric: key in the scores, column title, meaning, display scale, unit."""
+
+
+IGNORED_KEYS = ("chutes", "seed")
+
+
+@dataclass
+class Record:
+    """One chute of one complete run."""
+
+    setting: tuple[tuple[str, str], ...]
+    replicate: int
+    chute: str
+    run_dir: Path
+    scores: dict[str, Any]
+
+
+@dataclass
+class Group:
+    """The replicates of one chute at one setting."""
+
+    setting: tuple[tuple[str, str], ...]
+    chute: str
+    records: list[Record] = field(default_factory=list)
+
+    def values(self, key: str) -> np.ndarray:
+        return np.array([float(r.scores[key]) for r in self.records])
+
+    def by_replicate(self, key: str) -> dict[int, float]:
+        return {r.replicate: float(r.scores[key]) for r in self.records}
+
+
+def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, float]:
+    """Mean and Student-t confidence interval of replicate values (nan bounds below 2)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return math.nan, math.nan, math.nan
+    m = float(np.mean(v))
+    if v.size < 2:
+        return m, math.nan, math.nan
+    half = float(stats.t.ppf(0.5 + level / 2, v.size - 1) * np.std(v, ddof=1) / math.sqrt(v.size))
+    return m, m - half, m + half
+
+
+def setting_text(setting: tuple[tuple[str, str], ...]) -> str:
+    return ", ".join(f"{k} = {v}" for k, v in setting) or "the base configuration"
+
+
+def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
+    """Every complete run's per-chute scores, and facts about the folder."""
+    folder = Path(folder)
+    if (folder / "sweep.toml").exists():
+        spec = sweep.load(folder / "sweep.toml")
+        points = spec.points()
+        info = {"kind": "sweep", "name": spec.name, "keys": list(spec.keys), "runs": len(points)}
+        items: list[tuple[sweep.SweepPoint | None, Path]] = [
+            (p, folder / "runs" / p.key) for p in points
+        ]
+    elif (folder / "manifest.json").exists():
+        info = {"kind": "run", "name": folder.name, "keys": [], "runs": 1}
+        items = [(None, folder)]
+    else:
+        raise ResultsError(f"{folder} is neither a sweep folder (sweep.toml) nor a run folder")
+    recs: list[Record] = []
+    incomplete = []
+    for p, run_dir in items:
+        status = sweep.run_status(run_dir)
+        if status != "complete":
+            incomplete.append({"run": run_dir.name, "status": status})
+            continue
+        manifest = results.read_json(run_dir / "manifest.json")
+        results.check_version(manifest, run_dir / "manifest.json")
+        summary = results.read_json(run_dir / "summary.json")
+        labels = p.labels if p is not None else {}
+        setting = tuple((k, v) for k, v in labels.items() if k not in IGNORED_KEYS)
+        rep = p.replicate if p is not None else 0
+        recs.extend(
+            Record(setting, rep, chute, run_dir, scores)
+            for chute, scores in _scores(summary, run_dir / "summary.json")
+        )
+    if not recs:
+        raise ResultsError(f"{folder} has no complete run to report on")
+    info["incomplete"] = incomplete
+    return recs, info
+
+
+def _scores(summary: Any, path: Path) -> list[tuple[str, dict[str, Any]]]:
+    """(chute, scores) of a summary.json, checked: every metric the report uses is a number."""
+    need = {key for key, *_ in METRICS} | {"noise", "dispersion_noise", "frames"}
+    if not isinstance(summary, dict) or not isinstance(summary.get("chutes"), dict):
+        raise ResultsError(f"{path}: malformed, it has no table of chutes")
+    out = []
+    for chute, c in summary["chutes"].items():
+        scores = c.get("scores") if isinstance(c, dict) else None
+        if not isinstance(scores, dict):
+            raise ResultsError(f"{path}: chute {chute!r} has no scores")
+        missing = sorted(need - set(scores))
+        if missing:
+            raise ResultsError(f"{path}: chute {chute!r} lacks the scores {missing}")
+        wrong = [
+            k for k in need if isinstance(scores[k], bool) or not isinstance(scores[k], int | float)
+        ]
+        if wrong:
+            raise ResultsError(f"{path}: chute {chute!r} has non-numeric scores {sorted(wrong)}")
+        out.append((str(chute), scores))
+    return out
+
+
+def group(records: list[Record]) -> list[Group]:
+    """Records grouped by (setting, chute), in first-seen order."""
+    out: dict[tuple[Any, str], Group] = {}
+    for r in records:
+        out.setdefault((r.setting, r.chute), Group(r.setting, r.chute)).records.append(r)
+    return list(out.values())
+
+
+def compare(best: Group, other: Group, key: str = "yield_loss") -> dict[str, Any]:
+    """``best`` against ``other`` on ``key``: paired by replicate where both have it."""
+    a, b = best.by_replicate(key), other.by_replicate(key)
+    common = sorted(set(a) & set(b))
+    diff = np.array([a[r] - b[r] for r in common])
+    mean_b = float(np.mean(list(b.values())))
+    d, lo, hi = mean_ci(diff) if common else (math.nan,) * 3
+    return {
+        "best": best.chute,
+        "other": other.chute,
+        "metric": key,
+        "replicates": len(common),
+        "mean_best": float(np.mean(list(a.values()))),
+        "mean_other": mean_b,
+        "difference": d,
+        "difference_ci": [lo, hi],
+        "relative": d / mean_b if mean_b else math.nan,
+        "relative_ci": [lo / mean_b, hi / mean_b] if mean_b else [math.nan, math.nan],
+    }
+
+
+def sentence(c: dict[str, Any], setting: str) -> str:
+    """One comparison in words."""
+    rel = -100.0 * c["relative"]
+    lo, hi = (100.0 * x for x in c["difference_ci"])
+    text = (
+        f"At {setting}, the {c['best']} chute gave {rel:.0f}% fewer collateral rejects than "
+        f"the {c['other']} one (yield loss {100 * c['mean_best']:.3f}% against "
+        f"{100 * c['mean_other']:.3f}%"
+    )
+    if c["replicates"] < 2:
+        return text + "; one replicate, so no confidence interval: add replicates to the sweep)."
+    text += (
+        f"; difference {100 * c['difference']:+.3f} percentage points, 95% CI {lo:+.3f} to "
+        f"{hi:+.3f}, paired over {c['replicates']} replicates)"
+    )
+    if lo <= 0 <= hi:
+        text += ": not distinguishable at 95% with these replicates."
+    else:
+        text += "."
+    return text
+
+
+LADDER_KEYS = (
+    ("dispersion", "index of dispersion", 1.0),
+    ("morisita", "Morisita's index", 1.0),
+    ("morisita_std", "standardised Morisita", 0.0),
+)
+
+
+"""Per count statistic on the box-size plots: key, axis title, its value for a random feed."""
+
+
+def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
+    """Per group, the count statistics against box size: at each box size the replicate
+    mean and 95% CI of each run's frame mean (from its exits, on its scored frames)."""
+    by_run: dict[Path, dict[str, dict[str, Any]]] = {}
+    for g in groups:
+        for r in g.records:
+            by_run.setdefault(r.run_dir, {})[r.chute] = r.scores
+    run_lad = {}
+    for run_dir, scores in by_run.items():
+        config, _ = experiment.load_run(run_dir)
+        exits = results.read_exits(run_dir / "exits.csv")
+        run_lad[run_dir] = experiment.run_ladders(config, exits, scores)
+    out = {}
+    for g in groups:
+        rungs: dict[float, dict[str, list[float]]] = {}
+        for r in g.records:
+            for rung in run_lad[r.run_dir][r.chute]:
+                at = rungs.setdefault(rung.box_m, {k: [] for k, *_ in LADDER_KEYS})
+                for k, *_ in LADDER_KEYS:
+                    at[k].append(getattr(rung, k))
+        out[(g.setting, g.chute)] = [
+            {
+                "box_m": b,
+                **{
+                    k: dict(zip(("mean", "lo", "hi"), mean_ci(np.array(v[k])), strict=True))
+                    for k, *_ in LADDER_KEYS
+                },
+                "replicates": len(v["dispersion"]),
+            }
+            for b, v in sorted(rungs.items())
+        ]
+    return out
+
+
+def report_numbers(
+    folder: Path,
+) -> tuple[
+    dict[str, Any], list[Group], dict[str, Any], dict[tuple[Any, str], list[dict[str, Any]]]
+]:
+    """Everything the report says, as numbers: the folder's description, the groups,
+    the numbers of ``report.json`` (groups, ranking per setting, pairs) and the box-count
+    ladders per group."""
+    records, info = collect(folder)
+    groups = group(records)
+    lad = ladders(groups)
+    numbers: dict[str, Any] = {"folder": info, "groups": [], "pairs": [], "ranking": []}
+    for g in groups:
+        entry: dict[str, Any] = {
+            "setting": dict(g.setting),
+            "chute": g.chute,
+            "replicates": len(g.records),
+            "runs": [r.run_dir.name for r in g.records],
+            "metrics": {},
+        }
+        for key, *_ in METRICS:
+            m, lo, hi = mean_ci(g.values(key))
+            entry["metrics"][key] = {"mean": m, "ci": [lo, hi], "values": g.values(key).tolist()}
+        entry["ladder"] = lad[(g.setting, g.chute)]
+        numbers["groups"].append(entry)
+    for s in dict.fromkeys(g.setting for g in groups):
+        gs = [g for g in groups if g.setting == s]
+        numbers["ranking"].append(_ranking(gs, s))
+        numbers["pairs"].extend(_pair(a, b, s) for i, a in enumerate(gs) for b in gs[i + 1 :])
+    return info, groups, numbers, lad
+
+
+def _ranking(gs: list[Group], s: tuple[tuple[str, str], ...]) -> dict[str, Any]:
+    """The chutes of one setting from least to most yield loss, each compared in words
+    with the first."""
+    ranked = sorted(gs, key=lambda g: float(np.mean(g.values("yield_loss"))))
+    comparisons = []
+    for other in ranked[1:]:
+        c = compare(ranked[0], other)
+        c["text"] = sentence(c, setting_text(s))
+        comparisons.append(c)
+    return {"setting": dict(s), "order": [g.chute for g in ranked], "comparisons": comparisons}
+
+
+def _pair(a: Group, b: Group, s: tuple[tuple[str, str], ...]) -> dict[str, Any]:
+    """The discriminants d (C.7) and d_ID of two chutes at one setting, paired by
+    replicate, with their means and CIs."""
+    ra, rb = {r.replicate: r for r in a.records}, {r.replicate: r for r in b.records}
+    ds, dids, noises = [], [], []
+    for rep in sorted(set(ra) & set(rb)):
+        sa, sb = ra[rep].scores, rb[rep].scores
+        ds.append(
+            discriminant(
+                Signal(sa["m"], sa["noise"], sa["frames"]),
+                Signal(sb["m"], sb["noise"], sb["frames"]),
+            )
+        )
+        dids.append(
+            discriminant(
+                Signal(sa["dispersion"], sa["dispersion_noise"], sa["frames"]),
+                Signal(sb["dispersion"], sb["dispersion_noise"], sb["frames"]),
+            )
+        )
+        noises.append(sa["noise"] + sb["noise"])
+    return {
+        "setting": dict(s),
+        "a": a.chute,
+        "b": b.chute,
+        "d": mean_ci(np.array(ds)),
+        "d_id": mean_ci(np.array(dids)),
+        "noise": float(np.mean(noises)) if noises else math.nan,
+        "replicates": len(ds),
+    }

@@ -1,0 +1,441 @@
+"""Running a sweep (:mod:`sandbox.app.sweep_file` is its file): every point in a run
+folder of its own under ``DIR/runs/<hash>/``, in parallel (a process pool, or a Dask
+cluster), resumable, with ``DIR/table.csv`` rewritten after every run.
+
+Re-running the same sweep into the same folder skips complete runs, continues killed
+or interrupted ones from their checkpoints (as ``chute run --resume``) and redoes
+failed ones; a folder holding a different sweep is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import multiprocessing as mp
+import os
+import shutil
+import signal
+import socket
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .. import config as cfgmod
+from ..config import ExperimentConfig
+from ..errors import ConfigError, ResultsError
+from ..model.stop import sigterm_raises, stop_pool
+from ..store import folder as results
+from .progress import SweepProgress
+from .sweep_file import (
+    Sweep,
+    SweepPoint,
+    config_hash,
+    from_dict,
+    label,
+    load,
+    replicate_seed,
+    resolve,
+    sweep_toml,
+)
+
+__all__ = [
+    "COUNT_COLUMNS",
+    "SCHEDULER_ENV",
+    "SCORE_COLUMNS",
+    "Sweep",
+    "SweepOutcome",
+    "SweepPoint",
+    "config_hash",
+    "dask_executor",
+    "from_dict",
+    "label",
+    "load",
+    "prepare",
+    "read_table",
+    "replicate_seed",
+    "resolve",
+    "run_point",
+    "run_status",
+    "run_sweep",
+    "summarise",
+    "sweep_toml",
+    "table_columns",
+    "write_table",
+]
+
+SCHEDULER_ENV = "CHUTE_SCHEDULER"
+"""Environment variable naming a Dask scheduler (``tcp://HOST:PORT``) for ``chute sweep``."""
+
+SCORE_COLUMNS = (
+    "yield_loss",
+    "collateral_hits",
+    "collateral_hits_se",
+    "p_no_collateral",
+    "collateral_index",
+    "c",
+    "c_donnelly",
+    "c_donnelly_se",
+    "c_km_z",
+    "m",
+    "noise",
+    "dispersion",
+    "dispersion_noise",
+    "morisita",
+    "chi2_p",
+    "n",
+    "frames",
+)
+"""Scores copied from each run's ``summary.json`` into ``table.csv``."""
+
+COUNT_COLUMNS = ("entered", "exited", "remaining", "escaped")
+
+
+def run_status(run_dir: Path) -> str:
+    """``complete``, ``failed``, ``interrupted``, ``running`` or ``missing``."""
+    try:
+        manifest = results.read_json(run_dir / "manifest.json")
+    except ResultsError:
+        return "missing"
+    status = manifest.get("status") if isinstance(manifest, dict) else None
+    return status if isinstance(status, str) else "missing"
+
+
+def _check_same_config(run_dir: Path, point: SweepPoint) -> None:
+    """A run folder's configuration must be the point's: a hash names one config only."""
+    try:
+        stored = cfgmod.load(run_dir / "config.toml")
+    except ConfigError as exc:
+        raise ResultsError(f"{run_dir}: unreadable config.toml ({exc})") from None
+    if cfgmod.to_dict(stored) != cfgmod.to_dict(point.config):
+        raise ResultsError(
+            f"{run_dir} holds a different configuration from sweep point {point.index} "
+            "with the same hash; move that folder away"
+        )
+
+
+def _init_worker() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+
+
+def run_point(
+    config: ExperimentConfig, run_dir: str, verbose: bool = False, resume: bool = False
+) -> dict[str, Any]:
+    """Run one sweep point into ``run_dir`` (a worker task), or continue it from its
+    checkpoints with ``resume``: never raises for a run's own failure, which is
+    returned as ``status`` and ``error``."""
+    from .experiment import run_experiment
+
+    start = time.perf_counter()
+    try:
+        run_experiment(
+            config,
+            Path(run_dir),
+            argv=["chute", "sweep"],
+            workers=1,
+            show_progress=verbose,
+            log=(lambda s: print(s, file=sys.stderr)) if verbose else (lambda s: None),
+            resume=resume,
+        )
+        status, error = run_status(Path(run_dir)), ""
+    except KeyboardInterrupt:
+        status, error = "interrupted", "interrupted"
+    except Exception as exc:  # noqa: BLE001  # one run's failure is recorded, not fatal
+        status, error = "failed", f"{type(exc).__name__}: {exc}"
+    if status == "failed" and not error:
+        manifest = results.read_json(Path(run_dir) / "manifest.json")
+        error = str(manifest.get("error", ""))
+    return {"status": status, "error": error, "wall_s": round(time.perf_counter() - start, 3)}
+
+
+def _table_rows(
+    sweep: Sweep,
+    out_dir: Path,
+    outcome: dict[int, dict[str, Any]],
+    done: dict[int, list[dict[str, Any]]],
+) -> list[dict[str, Any]]:
+    """The table's rows; ``done`` keeps the rows of complete runs between calls (a
+    complete run does not change), so its files are read once per sweep."""
+    rows: list[dict[str, Any]] = []
+    for p in sweep.points():
+        if p.index in done:
+            rows.extend(done[p.index])
+            continue
+        run_dir = out_dir / "runs" / p.key
+        info = outcome.get(p.index, {})
+        status = run_status(run_dir)
+        base = {
+            "run": p.key,
+            "point": p.index,
+            "replicate": p.replicate,
+            "seed": p.config.seed,
+            **{k: p.labels.get(k, "") for k in sweep.keys},
+            "status": status,
+            "wall_s": info.get("wall_s", ""),
+            "error": info.get("error", ""),
+        }
+        summary = None
+        if status == "complete":
+            try:
+                summary = results.read_json(run_dir / "summary.json")
+            except ResultsError:
+                summary = None
+        if summary is None:
+            rows.append({**base, "chute": ""})
+            continue
+        manifest = results.read_json(run_dir / "manifest.json")
+        if base["wall_s"] == "":
+            base["wall_s"] = manifest.get("wall_s", "")
+        mine = []
+        for chute, c in summary["chutes"].items():
+            row = {**base, "chute": chute}
+            row.update({k: c[k] for k in COUNT_COLUMNS})
+            row.update({k: c["scores"][k] for k in SCORE_COLUMNS})
+            mine.append(row)
+        done[p.index] = mine
+        rows.extend(mine)
+    return rows
+
+
+def table_columns(sweep: Sweep) -> list[str]:
+    """Columns of ``table.csv``."""
+    return [
+        "run",
+        "point",
+        "replicate",
+        "seed",
+        *sweep.keys,
+        "chute",
+        "status",
+        "wall_s",
+        "error",
+        *COUNT_COLUMNS,
+        *SCORE_COLUMNS,
+    ]
+
+
+def write_table(
+    sweep: Sweep,
+    out_dir: Path,
+    outcome: dict[int, dict[str, Any]],
+    done: dict[int, list[dict[str, Any]]] | None = None,
+) -> Path:
+    """Write ``table.csv`` (atomically) from the run folders as they are now (``done``:
+    the rows of complete runs read by an earlier call)."""
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=table_columns(sweep), lineterminator="\n")
+    w.writeheader()
+    for row in _table_rows(sweep, out_dir, outcome, {} if done is None else done):
+        w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
+    path = out_dir / "table.csv"
+    results.write_atomic(path, buf.getvalue())
+    return path
+
+
+@dataclass
+class SweepOutcome:
+    """What :func:`run_sweep` did."""
+
+    total: int
+    skipped: int
+    complete: int
+    failed: int
+    interrupted: int
+    table: Path
+    wall_s: float
+    statuses: dict[str, str] = field(default_factory=dict)
+
+
+def prepare(sweep: Sweep, out_dir: Path) -> None:
+    """Create the sweep folder, or check that an existing one holds the same sweep."""
+    out_dir = Path(out_dir)
+    text = sweep_toml(sweep)
+    marker = out_dir / "sweep.toml"
+    if marker.exists():
+        if marker.read_text() != text:
+            raise ResultsError(
+                f"{out_dir} holds a different sweep (its sweep.toml differs); "
+                "use another --out folder or the same sweep file"
+            )
+    else:
+        if out_dir.exists() and any(out_dir.iterdir()):
+            raise ResultsError(f"{out_dir} exists, is not empty and holds no sweep.toml")
+        out_dir.mkdir(parents=True, exist_ok=True)
+        results.write_atomic(marker, text)
+    (out_dir / "runs").mkdir(exist_ok=True)
+
+
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    *,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    progress: bool = True,
+    verbose: bool = False,
+    stream: Any = None,
+) -> SweepOutcome:
+    """Run every point not yet complete; write ``table.csv`` after each run finishes.
+
+    ``executor`` (e.g. a Dask ``Client.get_executor()``) runs the points if
+    given; otherwise a process pool of ``workers`` (default: the machine's
+    cores), or the points one by one in this process when ``workers == 1``.
+    """
+    # A SIGTERM stops the sweep as an interrupt does: workers are stopped, and each
+    # run they were doing is marked interrupted (and continued on the next call).
+    with sigterm_raises(KeyboardInterrupt):
+        return _run_sweep(sweep, Path(out_dir), workers, executor, progress, verbose, stream)
+
+
+def _run_sweep(
+    sweep: Sweep,
+    out_dir: Path,
+    workers: int | None,
+    executor: Executor | None,
+    progress: bool,
+    verbose: bool,
+    stream: Any,
+) -> SweepOutcome:
+    prepare(sweep, out_dir)
+    start = time.perf_counter()
+    points = sweep.points()
+    todo: list[SweepPoint] = []
+    resume: set[int] = set()
+    for p in points:
+        run_dir = out_dir / "runs" / p.key
+        status = run_status(run_dir)
+        if run_dir.exists() and status != "missing":
+            _check_same_config(run_dir, p)
+        if status == "complete":
+            continue
+        if status in ("running", "interrupted"):
+            resume.add(p.index)  # killed or stopped: continue from its checkpoints
+        elif run_dir.exists():
+            shutil.rmtree(run_dir)  # a failed or half-made run is done again from scratch
+        todo.append(p)
+    bar = SweepProgress(len(points), len(points) - len(todo), stream) if progress else None
+    outcome: dict[int, dict[str, Any]] = {}
+    done: dict[int, list[dict[str, Any]]] = {}  # table rows of complete runs
+
+    def finished(p: SweepPoint, info: dict[str, Any]) -> None:
+        outcome[p.index] = info
+        if bar:
+            bar.finished(info["status"] == "complete")
+        write_table(sweep, out_dir, outcome, done)
+
+    write_table(sweep, out_dir, outcome, done)
+    n_workers = workers if workers is not None else (os.cpu_count() or 1)
+    if executor is None and (n_workers <= 1 or len(todo) <= 1):
+        for p in todo:
+            point_dir = str(out_dir / "runs" / p.key)
+            finished(p, run_point(p.config, point_dir, verbose, p.index in resume))
+    else:
+        _run_parallel(todo, out_dir, executor, n_workers, verbose, resume, finished)
+    if bar:
+        bar.close()
+    statuses = {p.key: run_status(out_dir / "runs" / p.key) for p in points}
+    counts = {s: sum(v == s for v in statuses.values()) for s in ("complete", "interrupted")}
+    return SweepOutcome(
+        total=len(points),
+        skipped=len(points) - len(todo),
+        complete=counts["complete"],
+        failed=len(points) - counts["complete"] - counts["interrupted"],
+        interrupted=counts["interrupted"],
+        table=out_dir / "table.csv",
+        wall_s=time.perf_counter() - start,
+        statuses=statuses,
+    )
+
+
+def _run_parallel(
+    todo: Sequence[SweepPoint],
+    out_dir: Path,
+    executor: Executor | None,
+    n_workers: int,
+    verbose: bool,
+    resume: set[int],
+    finished: Callable[[SweepPoint, dict[str, Any]], None],
+) -> None:
+    own = executor is None
+    pool: Executor
+    if executor is None:
+        ctx = mp.get_context("spawn")
+        pool = ProcessPoolExecutor(
+            min(n_workers, len(todo)), mp_context=ctx, initializer=_init_worker
+        )
+    else:
+        pool = executor
+    extra: dict[str, Any] = {} if own else {"pure": False}  # Dask: never merge two runs
+    try:
+        futures: dict[Future[dict[str, Any]], SweepPoint] = {
+            pool.submit(
+                run_point,
+                p.config,
+                str(out_dir / "runs" / p.key),
+                verbose,
+                p.index in resume,
+                **extra,
+            ): p
+            for p in todo
+        }
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+            for f in done:
+                try:
+                    info = f.result()
+                except Exception as exc:  # noqa: BLE001  # a worker died: record, go on
+                    info = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+                finished(futures[f], info)
+    except BaseException:
+        if own and isinstance(pool, ProcessPoolExecutor):  # ours, not a Dask client's
+            stop_pool(pool, wait=True)
+        raise
+    finally:
+        if own:
+            pool.shutdown(wait=True)
+
+
+def dask_executor(address: str) -> tuple[Executor, Any]:
+    """A ``concurrent.futures`` executor on the Dask scheduler at ``address``, and the
+    client to close afterwards. Needs the optional ``dask`` extra."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ConfigError(
+            f"--scheduler {address}: Dask is not installed; "
+            "pip install 'chute-flow[dask]' (or dask[distributed])"
+        ) from None
+    if address.startswith("tcp://"):  # fail fast on a refused connection
+        host, _, port = address[len("tcp://") :].rpartition(":")
+        try:
+            socket.create_connection((host, int(port)), timeout=10).close()
+        except (OSError, ValueError) as exc:
+            raise ConfigError(
+                f"--scheduler {address}: cannot reach the scheduler ({exc})"
+            ) from None
+    try:
+        client = Client(address, timeout=30)
+    except OSError as exc:
+        raise ConfigError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
+    return client.get_executor(), client
+
+
+def read_table(path: Path) -> list[dict[str, str]]:
+    """Rows of a sweep's ``table.csv`` as text."""
+    try:
+        with Path(path).open(newline="") as fh:
+            return list(csv.DictReader(fh))
+    except FileNotFoundError:
+        raise ResultsError(f"{path} does not exist") from None
+
+
+def summarise(rows: Iterable[dict[str, str]]) -> str:
+    """One line per status count, for the terminal."""
+    rows = list(rows)
+    runs = {r["run"]: r["status"] for r in rows}
+    parts = [f"{sum(s == k for s in runs.values())} {k}" for k in sorted(set(runs.values()))]
+    return f"{len(runs)} runs: " + ", ".join(parts)

@@ -1,0 +1,463 @@
+"""Check a simulated chute flow against the continuum model, as numbers.
+
+What ``chute compare RUN_DIR`` does, per chute of constant width:
+
+1. Coarse-grain every batch (grains released together on the feed line) at
+   each recorded frame: the across-chute density rho(x, tau) and flux
+   q = rho u (u the horizontal speed), tau the time since the batch's release
+   (the continuum model's "t ~ time down the chute"), x measured from the
+   local left wall (so the bent chute's dog-leg is followed). Only frames with
+   the whole batch still on the chute are used (mass = batch size exactly).
+2. The measured fundamental diagram: all (rho, q) samples, split by the sign
+   of u, binned; a closed one-maximum curve fitted to the binned |q|
+   (``analysis.fields.measured_diagram``), used through
+   ``continuum.diagrams.from_table``. rho_max is 1.05 times the largest density
+   seen: a batch spreads down the chute as well as across, so its across-chute
+   density (a projection) can exceed 1 / diameter where grains overlap in x.
+3. For each batch, the profile at ``tau0`` is the initial condition of the
+   continuum model (conservative Godunov scheme, walls at both sides, branch
+   = sign of the measured flux); it is marched to the later frames.
+   The viscosity nu is fitted once per chute (documented rule): the value in
+   [1e-8, 1e-2] m^2/s minimising the mean L1 distance at the *first* later
+   frame only, so every later frame is an out-of-sample prediction.
+4. Distances: ``l1(tau) = int |rho_continuum - rho_sim| dx / N`` (N grains in
+   the batch), and the baseline ``l1_baseline`` of a constant density N / W;
+   means over batches with their standard errors.
+5. Clusters and voids (thesis App. B): predicted at roots of the measured
+   u(x, tau0) where u falls (clusters) or rises (voids); observed as density
+   maxima / minima of the simulation at the last frame; the fraction of
+   predictions with an observation within two kernel widths.
+
+Chutes whose width varies (widening, tapered) are skipped with the reason:
+the 1-D model has a fixed width.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import optimize
+
+from analysis.fields import (
+    MeasuredDiagram,
+    coarse_grain,
+    density_extrema,
+    match_fraction,
+    measured_diagram,
+    velocity_roots,
+)
+from continuum import diagrams
+from continuum.grid import Grid, Wall
+from continuum.march import initial_state, march
+from continuum.schemes import GodunovScheme, Problem
+
+from ..config import ExperimentConfig
+from ..errors import ConfigError
+from ..geometry import Chute
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CompareSettings:
+    """How fields are made and compared."""
+
+    cells: int = 150
+    width_m: float = 0.002
+    kernel: str = "gaussian"
+    tau0_s: float = 0.04
+    bins: int = 24
+    fit_batches: int = 3
+
+    def __post_init__(self) -> None:
+        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or self.cells < 10:
+            raise ConfigError(f"cells = {self.cells!r} is not allowed: a whole number >= 10")
+        if not (self.width_m > 0):
+            raise ConfigError(f"width_m = {self.width_m!r} is not allowed: > 0 (metres)")
+        if self.kernel not in ("gaussian", "lucy"):
+            raise ConfigError(f"kernel = {self.kernel!r} is not allowed: gaussian or lucy")
+        if not (self.tau0_s >= 0):
+            raise ConfigError(f"tau0_s = {self.tau0_s!r} is not allowed: >= 0 (seconds)")
+
+
+@dataclass(frozen=True)
+class BatchFields:
+    """Coarse-grained fields of one batch: shape (frames, cells)."""
+
+    batch: int
+    count: int  # grains in the batch
+    tau: Array
+    density: Array
+    flux: Array
+
+
+def constant_width(chute: Chute) -> float | None:
+    """The chute's width if it is the same all the way down, else None."""
+    left, right = chute.walls()
+    ys = np.union1d(left[:, 1], right[:, 1])
+    w = chute.right_x(ys) - chute.left_x(ys)
+    return float(w[0]) if np.ptp(w) <= 1e-9 * max(float(w[0]), 1e-12) else None
+
+
+def batch_fields(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
+) -> list[BatchFields]:
+    """Fields of every batch at every frame where the whole batch is on the chute."""
+    width = constant_width(chute)
+    if width is None:
+        raise ConfigError(
+            f"chute {chute.name!r}: its width varies; the 1-D model needs a fixed one"
+        )
+    batch = traj["batch"].astype(int)
+    t = traj["t"]
+    xi = np.clip(traj["x"] - chute.left_x(traj["y"]), 0.0, width)
+    out = []
+    for b in np.unique(batch):
+        sel = batch == b
+        sizes = np.bincount(traj["grain_id"][sel].astype(int))
+        n = int(np.count_nonzero(sizes))
+        tb = b * config.feed.delay_s
+        frames = np.unique(t[sel])
+        taus, dens, flux = [], [], []
+        for tf in frames:
+            here = sel & (t == tf)
+            if np.count_nonzero(here) != n:
+                continue  # part of the batch has left (or not all of it is recorded)
+            f = coarse_grain(
+                xi[here],
+                traj["vx"][here],
+                window=(0.0, width),
+                cells=settings.cells,
+                width=settings.width_m,
+                kernel=settings.kernel,
+            )
+            taus.append(tf - tb)
+            dens.append(f.density)
+            flux.append(f.flux)
+        if len(taus) >= 3:
+            out.append(BatchFields(int(b), n, np.array(taus), np.array(dens), np.array(flux)))
+    return out
+
+
+def continuum_prediction(
+    diagram: diagrams.FundamentalDiagram,
+    width: float,
+    nu: float,
+    density0: Array,
+    flux0: Array,
+    taus: Array,
+) -> Array:
+    """March the continuum model from (density0, flux0) at taus[0] to every tau."""
+    cells = density0.size
+    p = Problem(diagram, Grid(x_left=0.0, x_right=width, cells=cells), nu, Wall(), Wall())
+    top = diagram.rho_max * (1 - 1e-9)
+    rho0 = np.clip(density0, 0.0, top)
+    branch = np.where(flux0 < 0, -1, 1)
+    st = initial_state(p, rho0, branch)
+    st.t = float(taus[0])
+    res = march(p, GodunovScheme(order=2), st, list(taus))
+    return res.rho
+
+
+def l1(a: Array, b: Array, dx: float, mass: float) -> Array:
+    """L1 distance per frame, normalised by the mass."""
+    return np.sum(np.abs(a - b), axis=-1) * dx / mass
+
+
+@dataclass(frozen=True)
+class FeatureMatch:
+    """Clusters and voids of one comparison (thesis App. B), means per batch: predicted
+    at the roots of the measured u(x, tau0), observed as density extrema of the
+    simulation at the last frame, and the fraction of predictions matched."""
+
+    predicted_per_batch: float
+    observed_per_batch: float
+    matched_fraction: float
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """The simulation against the continuum model for one chute.
+
+    Everything but :attr:`example` and :attr:`measured` (kept for the picture) goes to
+    ``compare.json`` through :meth:`as_dict`.
+    """
+
+    times: list[float]
+    l1: list[float]
+    l1_se: list[float]
+    l1_baseline: list[float]
+    l1_baseline_se: list[float]
+    nu_m2_s: float
+    diagram_used: str
+    scale_density: float
+    scale_flux: float
+    rho_max: float
+    width_m: float
+    batches: int
+    clusters: FeatureMatch
+    voids: FeatureMatch
+    positions_first_batch: dict[str, Any]
+    example: tuple[Array, Array]
+    """The first batch's simulated and predicted density, shape (frames, cells)."""
+    measured: MeasuredDiagram
+
+    def as_dict(self) -> dict[str, Any]:
+        """The JSON-ready record (no arrays kept for plotting)."""
+        md = self.measured
+        out = {
+            f.name: getattr(self, f.name)
+            for f in dataclasses.fields(self)
+            if f.name not in ("example", "measured", "clusters", "voids")
+        }
+        out["diagram"] = {
+            "rho": md.rho_fit.tolist(),
+            "q": md.q_fit.tolist(),
+            "rho_bins": md.rho.tolist(),
+            "q_right": md.q_right.tolist(),
+            "q_left": md.q_left.tolist(),
+            "count_right": md.count_right.tolist(),
+            "count_left": md.count_left.tolist(),
+        }
+        out["clusters"] = dataclasses.asdict(self.clusters)
+        out["voids"] = dataclasses.asdict(self.voids)
+        return out
+
+
+@dataclass(frozen=True)
+class _Predictor:
+    """The continuum model in the measured units: densities scaled by ``a`` and
+    fluxes by ``b`` into the diagram's own units (1 and 1 for a fitted diagram).
+    rho_t + q_x = nu rho_xx with rho' = a rho, q' = b q holds for t' = (a / b) t and
+    nu' = (b / a) nu."""
+
+    diagram: diagrams.FundamentalDiagram
+    width: float
+    a: float = 1.0
+    b: float = 1.0
+
+    def __call__(self, f: BatchFields, k0: int, nu: float) -> Array:
+        taus = f.tau[k0:] * (self.a / self.b)
+        rho = continuum_prediction(
+            self.diagram,
+            self.width,
+            nu * self.b / self.a,
+            self.a * f.density[k0],
+            self.b * f.flux[k0],
+            taus,
+        )
+        return rho / self.a
+
+
+def compare_fields(
+    fields: list[BatchFields],
+    width: float,
+    settings: CompareSettings,
+    diagram: diagrams.FundamentalDiagram | None = None,
+    nu: float | None = None,
+    scale: bool = False,
+) -> Comparison:
+    """The check itself, on fields of any origin (simulation or synthetic).
+
+    ``diagram`` defaults to the one fitted to the fields; ``nu`` to the fit on
+    the first frame after tau0 (see the module docstring). With ``scale`` the
+    diagram is in its own units (e.g. the thesis's rho_max = 15): densities are
+    scaled by ``a = rho_max(diagram) / rho_max(measured)``, fluxes by
+    ``b = Q_max(diagram) / Q_max(fitted)``, so time is ``t' = (a / b) t`` and
+    ``nu' = (b / a) nu`` in those units; results come back in the
+    measured units (grains per metre, seconds, m^2/s). The shape of the diagram
+    is then what is tested.
+    """
+    if not fields:
+        raise ConfigError("no batch has enough frames on the chute to compare")
+    rho_max = 1.05 * max(float(f.density.max()) for f in fields)
+    md = measured_diagram(
+        np.concatenate([f.density.ravel() for f in fields]),
+        np.concatenate([f.flux.ravel() for f in fields]),
+        rho_max,
+        settings.bins,
+    )
+    diag = diagram or diagrams.from_table(md.rho_fit, md.q_fit, name="measured")
+    usable = _usable(fields, settings.tau0_s)
+    predict = _Predictor(diag, width)
+    if scale:
+        a = diag.rho_max / rho_max
+        b = diag.q_max / max(float(md.q_fit.max()), 1e-300)
+        predict = _Predictor(diag, width, a, b)
+    dx = width / settings.cells
+    if nu is None:
+        nu = _fit_nu(predict, usable[: settings.fit_batches], dx)
+    return _compare_batches(predict, usable, nu, settings, md, rho_max)
+
+
+def _usable(fields: list[BatchFields], tau0_s: float) -> list[tuple[BatchFields, int]]:
+    """The batches with at least two frames after tau0, each with tau0's frame index."""
+    usable = []
+    for f in fields:
+        k0 = int(np.searchsorted(f.tau, tau0_s - 1e-9))
+        if f.tau.size - k0 >= 3:
+            usable.append((f, k0))
+    if not usable:
+        raise ConfigError(f"no batch has two frames after tau0 = {tau0_s} s")
+    return usable
+
+
+def _fit_nu(predict: _Predictor, batches: list[tuple[BatchFields, int]], dx: float) -> float:
+    """The viscosity in [1e-8, 1e-2] m^2/s that minimises the mean L1 distance at the
+    first frame after tau0 only: every later frame is an out-of-sample prediction."""
+
+    def objective(log_nu: float) -> float:
+        errs = []
+        for f, k0 in batches:
+            pr = predict(f, k0, 10.0**log_nu)
+            errs.append(float(l1(pr[1], f.density[k0 + 1], dx, f.count)))
+        return float(np.mean(errs))
+
+    res = optimize.minimize_scalar(
+        objective, bounds=(-8.0, -2.0), method="bounded", options={"xatol": 0.05}
+    )
+    return float(10.0**res.x)
+
+
+class _BatchOutcome(NamedTuple):
+    """One batch compared: its L1 curves, and its clusters and voids."""
+
+    l1: Array
+    l1_baseline: Array
+    clusters: tuple[int, int, float]  # predicted, observed, matched fraction
+    voids: tuple[int, int, float]
+
+
+def _compare_batch(
+    f: BatchFields, k0: int, pr: Array, n_t: int, width: float, settings: CompareSettings
+) -> tuple[_BatchOutcome, dict[str, Any]]:
+    """L1 distances of one batch's prediction ``pr`` and of the constant density, and
+    the App. B features; with the positions of the features, for the first batch."""
+    dx = width / settings.cells
+    x = (np.arange(settings.cells) + 0.5) * dx
+    sim = f.density[k0 : k0 + n_t]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho0 = f.density[k0]
+        u0 = np.where(rho0 > 0.2 * rho0.mean(), f.flux[k0] / rho0, np.nan)
+    pred = velocity_roots(x, u0)
+    obs = density_extrema(x, sim[-1], prominence=0.3 * float(sim[-1].mean()))
+    cont = density_extrema(x, pr[-1], prominence=0.3 * float(pr[-1].mean()))
+    tol = 2 * settings.width_m
+    outcome = _BatchOutcome(
+        l1(pr, sim, dx, f.count),
+        l1(np.full_like(sim, f.count / width), sim, dx, f.count),
+        (pred.clusters.size, obs.clusters.size, match_fraction(pred.clusters, obs.clusters, tol)),
+        (pred.voids.size, obs.voids.size, match_fraction(pred.voids, obs.voids, tol)),
+    )
+    positions = {
+        "clusters_predicted_m": pred.clusters.tolist(),
+        "clusters_observed_m": obs.clusters.tolist(),
+        "clusters_continuum_m": cont.clusters.tolist(),
+        "voids_predicted_m": pred.voids.tolist(),
+        "voids_observed_m": obs.voids.tolist(),
+        "voids_continuum_m": cont.voids.tolist(),
+    }
+    return outcome, positions
+
+
+def _compare_batches(
+    predict: _Predictor,
+    usable: list[tuple[BatchFields, int]],
+    nu: float,
+    settings: CompareSettings,
+    md: MeasuredDiagram,
+    rho_max: float,
+) -> Comparison:
+    """Every usable batch predicted from tau0 and compared over the frames all share;
+    means over batches with their standard errors."""
+    n_t = min(f.tau.size - k0 for f, k0 in usable)
+    first, k_first = usable[0]
+    outcomes, example, positions = [], None, {}
+    for f, k0 in usable:
+        pr = predict(f, k0, nu)[:n_t]
+        outcome, where = _compare_batch(f, k0, pr, n_t, predict.width, settings)
+        if example is None:
+            example = (f.density[k0 : k0 + n_t], pr)
+            positions = {"batch": f.batch, "tau_s": float(f.tau[k0 + n_t - 1]), **where}
+        outcomes.append(outcome)
+    assert example is not None  # usable is never empty
+    cur = np.array([o.l1 for o in outcomes])
+    bas = np.array([o.l1_baseline for o in outcomes])
+    return Comparison(
+        times=first.tau[k_first : k_first + n_t].tolist(),
+        l1=cur.mean(axis=0).tolist(),
+        l1_se=_se(cur),
+        l1_baseline=bas.mean(axis=0).tolist(),
+        l1_baseline_se=_se(bas),
+        nu_m2_s=nu,
+        diagram_used=predict.diagram.name,
+        scale_density=predict.a,
+        scale_flux=predict.b,
+        rho_max=rho_max,
+        width_m=predict.width,
+        batches=len(outcomes),
+        clusters=_features([o.clusters for o in outcomes]),
+        voids=_features([o.voids for o in outcomes]),
+        positions_first_batch=positions,
+        example=example,
+        measured=md,
+    )
+
+
+def _se(a: Array) -> list[float]:
+    """Standard errors over batches (rows), per frame; nan with one batch."""
+    nb = a.shape[0]
+    return (a.std(axis=0, ddof=1) / math.sqrt(nb)).tolist() if nb > 1 else [math.nan] * a.shape[1]
+
+
+def _features(per_batch: list[tuple[int, int, float]]) -> FeatureMatch:
+    matched = np.array([m for _, _, m in per_batch], dtype=float)
+    return FeatureMatch(
+        predicted_per_batch=float(np.mean([p for p, _, _ in per_batch])),
+        observed_per_batch=float(np.mean([o for _, o, _ in per_batch])),
+        matched_fraction=float(np.nanmean(matched)) if np.any(np.isfinite(matched)) else math.nan,
+    )
+
+
+class Skipped(NamedTuple):
+    """A chute that was not compared, and why."""
+
+    skipped: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"skipped": self.skipped}
+
+
+def compare_run(
+    config: ExperimentConfig,
+    trajectories: dict[str, dict[str, Array]],
+    settings: CompareSettings,
+    diagram: diagrams.FundamentalDiagram | None = None,
+) -> dict[str, Comparison | Skipped]:
+    """Per chute: the comparison, or why it was skipped."""
+    out: dict[str, Comparison | Skipped] = {}
+    for chute in config.chutes:
+        width = constant_width(chute)
+        if config.feed.kind != "batches":
+            out[chute.name] = Skipped(
+                "the comparison follows batches released together; this run's feed is continuous"
+            )
+            continue
+        if width is None:
+            out[chute.name] = Skipped(
+                "its width varies down the chute; the 1-D model has a fixed width"
+            )
+            continue
+        if chute.name not in trajectories:
+            out[chute.name] = Skipped("no trajectories recorded for this chute")
+            continue
+        fields = batch_fields(trajectories[chute.name], chute, config, settings)
+        out[chute.name] = compare_fields(
+            fields, width, settings, diagram, scale=diagram is not None
+        )
+    return out

@@ -1,0 +1,140 @@
+"""The whole configuration of one experiment, :class:`ExperimentConfig`, checked as a
+whole: the sections, the grain mixture and every chute's feed line."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from analysis.ejection import EjectorArray
+
+from ..errors import bad
+from ..geometry import Chute, thesis_chutes
+from .feedline import check_feed
+from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
+from .values import check_int, check_number
+
+
+@dataclass(frozen=True, kw_only=True)
+class ExperimentConfig:
+    """One experiment: the same grains and feed down each of several chutes.
+
+    Each chute is simulated in its own world with its own random stream,
+    spawned from ``seed`` by ``numpy.random.SeedSequence``.
+    """
+
+    name: str = "default"
+    seed: int = 1
+    snapshot_times_s: tuple[float, ...] = (0.3, 0.6, 0.9)
+    #: Every grain's position and velocity is recorded at this interval (s) for the
+    #: coarse-grained fields of ``chute compare``; 0 records none.
+    trajectory_interval_s: float = 0.02
+    #: Trajectories of one grain in this many (grain ids divisible by it): 1 records all.
+    trajectory_every_grain: int = 1
+    physics: PhysicsConfig = field(default_factory=PhysicsConfig)
+    grains: GrainConfig = field(default_factory=GrainConfig)
+    #: Further grain types mixed into the feed, each with its share ``fraction``.
+    grain_types: tuple[GrainConfig, ...] = ()
+    feed: FeedConfig = field(default_factory=FeedConfig)
+    score: ScoreConfig = field(default_factory=ScoreConfig)
+    ejector: EjectorArray = field(default_factory=EjectorArray)
+    chutes: tuple[Chute, ...] = field(default_factory=thesis_chutes)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise bad("name", self.name, "a non-empty string")
+        check_int("seed", self.seed, lo=0, hi=2**63 - 1)
+        if not self.chutes:
+            raise bad("chutes", [], "at least one [[chutes]] table")
+        names = [c.name for c in self.chutes]
+        dup = {n for n in names if names.count(n) > 1}
+        if dup:
+            raise bad("chutes.name", sorted(dup)[0], "unique names, one per chute")
+        for i, t in enumerate(self.snapshot_times_s):
+            check_number(
+                f"snapshot_times_s[{i}]",
+                t,
+                lo=0,
+                hi=self.physics.t_max_s,
+                unit="seconds, within physics.t_max_s",
+            )
+        check_number(
+            "trajectory_interval_s",
+            self.trajectory_interval_s,
+            lo=0,
+            hi=self.physics.t_max_s,
+            unit="seconds (0 records no trajectories)",
+        )
+        check_int("trajectory_every_grain", self.trajectory_every_grain, lo=1)
+        if 0 < self.trajectory_interval_s < self.physics.dt_s:
+            raise bad(
+                "trajectory_interval_s",
+                self.trajectory_interval_s,
+                f"0, or at least one time step (physics.dt_s = {self.physics.dt_s})",
+            )
+        self._check_mixture()
+        if self.physics.iterations == 0:  # resolved here, so that config.toml records it
+            object.__setattr__(
+                self,
+                "physics",
+                dataclasses.replace(self.physics, iterations=solver_iterations(self)),
+            )
+        for chute in self.chutes:
+            check_feed(self.feed, self.mixture, self.physics, chute)
+
+    def _check_mixture(self) -> None:
+        if self.grains.fraction != 0:
+            raise bad(
+                "grains.fraction",
+                self.grains.fraction,
+                "0: the first grain type takes what [[grain_types]] leave",
+            )
+        names = [t.name for t in self.types]
+        for i, t in enumerate(self.grain_types):
+            if t.name in names[: i + 1]:
+                raise bad(f"grain_types[{i}].name", t.name, "a name no other grain type has")
+            if not t.fraction > 0:
+                raise bad(f"grain_types[{i}].fraction", t.fraction, "a share of the feed > 0")
+        rest = 1.0 - sum(t.fraction for t in self.grain_types)
+        if rest <= 0:
+            raise bad(
+                "grain_types.fraction",
+                [t.fraction for t in self.grain_types],
+                f"shares adding to less than 1, leaving some for [grains] ({self.grains.name!r})",
+            )
+        seen: dict[frozenset[str], str] = {}
+        for key in self.physics.restitution_pairs:
+            parts = key.split("-")
+            if (
+                len(parts) != 2
+                or parts[0] == "wall"
+                or parts[1] not in (*names, "wall")
+                or (parts[0] not in names)
+            ):
+                raise bad(
+                    f"physics.restitution_pairs.{key}",
+                    self.physics.restitution_pairs[key],
+                    f'a key "a-b" or "a-wall" with a and b among the grain types {names}',
+                )
+            pair = frozenset(parts)
+            if pair in seen:
+                raise bad(
+                    f"physics.restitution_pairs.{key}",
+                    self.physics.restitution_pairs[key],
+                    f"one value per pair: {seen[pair]!r} names the same pair",
+                )
+            seen[pair] = key
+
+    @property
+    def types(self) -> tuple[GrainConfig, ...]:
+        """Every grain type, ``[grains]`` first."""
+        return (self.grains, *self.grain_types)
+
+    @property
+    def mixture(self) -> Mixture:
+        return Mixture(self.types, self.physics)
+
+
+def solver_iterations(config: ExperimentConfig) -> int:
+    """``physics.iterations``, with 0 resolved by the grain shapes (30 if any is rice)."""
+    return config.physics.iterations or (30 if config.mixture.rice else 10)

@@ -1,0 +1,355 @@
+"""Pictures of a run, drawn headlessly (matplotlib's Agg backend) from its records.
+
+Each function returns a :class:`~matplotlib.figure.Figure`; saving it is the run
+folder's job (:func:`sandbox.store.folder.save_figure`), so nothing here writes files.
+
+- ``snapshot.png``: every chute side by side with its grains at one time;
+- ``linescan_<chute>.png``: the Sortex-style line-scan image of the exit
+  (position across against exit time, grains drawn to scale);
+- ``scores.png``: the clustering scores per chute;
+- ``dispersion.png``: dispersion and Morisita's index against box size.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from numpy.typing import NDArray  # noqa: E402
+
+from ..checks.compare import Comparison  # noqa: E402
+from ..geometry import Chute  # noqa: E402
+
+
+def _disks(
+    ax: Any,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    d: float | NDArray[np.float64],
+    color: Any = "tab:brown",
+    min_px: float = 1.6,
+    length: float | NDArray[np.float64] | None = None,
+    angles: NDArray[np.float64] | None = None,
+) -> bool:
+    """Disks of diameter ``d`` in data units (or, with ``length``, ellipses ``length``
+    x ``d`` turned by ``angles`` radians: rice), drawn at least ``min_px`` pixels wide
+    so that grains stay visible on a whole-chute view. ``d``, ``length`` and ``color``
+    may be given per grain (a mixture). Returns True when enlarged."""
+    fig = ax.figure
+    fig.canvas.draw()  # fix the axes' data-to-pixel scale
+    px_per_m = abs(ax.transData.transform((1.0, 0.0))[0] - ax.transData.transform((0.0, 0.0))[0])
+    least = min_px / px_per_m if px_per_m > 0 else 0.0
+    dd = np.broadcast_to(np.asarray(d, dtype=np.float64), x.shape)
+    size = np.maximum(dd, least)
+    long = np.maximum(np.broadcast_to(length, x.shape), least) if length is not None else size
+    turn = np.degrees(angles) if angles is not None and length is not None else np.zeros(x.size)
+    ax.add_collection(
+        EllipseCollection(
+            long,
+            size,
+            turn,
+            units="xy",
+            offsets=np.column_stack([x, y]),
+            offset_transform=ax.transData,
+            facecolors=color,
+            edgecolors="none",
+        )
+    )
+    return bool(np.any(size > dd))
+
+
+_COLOUR_WORDS = {"k": "black", "tab:red": "red", "tab:blue": "blue", "tab:green": "green"}
+
+
+def snapshot_figure(
+    chutes: Sequence[Chute],
+    snaps: dict[str, dict[float, NDArray[np.float64]]],
+    diameter_m: float,
+    length_m: float | None = None,
+) -> tuple[Figure, float] | None:
+    """All chutes at the snapshot time when the grains spread furthest, and that time
+    (None without snapshots)."""
+    times = sorted({t for s in snaps.values() for t in s})
+    if not times:
+        return None
+
+    def extent(t: float) -> tuple[float, int]:
+        ys = [s[t][:, 1] for s in snaps.values() if t in s and len(s[t])]
+        return (float(max(y.max() - y.min() for y in ys)) if ys else 0.0, sum(len(y) for y in ys))
+
+    t_best = max(times, key=extent)  # the time the flow spreads furthest down the chutes
+    span = max(
+        max(w[:, 0].max() for w in c.walls()) - min(w[:, 0].min() for w in c.walls())
+        for c in chutes
+    )
+    fig, axes = plt.subplots(
+        1, len(chutes), figsize=(2.6 * len(chutes) + 0.6, 6.8), sharey=True, squeeze=False
+    )
+    fig.suptitle(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", fontsize=10)
+    for ax, chute in zip(axes[0], chutes, strict=True):
+        left, right = chute.walls()
+        for wall in (left, right):
+            ax.plot(wall[:, 0], wall[:, 1], color="k", lw=1.2)
+        ax.axhline(chute.exit_y, color="tab:red", lw=0.8, ls="--")
+        ax.set_aspect("equal")
+        mid = 0.5 * (
+            min(left[:, 0].min(), right[:, 0].min()) + max(left[:, 0].max(), right[:, 0].max())
+        )
+        ax.set_xlim(mid - 0.5 * span - 0.01, mid + 0.5 * span + 0.01)
+        ax.set_xlabel("x across (m)")
+        pos = snaps.get(chute.name, {}).get(t_best)
+        ax.set_title(f"{chute.name}\n{0 if pos is None else len(pos)} grains", fontsize=10)
+    axes[0][0].set_ylim(max(c.length_m for c in chutes) + 0.03, -0.03)
+    axes[0][0].set_ylabel("y down the chute (m)")
+    fig.tight_layout()
+    enlarged = False
+    for ax, chute in zip(axes[0], chutes, strict=True):
+        pos = snaps.get(chute.name, {}).get(t_best)
+        if pos is not None and len(pos):
+            enlarged |= _disks(
+                ax, pos[:, 0], pos[:, 1], diameter_m, length=length_m, angles=pos[:, 2]
+            )
+    if enlarged:  # said in the title: a footnote would sit on the last x label
+        fig.suptitle(
+            f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
+            "grains drawn enlarged to stay visible",
+            fontsize=10,
+        )
+    return fig, t_best
+
+
+def linescan_figure(
+    chute: str,
+    x: NDArray[np.float64],
+    t: NDArray[np.float64],
+    score: dict[str, Any],
+    diameter_m: float,
+    length_m: float | None = None,
+    angles: NDArray[np.float64] | None = None,
+    mixture: tuple[NDArray[np.float64], NDArray[np.float64], list[str]] | None = None,
+) -> Figure:
+    """The line-scan exit image: x across against y = scan speed x (t - t0).
+
+    Left: the whole recorded span with the frame boundaries; right: the
+    middle frame's left third at true scale, where single grains show.
+    ``mixture``: each grain's width and length and its type's name, for grains of
+    several types (each type drawn in its own colour).
+    """
+    v, t0 = score["scan_speed_m_s"], score["t0_s"]
+    y = v * (t - t0)
+    fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, 8.5), width_ratios=(1, 1.6))
+    _linescan_axes(ax, chute, score)
+    sel, (k, zx) = _zoom_axes(az, x, y, score, diameter_m)
+    fig.tight_layout()
+    turn = angles if angles is not None else np.zeros(x.size)
+    d: float | NDArray[np.float64] = diameter_m
+    long: float | NDArray[np.float64] | None = length_m
+    colour: Any = "k"
+    if mixture is not None:
+        d, long, types = mixture
+        colour = _type_colours(fig, types)
+    sub = (lambda a: a[sel]) if mixture is not None else (lambda a: a)
+    enlarged = _disks(ax, x, y, d, color=colour, length=long, angles=turn)
+    zoom_enlarged = _disks(
+        az, x[sel], y[sel], sub(d), color=sub(colour), length=sub(long), angles=turn[sel]
+    )
+    az.set_title(
+        f"frame {k + 1} of {score['frames']}, x < {zx:.3g} m, grains "
+        + ("enlarged" if zoom_enlarged else "to scale")
+        + (
+            f" ({1e3 * diameter_m:g} mm)"
+            if length_m is None
+            else f" ({1e3 * length_m:g} x {1e3 * diameter_m:g} mm)"
+        ),
+        fontsize=9,
+    )
+    if enlarged:
+        fig.text(0.01, 0.005, "left: grains drawn enlarged to stay visible", fontsize=8)
+    return fig
+
+
+def _scan(score: dict[str, Any]) -> tuple[float, float, float, int]:
+    """Scan speed, start time, scan length of the whole span, and frames of a score."""
+    v, t0, t1 = score["scan_speed_m_s"], score["t0_s"], score["t1_s"]
+    return v, t0, v * (t1 - t0), score["frames"]
+
+
+def _linescan_axes(ax: Any, chute: str, score: dict[str, Any]) -> None:
+    """The whole recorded span: frame boundaries, scan length and exit time."""
+    v, t0, length, frames = _scan(score)
+    ax.set_xlim(0, score["exit_width_m"])
+    ax.set_ylim(length, 0)
+    ax.set_aspect("equal")
+    for k in range(1, frames):
+        ax.axhline(k * length / frames, color="tab:blue", lw=0.4, alpha=0.5)
+    ax.set_xlabel("x across the exit, from the left wall (m)")
+    ax.set_ylabel(f"scan length  v (t - t0)  (m),  v = {v:.3g} m/s")
+    sec = ax.secondary_yaxis("right", functions=(lambda s: t0 + s / v, lambda s: (s - t0) * v))
+    sec.set_ylabel("exit time t (s)")
+    ax.set_title(
+        f"{chute}: line-scan exit image\n{score['n']} grains, {frames} frames (blue lines)",
+        fontsize=9,
+    )
+
+
+def _zoom_axes(
+    az: Any,
+    x: NDArray[np.float64],
+    y: NDArray[np.float64],
+    score: dict[str, Any],
+    diameter_m: float,
+) -> tuple[NDArray[np.bool_], tuple[int, float]]:
+    """The zoom on the middle frame's left part; returns the grains in it, the frame
+    index and the zoom's width."""
+    _, _, length, frames = _scan(score)
+    k = frames // 2
+    y0, y1 = k * length / frames, (k + 1) * length / frames
+    zx = min(score["exit_width_m"], 1.5 * (y1 - y0))
+    az.set_xlim(0, zx)
+    az.set_ylim(y1, y0)
+    az.set_aspect("equal")
+    sel = (y >= y0 - diameter_m) & (y <= y1 + diameter_m) & (x <= zx + diameter_m)
+    az.set_xlabel("x (m)")
+    az.set_ylabel("v (t - t0) (m)")
+    return sel, (k, zx)
+
+
+def _type_colours(fig: Figure, types: list[str]) -> NDArray[Any]:
+    """Each grain's colour by its type's name, with the key in the figure's corner."""
+    names = list(dict.fromkeys(types))
+    palette = ["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple"]
+    by_name = {n: palette[i % len(palette)] for i, n in enumerate(names)}
+    fig.text(
+        0.99,
+        0.005,
+        "  ".join(f"{n}: {_COLOUR_WORDS.get(by_name[n], by_name[n])}" for n in names),
+        fontsize=8,
+        ha="right",
+    )
+    return np.array([by_name[n] for n in types], dtype=object)
+
+
+def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
+    """Bar charts of c (with its standard error) and the box-count signal m (with noise)."""
+    names = list(scores)
+    pos = np.arange(len(names))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    c = [scores[n]["c"] for n in names]
+    a1.bar(pos, c, yerr=[scores[n]["c_se"] for n in names], color="tab:blue", capsize=4)
+    a1.axhline(0, color="k", lw=0.8)
+    a1.set_ylabel("nearest-neighbour statistic c")
+    a1.set_title("c (C.1): 0 random, 1 lattice, < 0 clustered", fontsize=9)
+    m = [scores[n]["m"] for n in names]
+    a2.bar(pos, m, yerr=[scores[n]["noise"] for n in names], color="tab:orange", capsize=4)
+    a2.set_ylabel("box-count signal m (grains per box)")
+    a2.set_title("m (C.5) with noise (C.6): lower is more uniform", fontsize=9)
+    for ax in (a1, a2):
+        ax.set_xticks(pos, names)
+    fig.tight_layout()
+    return fig
+
+
+def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
+    """Index of dispersion, Morisita's index (plain and standardised) and the chi-square
+    p-value against box size, per chute (error bars: standard errors over frames)."""
+    fig, axes = plt.subplots(2, 2, figsize=(9.5, 7.0))
+    panels = (
+        ("dispersion", "index of dispersion (variance / mean)", 1.0),
+        ("morisita", "Morisita's index", 1.0),
+        ("morisita_std", "standardised Morisita (Smith-Gill)", 0.0),
+        ("chi2_p", "chi-square p-value (small: clustered)", None),
+    )
+    for name, rungs in ladders.items():
+        b = 1e3 * np.array([r.box_m for r in rungs])
+        for ax, (key, _, _) in zip(axes.flat, panels, strict=True):
+            se = [getattr(r, f"{key}_se") for r in rungs] if key != "chi2_p" else None
+            ax.errorbar(
+                b,
+                [getattr(r, key) for r in rungs],
+                yerr=se,
+                marker="o",
+                ms=3,
+                capsize=2,
+                label=name,
+            )
+    ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
+    for ax, (key, what, random_value) in zip(axes.flat, panels, strict=True):
+        if random_value is not None:
+            ax.axhline(random_value, color="k", lw=0.8, ls="--")
+        if key == "morisita_std":
+            for v in (-0.5, 0.5):
+                ax.axhline(v, color="k", lw=0.6, ls=":")
+        if key == "chi2_p":
+            ax.set_yscale("log")
+            ax.axhline(0.05, color="k", lw=0.6, ls=":")
+        ax.set_xscale("log")
+        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+        ax.minorticks_off()
+        ax.set_xlabel("box size (mm)")
+        ax.set_ylabel(what)
+        ax.set_title(what.split(" (")[0], fontsize=9)
+    fig.suptitle(
+        "random feed: ID and Morisita 1 (dashes), standardised Morisita within +-0.5 (dots); "
+        "clustered above\nbelow at grain-sized boxes because grains cannot overlap",
+        fontsize=9,
+    )
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def compare_figure(name: str, result: Comparison) -> Figure:
+    """Measured diagram, simulated and predicted x-tau images, and the L1 curves."""
+    md = result.measured
+    sim, pred = result.example
+    taus = np.asarray(result.times)
+    fig = Figure(figsize=(15, 4.2), layout="constrained")
+    ax = fig.subplots(1, 4)
+    ok_r, ok_l = md.count_right > 0, md.count_left > 0
+    ax[0].plot(md.rho[ok_r], md.q_right[ok_r], "o", color="tab:blue", ms=4, label="mean q, u > 0")
+    ax[0].plot(md.rho[ok_l], md.q_left[ok_l], "o", color="tab:orange", ms=4, label="mean q, u < 0")
+    ax[0].plot(md.rho_fit, md.q_fit, "-", color="tab:blue", lw=1.5, label="fitted +Q")
+    ax[0].plot(md.rho_fit, -md.q_fit, "-", color="tab:orange", lw=1.5, label="fitted -Q")
+    ax[0].axhline(0, color="k", lw=0.5)
+    ax[0].set_xlabel("density (grains/m)")
+    ax[0].set_ylabel("flux q = rho u (grains/s)")
+    ax[0].set_title("measured fundamental diagram")
+    ax[0].legend(fontsize=7)
+    extent = (0.0, float(result.width_m), float(taus[0]), float(taus[-1]))
+    vmax = float(max(sim.max(), pred.max()))
+    for a, data, title in (
+        (ax[1], sim, "simulation (batch 1)"),
+        (ax[2], pred, "continuum prediction"),
+    ):
+        im = a.imshow(
+            data,
+            origin="lower",
+            aspect="auto",
+            extent=extent,
+            vmin=0,
+            vmax=vmax,
+            cmap="viridis",
+            interpolation="nearest",
+        )
+        a.set_xlabel("x from the left wall (m)")
+        a.set_ylabel("tau: time since release (s)")
+        a.set_title(title)
+    fig.colorbar(im, ax=ax[2], label="grains/m")
+    l1, base = np.asarray(result.l1), np.asarray(result.l1_baseline)
+    ax[3].errorbar(taus, l1, yerr=np.asarray(result.l1_se), label="continuum", color="tab:green")
+    ax[3].errorbar(
+        taus, base, yerr=np.asarray(result.l1_baseline_se), label="constant density", color="0.4"
+    )
+    ax[3].set_xlabel("tau (s)")
+    ax[3].set_ylabel("L1 distance / mass")
+    ax[3].set_title(f"{result.batches} batches, nu = {result.nu_m2_s:.2g} m^2/s")
+    ax[3].legend(fontsize=8)
+    fig.suptitle(f"{name}: simulation against the continuum model")
+    return fig

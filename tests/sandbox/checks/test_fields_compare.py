@@ -1,0 +1,198 @@
+"""Coarse-grained fields and the simulation-continuum check, on inputs with known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from analysis.fields import coarse_grain, measured_diagram, velocity_roots
+from continuum import diagrams
+from sandbox.checks.compare import BatchFields, CompareSettings, compare_fields
+
+
+@pytest.mark.parametrize("kernel", ["gaussian", "lucy"])
+def test_field_mass_is_the_number_of_grains_and_flux_the_momentum(kernel: str) -> None:
+    rng = np.random.default_rng(5)
+    x = np.concatenate([rng.uniform(0, 0.3, 200), [0.0, 0.3, 0.0005]])  # some on the walls
+    u = rng.normal(0, 0.1, x.size)
+    f = coarse_grain(x, u, window=(0.0, 0.3), cells=90, width=0.004, kernel=kernel)
+    assert f.density.sum() * f.dx == pytest.approx(x.size, rel=1e-12)
+    assert f.flux.sum() * f.dx == pytest.approx(u.sum(), rel=1e-10, abs=1e-12)
+    assert f.density.min() >= 0
+
+
+def test_uniform_lattice_gives_its_density_within_the_gaussian_ripple() -> None:
+    # a lattice of spacing a, half a spacing from each wall, continues itself in the
+    # wall images; by Poisson summation a Gaussian of sd s smooths it to N/W with a
+    # relative ripple of at most 2 exp(-2 pi^2 s^2 / a^2)
+    n, width = 150, 0.3
+    a = width / n
+    x = (np.arange(n) + 0.5) * a
+    for s in (0.5 * a, 0.8 * a):
+        f = coarse_grain(x, window=(0.0, width), cells=75, width=s)
+        bound = 2 * math.exp(-2 * math.pi**2 * s**2 / a**2)
+        assert np.max(np.abs(f.density / (n / width) - 1)) <= bound + 1e-12
+
+
+def test_lucy_cell_weights_match_brute_force_integration() -> None:
+    c, xi = 0.01, 0.0123
+    f = coarse_grain([xi], window=(0.0, 0.1), cells=20, width=c, kernel="lucy")
+    # brute force: the kernel sampled finely and summed over each cell, image folded in
+    fine = np.linspace(0, 0.1, 200001)
+    s = np.abs(fine - xi) / c
+    k = np.where(s < 1, 5 / (4 * c) * (1 + 3 * s) * (1 - s) ** 3, 0.0)
+    s2 = np.abs(-fine - xi) / c  # image beyond the left wall
+    k += np.where(s2 < 1, 5 / (4 * c) * (1 + 3 * s2) * (1 - s2) ** 3, 0.0)
+    cell = np.minimum((fine / 0.005).astype(int), 19)
+    brute = np.bincount(cell, weights=k, minlength=20) * (fine[1] - fine[0]) / 0.005
+    brute /= brute.sum() * 0.005
+    np.testing.assert_allclose(f.density, brute, atol=2e-3 * f.density.max())
+
+
+def test_bad_field_input() -> None:
+    with pytest.raises(ValueError, match="outside the window"):
+        coarse_grain([0.5, 1.5], window=(0, 1), cells=10, width=0.1)
+    with pytest.raises(ValueError, match="width"):
+        coarse_grain([0.5], window=(0, 1), cells=10, width=0.0)
+    with pytest.raises(ValueError, match="kernel"):
+        coarse_grain([0.5], window=(0, 1), cells=10, width=0.1, kernel="box")
+
+
+def test_clusters_and_voids_at_the_roots_of_a_periodic_velocity() -> None:
+    # App. B: u = A cos(k x), wavelength lam: clusters where u falls through 0
+    # (x = lam/4 + n lam), voids where it rises (x = 3 lam/4 + n lam)
+    lam = 0.004
+    x = np.linspace(0, 0.02, 2001)
+    f = velocity_roots(x, 0.01 * np.cos(2 * np.pi * x / lam))
+    np.testing.assert_allclose(f.clusters, lam / 4 + lam * np.arange(5), atol=1e-9)
+    np.testing.assert_allclose(f.voids, 3 * lam / 4 + lam * np.arange(5), atol=1e-9)
+
+
+def test_measured_diagram_recovers_a_known_one() -> None:
+    rng = np.random.default_rng(3)
+    r = rng.uniform(0, 500, 20000)
+    q = r * (1 - r / 500) * rng.choice([-1, 1], r.size) + rng.normal(0, 1, r.size)
+    md = measured_diagram(r, q, rho_max=500, bins=25)
+    # per bin (width w = 20): the mean of Q over the bin's samples scatters by
+    # sqrt(Q'^2 w^2 / 12 + noise^2) / sqrt(n) (|Q'| <= 1, noise 1) and sits
+    # Q'' w^2 / 24 = -0.067 from Q at the centre; 4 standard errors plus that bias
+    w, bias = 20.0, 2 / 500 * 20.0**2 / 24
+
+    def tol(n: np.ndarray) -> np.ndarray:
+        return 4 * np.sqrt(w**2 / 12 + 1) / np.sqrt(n) + bias
+
+    exact = md.rho_fit * (1 - md.rho_fit / 500)
+    n_all = md.count_right + md.count_left
+    assert np.all(np.abs(md.q_fit[1:-1] - exact[1:-1]) <= tol(n_all))
+    ok = md.count_right > 0
+    err = np.abs(md.q_right[ok] - md.rho[ok] * (1 - md.rho[ok] / 500))
+    assert np.all(err <= tol(md.count_right[ok]))
+
+
+def _follow_the_leader(seed: int, width: float, rho_max: float, speed: float) -> BatchFields:
+    """Grains without collisions, each at V(rho) = speed (1 - rho/rho_max), rho = 1/gap ahead.
+
+    Its continuum limit is the LWR model q = speed rho (1 - rho / rho_max), walls at
+    both ends (the right wall a half jam-gap ahead of the last grain).
+    """
+    rng = np.random.default_rng(seed)
+    grid = np.linspace(0, width, 4001)
+    profile = 120 + 200 * np.exp(-(((grid - 0.35 * width) / (0.1 * width)) ** 2))
+    cdf = np.concatenate([[0], np.cumsum(0.5 * (profile[1:] + profile[:-1]) * np.diff(grid))])
+    n = int(round(cdf[-1]))
+    levels = (np.arange(n) + rng.uniform(0.2, 0.8, n)) / n * cdf[-1]
+    x = np.interp(levels, cdf, grid)
+    dt, frames_every, steps = 2e-4, 100, 1500
+    taus, dens, flux = [], [], []
+    for k in range(steps + 1):
+        ahead = np.append(x[1:], width + 0.5 / rho_max)
+        u = speed * np.clip(1 - 1 / ((ahead - x) * rho_max), 0, 1)
+        if k % frames_every == 0:
+            f = coarse_grain(x, u, window=(0.0, width), cells=100, width=0.01 * width)
+            taus.append(k * dt)
+            dens.append(f.density)
+            flux.append(f.flux)
+        x = np.minimum(x + dt * u, width)
+    return BatchFields(seed, n, np.array(taus), np.array(dens), np.array(flux))
+
+
+def test_continuum_reproduces_a_synthetic_flow_and_a_wrong_diagram_does_not() -> None:
+    width, rho_max, speed = 1.0, 500.0, 1.0
+    fields = [_follow_the_leader(s, width, rho_max, speed) for s in range(3)]
+    settings = CompareSettings(cells=100, width_m=0.01, tau0_s=0.0)
+    right = diagrams.from_formula(
+        lambda r: speed * r * (1 - r / rho_max),
+        rho_max,
+        dq=lambda r: speed * (1 - 2 * r / rho_max),
+        d2q=lambda r: -2 * speed / rho_max + 0 * r,
+    )
+    wrong = diagrams.from_formula(
+        lambda r: 0.3 * speed * r * (1 - r / rho_max),
+        rho_max,
+        dq=lambda r: 0.3 * speed * (1 - 2 * r / rho_max),
+        d2q=lambda r: -0.6 * speed / rho_max + 0 * r,
+    )
+    good = compare_fields(fields, width, settings, diagram=right, nu=1e-6)
+    bad = compare_fields(fields, width, settings, diagram=wrong, nu=1e-6)
+    fitted = compare_fields(fields, width, settings)
+    g, b, f = (float(r.l1[-1]) for r in (good, bad, fitted))
+    base = float(good.l1_baseline[-1])
+    assert g < 0.05
+    assert b > 3 * g
+    assert g < 0.3 * base
+    assert f < 0.5 * base
+
+
+def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+
+    from sandbox import config as cfgmod
+    from sandbox.app.cli import main
+    from sandbox.checks.compare import batch_fields
+    from sandbox.store.folder import read_trajectories
+
+    config = cfgmod.load(default_run / "config.toml")
+    traj = read_trajectories(default_run / "trajectories.npz")
+    straight = config.chutes[0]
+    fields = batch_fields(traj[straight.name], straight, config, CompareSettings())
+    assert len(fields) == config.feed.batches
+    for f in fields:  # the field of each frame holds the whole batch
+        np.testing.assert_allclose(f.density.sum(axis=1) * (0.3 / 150), f.count, rtol=1e-9)
+    assert main(["compare", str(default_run), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert set(out) == {"straight", "widening", "tapered", "bent"}
+    assert "skipped" in out["widening"] and "skipped" in out["tapered"]
+    for name in ("straight", "bent"):
+        r = out[name]
+        assert len(r["times"]) == len(r["l1"]) == len(r["l1_baseline"]) >= 5
+        assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
+        assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
+    saved = json.loads((default_run / "compare.json").read_text())
+    assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
+
+
+def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
+    # the same LWR flow, given the diagram in units where rho_max = 2 and Q_max = 7:
+    # with scaling, the prediction is the one in measured units (same L1)
+    width, rho_max, speed = 1.0, 500.0, 1.0
+    fields = [_follow_the_leader(0, width, rho_max, speed)]
+    settings = CompareSettings(cells=100, width_m=0.01, tau0_s=0.0)
+    measured = max(float(f.density.max()) for f in fields) * 1.05
+
+    def lwr(r_max: float, q_max: float) -> diagrams.FundamentalDiagram:
+        return diagrams.from_formula(
+            lambda r: 4 * q_max * (r / r_max) * (1 - r / r_max),
+            r_max,
+            dq=lambda r: 4 * q_max / r_max * (1 - 2 * r / r_max),
+            d2q=lambda r: -8 * q_max / r_max**2 + 0 * r,
+        )
+
+    # in measured units the fitted Q_max sets b, so build the reference with the same shape
+    plain = compare_fields(
+        fields, width, settings, diagram=lwr(measured, 125.0), nu=1e-6, scale=True
+    )
+    scaled = compare_fields(fields, width, settings, diagram=lwr(2.0, 7.0), nu=1e-6, scale=True)
+    np.testing.assert_allclose(scaled.l1, plain.l1, rtol=1e-6, atol=1e-9)
+    assert scaled.scale_density == pytest.approx(2.0 / measured)

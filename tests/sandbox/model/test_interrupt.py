@@ -1,0 +1,88 @@
+"""A run stopped by a signal says so in its manifest and leaves no partial files."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sandbox import config as cfgmod
+from tests.helpers import small_config
+
+
+def test_sigterm_marks_the_run_interrupted(tmp_path: Path) -> None:
+    cfg = small_config()
+    cfg_path = tmp_path / "c.toml"
+    cfg_path.write_text(cfgmod.to_toml(cfg).replace("batches = 2", "batches = 200"))
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sandbox",
+            "run",
+            str(cfg_path),
+            "--out",
+            str(out),
+            "--quiet",
+            "--workers",
+            "1",
+            "--checkpoint-every",
+            "0.2",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    manifest = out / "manifest.json"
+    # a chute's first checkpoint shows its loop is running (not a clock guess): the
+    # signal then lands inside the simulation, which takes tens of seconds
+    deadline = time.monotonic() + 120
+    while not list(out.glob("checkpoints/*.state.pkl")) and time.monotonic() < deadline:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    assert list(out.glob("checkpoints/*.state.pkl")), "the run never reached its loop"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    data = json.loads(manifest.read_text())
+    assert data["status"] == "interrupted"
+    assert data["end"] is not None
+    assert not (out / "exits.csv").exists()  # never a half-written results file
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")  # pymunk drops it
+def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypatch) -> None:
+    """pymunk prints and drops an exception raised in a Python callback, so a SIGTERM
+    whose handler runs inside the restitution handler would be lost and the run would
+    go on to the end: the loop must raise it at its next step."""
+    import os
+
+    import numpy as np
+
+    from sandbox.app import experiment
+    from sandbox.model import world
+    from sandbox.model.run import simulate_chute
+
+    original = world._set_restitution
+    sent = []
+
+    def set_and_signal(arbiter, space, log):  # type: ignore[no-untyped-def]
+        original(arbiter, space, log)
+        if not sent:
+            sent.append(True)
+            os.kill(os.getpid(), signal.SIGTERM)  # its handler runs here, in the callback
+
+    monkeypatch.setattr(world, "_set_restitution", set_and_signal)
+    cfg = small_config()
+    from sandbox.model.stop import sigterm_raises
+
+    with sigterm_raises(experiment._Terminated):
+        with pytest.raises(experiment._Terminated):
+            simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
+    assert sent

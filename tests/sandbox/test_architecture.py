@@ -1,0 +1,142 @@
+"""The house rules, read from the code's own imports and shapes: imports flow one way
+(app -> draw -> checks -> store -> model -> config -> geometry -> errors), no import
+cycle, pymunk only in ``sandbox.model.world``, ``analysis`` and ``continuum`` free of
+the packages above them, and no module or function longer than a reader can hold."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+PACKAGES = ("sandbox", "analysis", "continuum")
+
+LAYERS = ("errors", "geometry", "config", "model", "store", "checks", "draw", "app")
+"""The rooms of ``sandbox``, bottom first: each imports only from its own and lower ones."""
+
+MODULE_LINES = 500
+FUNCTION_LINES = 80
+"""Lines of code of a function, its docstring not counted."""
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for pkg in PACKAGES:
+        for p in sorted((ROOT / pkg).rglob("*.py")):
+            parts = list(p.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            out[".".join(parts)] = p
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """Every project module ``name`` imports, at any depth of its code (a function's
+    lazy import counts as much as one at the top), resolved to module names."""
+    tree = ast.parse(path.read_text())
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                up = package.split(".")
+                up = up[: len(up) - node.level + 1]
+                base = ".".join([*up, base] if base else up)
+            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+        else:
+            continue
+        found |= {t for t in targets if t in MODULES or t.split(".")[0] == "pymunk"}
+    return found - {name}
+
+
+GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def _layer(module: str) -> int:
+    room = module.split(".")[1] if module.count(".") else ""
+    return LAYERS.index(room) if room in LAYERS else len(LAYERS)
+
+
+def test_there_is_no_import_cycle() -> None:
+    seen: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def visit(m: str, path: list[str]) -> None:
+        seen[m] = 1
+        for n in sorted(GRAPH.get(m, ())):
+            if n not in GRAPH:
+                continue
+            if seen.get(n) == 1:
+                cycle = path[path.index(n) :] + [n] if n in path else [m, n]
+                pytest.fail("import cycle: " + " -> ".join(cycle))
+            if n not in seen:
+                visit(n, [*path, n])
+        seen[m] = 2
+
+    for m in GRAPH:
+        if m not in seen:
+            visit(m, [m])
+
+
+@pytest.mark.parametrize("module", sorted(m for m in MODULES if m.startswith("sandbox.")))
+def test_sandbox_imports_flow_down(module: str) -> None:
+    here = _layer(module)
+    upward = [
+        n for n in GRAPH[module] if n.startswith("sandbox.") and _layer(n) > here and n != "sandbox"
+    ]
+    assert not upward, f"{module} (room {LAYERS[here]}) imports from above it: {upward}"
+
+
+def test_only_the_world_imports_pymunk() -> None:
+    users = sorted(m for m, deps in GRAPH.items() if any(d.startswith("pymunk") for d in deps))
+    assert users == ["sandbox.model.world"]
+
+
+def test_analysis_and_continuum_stand_alone() -> None:
+    for m, deps in GRAPH.items():
+        if m.startswith("analysis"):
+            assert not [d for d in deps if d.startswith("sandbox")], m
+        if m.startswith("continuum"):
+            assert not [d for d in deps if d.startswith(("sandbox", "analysis"))], m
+
+
+def _docstring_lines(node: ast.AST) -> int:
+    body = getattr(node, "body", [])
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
+        doc = body[0]
+        return int(doc.end_lineno or doc.lineno) - doc.lineno + 1
+    return 0
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_modules_stay_short(module: str) -> None:
+    text = MODULES[module].read_text()
+    lines = len(text.splitlines())
+    doc = ast.get_docstring(ast.parse(text)) or ""
+    assert lines <= MODULE_LINES or "longer than" in doc.lower(), (
+        f"{module} has {lines} lines; split it, or say in its docstring why it is longer than "
+        f"{MODULE_LINES}"
+    )
+
+
+@pytest.mark.parametrize("module", sorted(MODULES))
+def test_functions_stay_short(module: str) -> None:
+    tree = ast.parse(MODULES[module].read_text())
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            n = int(node.end_lineno or node.lineno) - node.lineno + 1 - _docstring_lines(node)
+            assert n <= FUNCTION_LINES, f"{module}.{node.name} has {n} lines of code"
+
+
+def test_the_rooms_are_what_the_layers_say() -> None:
+    """A new sub-package must be placed in LAYERS, or this test cannot judge it."""
+    rooms = {p.parent.name for p in (ROOT / "sandbox").glob("*/__init__.py")}
+    rooms |= {p.stem for p in (ROOT / "sandbox").glob("*.py") if p.stem[0] != "_"}
+    assert rooms == set(LAYERS), rooms ^ set(LAYERS)
