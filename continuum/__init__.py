@@ -15,4 +15,10 @@
   thesis's scheme and its polar two-way scheme) and :mod:`continuum.march` (the
   CFL-controlled march and its output times).
 - :mod:`continuum.steady`: steady states computed without marching (oracles).
+- :mod:`continuum.api`: :func:`solve_riemann` and :func:`run_case`, for scripts.
 """
+
+from .api import run_case, solve_riemann
+from .plots import riemann_profile_axes, riemann_xt_axes
+
+__all__ = ["riemann_profile_axes", "riemann_xt_axes", "run_case", "solve_riemann"]

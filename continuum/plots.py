@@ -1,7 +1,9 @@
-"""Pictures of continuum solutions (matplotlib Agg, no display needed).
+"""Pictures of continuum solutions.
 
-Functions return a :class:`matplotlib.figure.Figure`; the caller saves it
-(the command line writes it atomically).
+The ``*_figure`` functions return a :class:`matplotlib.figure.Figure` (not pyplot's,
+so no display is needed); the caller saves it (the command line writes it
+atomically). Their panels draw onto a given Axes: :func:`riemann_xt_axes`,
+:func:`riemann_profile_axes`.
 
 - :func:`riemann_figure`: the x-t diagram of an exact solution (characteristics
   in the constant states, fan rays, shocks) beside its density profile.
@@ -11,16 +13,15 @@ Functions return a :class:`matplotlib.figure.Figure`; the caller saves it
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from .diagrams import FundamentalDiagram  # noqa: E402
-from .march import MarchResult  # noqa: E402
-from .riemann import RiemannSolution  # noqa: E402
+from .diagrams import FundamentalDiagram
+from .march import MarchResult
+from .riemann import RiemannSolution
 
 BRANCH_COLOUR = {1: "tab:blue", -1: "tab:orange"}
 
@@ -63,9 +64,27 @@ def _characteristics(
 
 def riemann_figure(sol: RiemannSolution, t: float = 1.0, x_half: float | None = None) -> Figure:
     """x-t diagram and the profile at time ``t`` of an exact Riemann solution."""
-    half = x_half or _span(sol, t)
     fig = Figure(figsize=(11, 4.5), layout="constrained")
     ax, bx = fig.subplots(1, 2)
+    riemann_xt_axes(ax, sol, t, x_half)
+    riemann_profile_axes(bx, sol, t, x_half)
+    fig.suptitle(f"Exact Riemann solution, {sol.diagram.name}")
+    return fig
+
+
+def riemann_xt_axes(
+    ax: Any, sol: RiemannSolution, t: float = 1.0, x_half: float | None = None
+) -> Any:
+    """The x-t diagram of an exact Riemann solution on ``ax``: characteristics of the
+    constant states (grey), fan rays (green), shocks (red), up to time ``t``.
+
+    >>> from matplotlib.figure import Figure
+    >>> from continuum import diagrams, riemann
+    >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))
+    >>> riemann_xt_axes(Figure().subplots(), sol, 0.5).get_title()
+    'characteristics (grey), fans (green), shocks (red)'
+    """
+    half = x_half or _span(sol, t)
     tt = np.array([0.0, t])
     # characteristics of the constant states: the outer two start on the t = 0 axis,
     # the wedges between waves are entered through one wave and left through the other
@@ -90,11 +109,27 @@ def riemann_figure(sol: RiemannSolution, t: float = 1.0, x_half: float | None = 
     ax.set_xlabel("x (jump at x = 0)")
     ax.set_ylabel("t")
     ax.set_title("characteristics (grey), fans (green), shocks (red)")
+    return ax
+
+
+def riemann_profile_axes(
+    ax: Any, sol: RiemannSolution, t: float = 1.0, x_half: float | None = None
+) -> Any:
+    """The density profile at time ``t`` of an exact Riemann solution on ``ax``, each
+    branch in its colour.
+
+    >>> from matplotlib.figure import Figure
+    >>> from continuum import diagrams, riemann
+    >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))
+    >>> riemann_profile_axes(Figure().subplots(), sol, 0.5).get_ylabel()
+    'density rho'
+    """
+    half = x_half or _span(sol, t)
     x = np.linspace(-half, half, 2001)
     rho, br = sol.profile(x, t)
     for b, colour in BRANCH_COLOUR.items():
         sel = np.where(br == b, rho, np.nan)
-        bx.plot(
+        ax.plot(
             x,
             sel,
             color=colour,
@@ -102,13 +137,12 @@ def riemann_figure(sol: RiemannSolution, t: float = 1.0, x_half: float | None = 
             label="upper branch (moving right)" if b > 0 else "lower branch (moving left)",
         )
     if math.isfinite(sol.diagram.rho_max):
-        bx.axhline(sol.diagram.rho_max, color="k", ls=":", lw=1, label="rho_max (jam)")
-    bx.set_xlabel("x")
-    bx.set_ylabel("density rho")
-    bx.set_title(f"profile at t = {t:g}: {sol.left.label()} | {sol.right.label()}")
-    bx.legend(loc="best", fontsize=8)
-    fig.suptitle(f"Exact Riemann solution, {sol.diagram.name}")
-    return fig
+        ax.axhline(sol.diagram.rho_max, color="k", ls=":", lw=1, label="rho_max (jam)")
+    ax.set_xlabel("x")
+    ax.set_ylabel("density rho")
+    ax.set_title(f"profile at t = {t:g}: {sol.left.label()} | {sol.right.label()}")
+    ax.legend(loc="best", fontsize=8)
+    return ax
 
 
 def march_figure(result: MarchResult, diagram: FundamentalDiagram, title: str = "") -> Figure:

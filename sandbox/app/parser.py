@@ -19,6 +19,9 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="chute", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
     )
+    p.add_argument(
+        "--version", action="version", version=f"chute {_version()}", help="print the version"
+    )
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     _add_run(sub)
@@ -30,7 +33,39 @@ def parser() -> argparse.ArgumentParser:
     _add_riemann(sub)
     _add_continuum(sub)
     _add_compare(sub)
+    _add_export(sub)
     return p
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("chute-flow")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def _add_export(sub: Any) -> None:
+    x = sub.add_parser(
+        "export",
+        help="export a run's trajectories and walls for ParaView (VTK)",
+        description="Write every chute's walls and trajectory frames (trajectories.npz) as "
+        "VTK XML files for ParaView and other DEM post-processors: per chute "
+        "<chute>_walls.vtu, one <chute>_NNNN.vtu per frame (grains as vertices with "
+        "grain_id, batch and velocity) and <chute>.pvd, the time series to open.",
+    )
+    x.add_argument("run_dir", type=Path, metavar="DIR", help="run folder")
+    x.add_argument(
+        "--vtk", action="store_true", required=True, help="VTK XML (.vtu, .pvd): the format"
+    )
+    x.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="OUT",
+        help="folder to write (must not exist or be empty; default DIR/vtk)",
+    )
 
 
 def _add_run(sub: Any) -> None:

@@ -11,7 +11,6 @@ terminal; written at most every 10 s otherwise, so that logs stay short):
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
 from typing import Any
 
 from tqdm import tqdm
@@ -36,11 +35,12 @@ class ChuteProgress:
     """Per chute, simulated time and grains out of those planned; the bar counts the
     grains out over every chute. Satisfies :class:`sandbox.model.pool.ProgressSink`."""
 
-    def __init__(self, names: Sequence[str], stream: Any = None) -> None:
-        self.state = {n: "waiting" for n in names}
-        self.planned = dict.fromkeys(names, 0)
-        self.exited = dict.fromkeys(names, 0)
-        self.bar = _bar(stream, desc="grains out", unit=" grains", total=0)
+    def __init__(self, planned: dict[str, int], stream: Any = None) -> None:
+        self.state = {n: "waiting" for n in planned}
+        self.planned = dict(planned)
+        self.exited = dict.fromkeys(planned, 0)
+        total = sum(planned.values())
+        self.bar = _bar(stream, desc="grains out", unit=" grains", total=total)
 
     def update(self, p: Progress | None = None) -> None:
         if p is not None:

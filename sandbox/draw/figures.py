@@ -1,7 +1,11 @@
-"""Pictures of a run, drawn headlessly (matplotlib's Agg backend) from its records.
+"""Pictures of a run, drawn from its records.
 
-Each function returns a :class:`~matplotlib.figure.Figure`; saving it is the run
-folder's job (:func:`sandbox.store.folder.save_figure`), so nothing here writes files.
+Each ``*_figure`` function returns a :class:`~matplotlib.figure.Figure`; saving it is
+the run folder's job (:func:`sandbox.store.folder.save_figure`), so nothing here writes
+files. The panels they are made of draw onto a given :class:`~matplotlib.axes.Axes`
+(``linescan_axes``, ``snapshot_axes``, ``score_axes``, ``ladder_axes``), for scripts
+and notebooks. No backend is chosen here: the command line chooses Agg, a notebook
+keeps its own.
 
 - ``snapshot.png``: every chute side by side with its grains at one time;
 - ``linescan_<chute>.png``: the Sortex-style line-scan image of the exit
@@ -15,17 +19,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.collections import EllipseCollection
+from matplotlib.figure import Figure
+from numpy.typing import NDArray
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.collections import EllipseCollection  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
-
-from ..checks.compare import Comparison  # noqa: E402
-from ..geometry import Chute  # noqa: E402
+from ..checks.compare import Comparison
+from ..geometry import Chute
 
 
 def _disks(
@@ -94,16 +95,7 @@ def snapshot_figure(
     )
     fig.suptitle(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", fontsize=10)
     for ax, chute in zip(axes[0], chutes, strict=True):
-        left, right = chute.walls()
-        for wall in (left, right):
-            ax.plot(wall[:, 0], wall[:, 1], color="k", lw=1.2)
-        ax.axhline(chute.exit_y, color="tab:red", lw=0.8, ls="--")
-        ax.set_aspect("equal")
-        mid = 0.5 * (
-            min(left[:, 0].min(), right[:, 0].min()) + max(left[:, 0].max(), right[:, 0].max())
-        )
-        ax.set_xlim(mid - 0.5 * span - 0.01, mid + 0.5 * span + 0.01)
-        ax.set_xlabel("x across (m)")
+        _chute_frame(ax, chute, span)
         pos = snaps.get(chute.name, {}).get(t_best)
         ax.set_title(f"{chute.name}\n{0 if pos is None else len(pos)} grains", fontsize=10)
     axes[0][0].set_ylim(max(c.length_m for c in chutes) + 0.03, -0.03)
@@ -123,6 +115,61 @@ def snapshot_figure(
             fontsize=10,
         )
     return fig, t_best
+
+
+def _chute_frame(ax: Any, chute: Chute, span: float) -> None:
+    """A chute's walls and exit line, ``span`` metres across, at true aspect."""
+    left, right = chute.walls()
+    for wall in (left, right):
+        ax.plot(wall[:, 0], wall[:, 1], color="k", lw=1.2)
+    ax.axhline(chute.exit_y, color="tab:red", lw=0.8, ls="--")
+    ax.set_aspect("equal")
+    mid = 0.5 * (
+        min(left[:, 0].min(), right[:, 0].min()) + max(left[:, 0].max(), right[:, 0].max())
+    )
+    ax.set_xlim(mid - 0.5 * span - 0.01, mid + 0.5 * span + 0.01)
+    ax.set_xlabel("x across (m)")
+
+
+def snapshot_axes(
+    ax: Any,
+    chute: Chute,
+    positions: NDArray[np.float64],
+    diameter_m: float,
+    length_m: float | None = None,
+) -> Any:
+    """One chute with its grains: ``positions`` of shape (n, 3), x, y, angle (a row of
+    ``snapshots.npz``). Rice (``length_m``) is drawn as ellipses at each grain's angle.
+    Returns ``ax``."""
+    walls = chute.walls()
+    _chute_frame(ax, chute, max(w[:, 0].max() for w in walls) - min(w[:, 0].min() for w in walls))
+    ax.set_ylim(chute.length_m + 0.03, -0.03)
+    ax.set_ylabel("y down the chute (m)")
+    ax.set_title(f"{chute.name}: {len(positions)} grains", fontsize=10)
+    if len(positions):
+        _disks(ax, positions[:, 0], positions[:, 1], diameter_m, length=length_m,
+               angles=positions[:, 2])  # fmt: skip
+    return ax
+
+
+def linescan_axes(
+    ax: Any,
+    chute: str,
+    x: NDArray[np.float64],
+    t: NDArray[np.float64],
+    score: dict[str, Any],
+    diameter_m: float,
+    length_m: float | None = None,
+    angles: NDArray[np.float64] | None = None,
+) -> Any:
+    """The line-scan exit image on ``ax``: ``x`` across against ``v (t - t0)``, with
+    the frame boundaries of ``score`` (a chute's scores, as in ``summary.json``).
+    Returns ``ax``."""
+    v, t0, _, _ = _scan(score)
+    _linescan_axes(ax, chute, score)
+    turn = angles if angles is not None else np.zeros(x.size)
+    _disks(ax, x, v * (t - t0), diameter_m, color="k", length=length_m, angles=turn)
+    return ax
 
 
 def linescan_figure(
@@ -236,6 +283,22 @@ def _type_colours(fig: Figure, types: list[str]) -> NDArray[Any]:
     return np.array([by_name[n] for n in types], dtype=object)
 
 
+def score_axes(
+    ax: Any, scores: dict[str, dict[str, Any]], key: str = "yield_loss", error: str | None = None
+) -> Any:
+    """A bar per chute of one score (``scores`` as in ``summary.json``), with ``error``
+    (default: ``<key>_se`` where the scores have it) as error bars. Returns ``ax``."""
+    names = list(scores)
+    pos = np.arange(len(names))
+    error = error or (f"{key}_se" if all(f"{key}_se" in scores[n] for n in names) else None)
+    values = [scores[n][key] for n in names]
+    yerr = [scores[n][error] for n in names] if error else None
+    ax.bar(pos, values, yerr=yerr, capsize=4)
+    ax.set_xticks(pos, names)
+    ax.set_ylabel(key)
+    return ax
+
+
 def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
     """Bar charts of c (with its standard error) and the box-count signal m (with noise)."""
     names = list(scores)
@@ -256,45 +319,53 @@ def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
     return fig
 
 
+LADDER_PANELS = {
+    "dispersion": ("index of dispersion (variance / mean)", 1.0),
+    "morisita": ("Morisita's index", 1.0),
+    "morisita_std": ("standardised Morisita (Smith-Gill)", 0.0),
+    "chi2_p": ("chi-square p-value (small: clustered)", None),
+}
+"""The count statistics against box size: axis label and the value of a random feed."""
+
+
+def ladder_axes(ax: Any, ladders: dict[str, list[Any]], statistic: str = "dispersion") -> Any:
+    """One count statistic against box size, a line per chute (error bars: standard
+    errors over frames); ``ladders`` as :func:`sandbox.app.scoring.run_ladders`
+    gives them. Returns ``ax``."""
+    if statistic not in LADDER_PANELS:
+        raise ValueError(f"statistic = {statistic!r} is not allowed: one of {list(LADDER_PANELS)}")
+    what, random_value = LADDER_PANELS[statistic]
+    for name, rungs in ladders.items():
+        b = 1e3 * np.array([r.box_m for r in rungs])
+        se = [getattr(r, f"{statistic}_se") for r in rungs] if statistic != "chi2_p" else None
+        ax.errorbar(
+            b, [getattr(r, statistic) for r in rungs], yerr=se, marker="o", ms=3, capsize=2,
+            label=name,
+        )  # fmt: skip
+    ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
+    if random_value is not None:
+        ax.axhline(random_value, color="k", lw=0.8, ls="--")
+    if statistic == "morisita_std":
+        for v in (-0.5, 0.5):
+            ax.axhline(v, color="k", lw=0.6, ls=":")
+    if statistic == "chi2_p":
+        ax.set_yscale("log")
+        ax.axhline(0.05, color="k", lw=0.6, ls=":")
+    ax.set_xscale("log")
+    ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
+    ax.minorticks_off()
+    ax.set_xlabel("box size (mm)")
+    ax.set_ylabel(what)
+    ax.set_title(what.split(" (")[0], fontsize=9)
+    return ax
+
+
 def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
     """Index of dispersion, Morisita's index (plain and standardised) and the chi-square
     p-value against box size, per chute (error bars: standard errors over frames)."""
     fig, axes = plt.subplots(2, 2, figsize=(9.5, 7.0))
-    panels = (
-        ("dispersion", "index of dispersion (variance / mean)", 1.0),
-        ("morisita", "Morisita's index", 1.0),
-        ("morisita_std", "standardised Morisita (Smith-Gill)", 0.0),
-        ("chi2_p", "chi-square p-value (small: clustered)", None),
-    )
-    for name, rungs in ladders.items():
-        b = 1e3 * np.array([r.box_m for r in rungs])
-        for ax, (key, _, _) in zip(axes.flat, panels, strict=True):
-            se = [getattr(r, f"{key}_se") for r in rungs] if key != "chi2_p" else None
-            ax.errorbar(
-                b,
-                [getattr(r, key) for r in rungs],
-                yerr=se,
-                marker="o",
-                ms=3,
-                capsize=2,
-                label=name,
-            )
-    ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
-    for ax, (key, what, random_value) in zip(axes.flat, panels, strict=True):
-        if random_value is not None:
-            ax.axhline(random_value, color="k", lw=0.8, ls="--")
-        if key == "morisita_std":
-            for v in (-0.5, 0.5):
-                ax.axhline(v, color="k", lw=0.6, ls=":")
-        if key == "chi2_p":
-            ax.set_yscale("log")
-            ax.axhline(0.05, color="k", lw=0.6, ls=":")
-        ax.set_xscale("log")
-        ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
-        ax.minorticks_off()
-        ax.set_xlabel("box size (mm)")
-        ax.set_ylabel(what)
-        ax.set_title(what.split(" (")[0], fontsize=9)
+    for ax, statistic in zip(axes.flat, LADDER_PANELS, strict=True):
+        ladder_axes(ax, ladders, statistic)
     fig.suptitle(
         "random feed: ID and Morisita 1 (dashes), standardised Morisita within +-0.5 (dots); "
         "clustered above\nbelow at grain-sized boxes because grains cannot overlap",

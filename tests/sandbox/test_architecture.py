@@ -50,7 +50,10 @@ def _imports(name: str, path: Path) -> set[str]:
                 up = package.split(".")
                 up = up[: len(up) - node.level + 1]
                 base = ".".join([*up, base] if base else up)
-            targets = [base] + [f"{base}.{a.name}" for a in node.names]
+            # ``from pkg import mod`` depends on pkg.mod; ``from mod import name`` on mod
+            targets = [
+                f"{base}.{a.name}" if f"{base}.{a.name}" in MODULES else base for a in node.names
+            ]
         else:
             continue
         found |= {t for t in targets if t in MODULES or t.split(".")[0] == "pymunk"}

@@ -18,7 +18,7 @@ from scipy import stats
 from sandbox.app import report, report_data
 from sandbox.app import sweep as sw
 from sandbox.app.cli import main
-from sandbox.app.experiment import score_run
+from sandbox.app.scoring import score_run
 from sandbox.errors import ConfigError, ResultsError
 from tests.sandbox.app.test_sweep import TINY
 
@@ -103,7 +103,7 @@ def test_report_page_is_self_contained_with_every_section(replicated: Path) -> N
 def test_box_size_ladder_is_the_replicates_t_interval(replicated: Path) -> None:
     """The report's dispersion and Morisita at each box size: the Student-t interval of
     the replicate runs' own ladders (each recomputed here from its exits and scores)."""
-    from sandbox.app.experiment import run_ladders
+    from sandbox.app.scoring import run_ladders
     from sandbox.store import folder as results
     from sandbox.store.folder import load_run
 
@@ -194,16 +194,21 @@ def test_animation_errors(replicated: Path, tmp_path: Path) -> None:
     assert not list(tmp_path.glob(".a.*"))  # no temporary file left behind
 
 
+def _summary(run: Path, entry: dict[str, object]) -> None:
+    """A summary.json whose first chute (one of the configuration's) has ``entry``."""
+    from sandbox import load
+
+    name = load(run / "config.toml").chutes[0].name
+    (run / "summary.json").write_text(json.dumps({"chutes": {name: entry}}))
+
+
 @pytest.mark.parametrize(
     ("damage", "words"),
     [
         (lambda d: (d / "summary.json").unlink(), "summary.json"),
         (lambda d: (d / "summary.json").write_text("{}"), "no table of chutes"),
-        (lambda d: (d / "summary.json").write_text('{"chutes": {"s": {}}}'), "has no scores"),
-        (
-            lambda d: (d / "summary.json").write_text('{"chutes": {"s": {"scores": {"m": 1}}}}'),
-            "lacks the scores",
-        ),
+        (lambda d: _summary(d, {}), "has no scores"),
+        (lambda d: _summary(d, {"scores": {"m": 1}}), "lacks the scores"),
         (
             lambda d: (d / "manifest.json").write_text(
                 (d / "manifest.json")
@@ -219,6 +224,11 @@ def test_report_of_damaged_run_folders(replicated: Path, tmp_path: Path, damage,
 
     run = tmp_path / "run"
     shutil.copytree(next((replicated / "runs").iterdir()), run)
+    # as a folder of an older version, whose manifest records no files: the summary's own
+    # checks speak (with the records, the changed summary is refused as changed)
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest.pop("files")
+    (run / "manifest.json").write_text(json.dumps(manifest, indent=2))
     damage(run)
     with pytest.raises(ResultsError, match=words):
         report.write_report(run)

@@ -15,7 +15,8 @@ from analysis.ejection import EjectorArray
 from analysis.linescan import Outline
 from analysis.scores import score_exits
 from sandbox import config as cfgmod
-from sandbox.app.experiment import run_experiment, score_records
+from sandbox.app.experiment import run_experiment
+from sandbox.app.scoring import score_records
 from sandbox.config import ExperimentConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
 from sandbox.errors import ConfigError, ResultsError
 from sandbox.geometry import StraightChute

@@ -1,0 +1,349 @@
+"""The Python API: configure, simulate, score, save, load and draw, for scripts and
+notebooks.
+
+Nothing here prints or writes a file unless asked, and :func:`simulate` runs the
+chutes one after another by default, so a plain script needs no
+``if __name__ == "__main__":`` guard (``workers > 1`` uses spawned processes, which
+do). The same configuration and seed give the records ``chute run`` writes, bit for
+bit.
+
+>>> import sandbox
+>>> config = sandbox.configure(
+...     feed={"batches": 4},
+...     score={"frames": 4, "box_m": 0.005},
+...     chutes=[sandbox.StraightChute(width_m=0.05, length_m=0.3)],
+... )
+>>> result = sandbox.simulate(config)
+>>> result.exits["straight"]["grain_id"][:3], result.exits["straight"].dtype["t"]
+(array([13,  8, 23]), dtype('float64'))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from analysis.ladder import LadderRung
+from analysis.scores import FeedScore
+
+from .. import config as cfgmod
+from ..config import ExperimentConfig
+from ..draw import figures
+from ..errors import ConfigError
+from ..geometry import Chute
+from ..model.pool import simulate_all
+from ..model.records import EXIT_COLUMNS, TRAJECTORY_COLUMNS
+from ..store import folder as results
+from . import experiment, scoring
+from .progress import ChuteProgress
+
+INTEGER_COLUMNS = ("grain_id", "batch")
+
+EXIT_DTYPE = np.dtype(
+    [(c, np.int64 if c in INTEGER_COLUMNS else np.float64) for c in EXIT_COLUMNS[:-1]]
+    + [("type", "U32")]
+)
+"""One exit record: ids as whole numbers, SI floats, and the grain type's name."""
+
+TRAJECTORY_DTYPE = np.dtype(
+    [(c, np.int64 if c in INTEGER_COLUMNS else np.float64) for c in TRAJECTORY_COLUMNS]
+)
+"""One trajectory sample of one grain."""
+
+
+def configure(data: Mapping[str, Any] | None = None, /, **settings: Any) -> ExperimentConfig:
+    """A checked configuration from a dict shaped like the TOML file and/or keywords
+    (a section as a dict, a top-level value, or ``chutes`` as a list of tables or
+    :class:`~sandbox.geometry.Chute` objects); missing keys take their defaults.
+    The checks and messages are those of a TOML file.
+
+    >>> configure(seed=3, feed={"batches": 4}).feed.batches
+    4
+    >>> configure(feed={"batches": 0})
+    Traceback (most recent call last):
+    ...
+    sandbox.errors.ConfigError: feed.batches = 0 is not allowed: a whole number >= 1 and <= 10000
+    """
+    merged: dict[str, Any] = {k: _table(v) for k, v in dict(data or {}).items()}
+    for key, value in settings.items():
+        value = _table(value)
+        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+            merged[key] = {**merged[key], **value}
+        else:
+            merged[key] = value
+    return cfgmod.from_dict(merged)
+
+
+def _table(value: Any) -> Any:
+    """A section or chute object as the table a TOML file would hold."""
+    if isinstance(value, Chute):
+        return {"kind": value.kind, **dataclasses.asdict(value)}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return dataclasses.asdict(value)
+    if isinstance(value, list | tuple):
+        return [_table(v) for v in value]
+    return value
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """What one run produced, in memory: per chute its exit records and trajectories
+    (numpy structured arrays, :data:`EXIT_DTYPE` and :data:`TRAJECTORY_DTYPE`), its
+    snapshots (time -> rows x, y, angle), and the summary ``summary.json`` holds
+    (counts, invariants, scores)."""
+
+    config: ExperimentConfig
+    exits: dict[str, NDArray[Any]]
+    trajectories: dict[str, NDArray[Any]]
+    snapshots: dict[str, dict[float, NDArray[np.float64]]]
+    summary: dict[str, Any]
+
+    @property
+    def chutes(self) -> list[str]:
+        """The chute names, in the configuration's order."""
+        return [c.name for c in self.config.chutes]
+
+    @property
+    def scores(self) -> dict[str, dict[str, Any]]:
+        """Per chute, its scores (the keys of ``summary.json``'s ``scores``)."""
+        return {n: c["scores"] for n, c in self.summary["chutes"].items()}
+
+    def to_pandas(self, what: str = "exits") -> Any:
+        """The exit records (or ``what="trajectories"``) of every chute as one pandas
+        DataFrame with a ``chute`` column; needs pandas."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("to_pandas needs pandas: pip install pandas") from None
+        if what not in ("exits", "trajectories"):
+            raise ValueError(f"what = {what!r} is not allowed: 'exits' or 'trajectories'")
+        tables = getattr(self, what)
+        frames = [pd.DataFrame(tables[n]).assign(chute=n) for n in self.chutes if n in tables]
+        return pd.concat(frames, ignore_index=True)
+
+    def save(self, folder: str | Path, *, images: bool = False) -> Path:
+        """Write the result as a run folder (``chute score``, ``render``, ``report`` and
+        :func:`load_result` read it); ``folder`` must not exist or be empty. With
+        ``images``, the PNGs of ``chute run`` too. Returns the folder."""
+        return experiment.write_run_folder(
+            self.config,
+            Path(folder),
+            self.exits,
+            self.snapshots,
+            self.trajectories,
+            self.summary,
+            images=images,
+            command=["python", "sandbox.simulate"],
+        )
+
+
+def simulate(
+    config: ExperimentConfig | None = None, *, workers: int = 1, progress: bool = False
+) -> RunResult:
+    """Run every chute of ``config`` (default: the built-in experiment) in memory and
+    score it; nothing is printed (``progress=True`` shows a bar on stderr) and no file
+    is written. ``workers > 1`` runs the chutes in spawned processes: a script doing
+    that needs an ``if __name__ == "__main__":`` guard. See the module's example."""
+    config = config if config is not None else ExperimentConfig()
+    bar = None
+    if progress:
+        from ..model.run import planned_grains
+
+        bar = ChuteProgress({c.name: planned_grains(config, c) for c in config.chutes})
+    try:
+        sims = simulate_all(config, workers, bar, None)
+    finally:
+        if bar is not None:
+            bar.close()
+    exits = {r.chute: r.exits for r in sims}
+    scores = {n: s.as_dict() for n, s in scoring.score_records(config, exits).items()}
+    return RunResult(
+        config=config,
+        exits={r.chute: _records(r.exits, EXIT_DTYPE) for r in sims},
+        trajectories={r.chute: _records(r.trajectories, TRAJECTORY_DTYPE) for r in sims},
+        snapshots={r.chute: r.snapshots for r in sims},
+        summary=experiment.summarise(sims, scores),
+    )
+
+
+def _records(columns: Mapping[str, NDArray[Any]], dtype: np.dtype) -> NDArray[Any]:
+    """Columns by name as one structured array of ``dtype``."""
+    n = len(next(iter(columns.values()))) if columns else 0
+    out = np.zeros(n, dtype=dtype)
+    for name in dtype.names or ():
+        if name in columns:
+            out[name] = columns[name]
+    return out
+
+
+def load_result(folder: str | Path) -> RunResult:
+    """A run folder (``chute run``'s or :meth:`RunResult.save`'s) read back, with the
+    manifest checks of the command line; trajectories are as stored (float32).
+
+    >>> import tempfile
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small)
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     saved = sandbox.simulate(config).save(Path(tmp) / "run")
+    ...     back = sandbox.load_result(saved)
+    >>> back.chutes, int(back.exits["straight"].size)
+    (['straight'], 100)
+    """
+    folder = Path(folder)
+    config, _ = results.load_run(folder)
+    exits = results.read_exits(folder / "exits.csv")
+    traj_path = folder / "trajectories.npz"
+    trajectories = results.read_trajectories(traj_path) if traj_path.is_file() else {}
+    summary = results.read_json(folder / "summary.json")
+    if not isinstance(summary, dict) or not isinstance(summary.get("chutes"), dict):
+        raise results.ResultsError(f"{folder / 'summary.json'} holds no per-chute summary")
+    return RunResult(
+        config=config,
+        exits={n: _records(c, EXIT_DTYPE) for n, c in exits.items()},
+        trajectories={n: _records(c, TRAJECTORY_DTYPE) for n, c in trajectories.items()},
+        snapshots=results.read_snapshots(folder / "snapshots.npz"),
+        summary=summary,
+    )
+
+
+def score(
+    exits: Mapping[str, NDArray[Any]],
+    config: ExperimentConfig | None = None,
+    *,
+    chute: str | None = None,
+) -> FeedScore:
+    """Score one chute's exit records (a structured array or columns by name: ``t``,
+    ``x``, ``vy``, ``angle`` and, for a mixture, ``type``) with the frames, boxes,
+    grains and ejector of ``config`` (default: the built-in one); ``chute`` names the
+    configuration's chute they left (needed when it has several: its exit width is
+    the image's).
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small)
+    >>> result = sandbox.simulate(config)
+    >>> s = sandbox.score(result.exits["straight"], config)
+    >>> s.n, s.yield_loss == result.scores["straight"]["yield_loss"]
+    (100, True)
+    """
+    config = config if config is not None else ExperimentConfig()
+    names = [c.name for c in config.chutes]
+    if chute is None:
+        if len(names) != 1:
+            raise ConfigError(
+                f"chute = None is not allowed: the configuration has {len(names)} chutes "
+                f"({names}); name the one the records left"
+            )
+        chute = names[0]
+    columns = {n: np.asarray(exits[n]) for n in _column_names(exits)}
+    columns.setdefault("type", np.full(len(columns["t"]), config.grains.name))
+    return scoring.score_records(config, {chute: columns}, chutes=[chute])[chute]
+
+
+def _column_names(exits: Mapping[str, NDArray[Any]] | NDArray[Any]) -> list[str]:
+    names = getattr(getattr(exits, "dtype", None), "names", None)
+    return list(names) if names else list(exits)
+
+
+def _new_axes(ax: Any) -> Any:
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    return plt.subplots()[1]
+
+
+def _sizes(config: ExperimentConfig) -> tuple[float, float | None]:
+    gr = config.grains
+    return (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
+
+
+def draw_linescan(result: RunResult, chute: str, ax: Any = None) -> Any:
+    """A chute's line-scan exit image (position across against exit time, grains to
+    scale) on ``ax`` (default: a new one); returns the Axes.
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small)
+    >>> sandbox.draw_linescan(sandbox.simulate(config), "straight").get_xlabel()
+    'x across the exit, from the left wall (m)'
+    """
+    ex = result.exits[chute]
+    width, length = _sizes(result.config)
+    return figures.linescan_axes(
+        _new_axes(ax),
+        chute,
+        ex["x"],
+        ex["t"],
+        result.scores[chute],
+        width,
+        length,
+        -ex["angle"],  # the scan sees the front of a grain first: the image is mirrored
+    )
+
+
+def draw_snapshot(result: RunResult, chute: str, t: float | None = None, ax: Any = None) -> Any:
+    """A chute with its grains at snapshot time ``t`` (default: the first) on ``ax``;
+    returns the Axes.
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small, snapshot_times_s=[0.1])
+    >>> sandbox.draw_snapshot(sandbox.simulate(config), "straight").get_title()
+    'straight: 100 grains'
+    """
+    snaps = result.snapshots.get(chute, {})
+    if not snaps:
+        raise ValueError(f"chute {chute!r} has no snapshots (set snapshot_times_s)")
+    t = min(snaps) if t is None else t
+    if t not in snaps:
+        raise ValueError(f"t = {t!r} is not allowed: one of the snapshot times {sorted(snaps)}")
+    config = result.config
+    width, length = _sizes(config)
+    chute_obj = next(c for c in config.chutes if c.name == chute)
+    return figures.snapshot_axes(_new_axes(ax), chute_obj, snaps[t], width, length)
+
+
+def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> Any:
+    """A bar per chute of one score (with its standard error where there is one) on
+    ``ax``; returns the Axes.
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small)
+    >>> sandbox.draw_scores(sandbox.simulate(config), "c_donnelly").get_ylabel()
+    'c_donnelly'
+    """
+    return figures.score_axes(_new_axes(ax), result.scores, key)
+
+
+def ladders(result: RunResult) -> dict[str, list[LadderRung]]:
+    """Per chute, the count statistics against box size on its scored frames."""
+    exits = {n: {c: a[c] for c in _column_names(a)} for n, a in result.exits.items()}
+    return scoring.run_ladders(result.config, exits, result.scores)
+
+
+def draw_dispersion(result: RunResult, statistic: str = "dispersion", ax: Any = None) -> Any:
+    """One count statistic (``dispersion``, ``morisita``, ``morisita_std``, ``chi2_p``)
+    against box size, a line per chute, on ``ax``; returns the Axes.
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> config = sandbox.configure(small)
+    >>> sandbox.draw_dispersion(sandbox.simulate(config)).get_xlabel()
+    'box size (mm)'
+    """
+    return figures.ladder_axes(_new_axes(ax), ladders(result), statistic)

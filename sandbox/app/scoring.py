@@ -1,0 +1,169 @@
+"""The scores of a run's exit records, with the run's own configuration: frames,
+boxes, grain outlines, ejector (docs/theory.md §4); the ranking of chutes; and the
+count statistics against box size."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from analysis.boxcount import discriminant
+from analysis.ladder import LadderRung, dispersion_ladder
+from analysis.linescan import Outline, frames_from_exits
+from analysis.scores import FeedScore, score_exits
+
+from ..config import ExperimentConfig, GrainConfig
+from ..errors import ResultsError
+from ..store import folder as results
+from ..store.folder import load_run
+
+LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
+
+
+"""Box sizes (metres) of the dispersion-against-box-size plot."""
+
+
+def score_records(
+    config: ExperimentConfig,
+    exits: Mapping[str, Mapping[str, np.ndarray]],
+    chutes: Sequence[str] | None = None,
+) -> dict[str, FeedScore]:
+    """Scores per chute: frames and boxes from the run's own configuration, for every
+    chute of ``config`` (or the ``chutes`` named, each of which it must have)."""
+    outline = grain_outlines(config)
+    known = [c.name for c in config.chutes]
+    unknown = [c for c in chutes or () if c not in known]
+    if unknown:
+        raise ResultsError(f"chutes {unknown} are not in the configuration (it has {known})")
+    out = {}
+    for chute in config.chutes:
+        if chutes is not None and chute.name not in chutes:
+            continue
+        ex = exits.get(chute.name)
+        keep = ex["t"] >= config.score.t_start_s if ex is not None else None
+        if ex is None or keep is None or int(np.sum(keep)) < 2:
+            after = f" after score.t_start_s = {config.score.t_start_s} s" * bool(
+                config.score.t_start_s
+            )
+            raise ResultsError(
+                f"chute {chute.name!r} has fewer than 2 exit records to score{after}"
+            )
+        out[chute.name] = score_exits(
+            ex["x"][keep],
+            ex["t"][keep],
+            ex["vy"][keep],
+            chute.exit_width_m,
+            frames=config.score.frames,
+            box_m=config.score.box_m,
+            radius_m=config.grains.radius_m,
+            ejector=config.ejector,
+            scan_speed_m_s=config.score.scan_speed_m_s,
+            # the scan sees the front of a grain first: the image is the chute's mirrored in y
+            angle=-ex["angle"][keep],
+            outline=outline,
+            touch_gap_m=config.score.touch_gap_m,
+            type_index=_type_indices(config, ex, chute.name)[keep]
+            if len(config.types) > 1
+            else None,
+        )
+    return out
+
+
+def grain_outlines(config: ExperimentConfig) -> Outline | tuple[Outline, ...] | None:
+    """How the scores see the grains: None for one type of disks (the exact disk
+    formulas), one outline for one type of rice, one outline per type for a mixture."""
+
+    def outline(t: GrainConfig) -> Outline:
+        return (
+            Outline(t.length_m, t.width_m, t.corner_radius_m)
+            if t.rice
+            else Outline.disk(0.5 * t.diameter_m)
+        )
+
+    if len(config.types) > 1:
+        return tuple(outline(t) for t in config.types)
+    return outline(config.grains) if config.grains.rice else None
+
+
+def mixture_sizes(
+    config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str
+) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
+    """Each exit's width and length and type name, for drawing a mixture (None: one type)."""
+    outlines = grain_outlines(config)
+    if outlines is None or isinstance(outlines, Outline):  # one type (Outline is a tuple too)
+        return None
+    k = _type_indices(config, ex, chute)
+    widths = np.array([o.width_m for o in outlines])
+    lengths = np.array([o.length_m for o in outlines])
+    return widths[k], lengths[k], [config.types[i].name for i in k]
+
+
+def _type_indices(config: ExperimentConfig, ex: Mapping[str, np.ndarray], chute: str) -> np.ndarray:
+    """Each exit's grain type index from its type name ("": a file from before
+    mixtures, one type)."""
+    names = {t.name: k for k, t in enumerate(config.types)} | {"": 0}
+    unknown = sorted(set(ex["type"].tolist()) - set(names))
+    if unknown:
+        raise ResultsError(
+            f"chute {chute!r}: exit records name grain types {unknown} that the "
+            f"configuration does not have ({sorted(n for n in names if n)})"
+        )
+    return np.array([names[str(n)] for n in ex["type"]], dtype=np.int64)
+
+
+def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, Any]]:
+    """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
+    config, _ = load_run(run_dir)
+    scores = score_records(config, results.read_exits(Path(run_dir) / "exits.csv"))
+    out = {name: s.as_dict() for name, s in scores.items()}
+    if other is not None:
+        config_b, _ = load_run(other)
+        scores_b = score_records(config_b, results.read_exits(Path(other) / "exits.csv"))
+        common = [n for n in scores if n in scores_b]
+        if not common:
+            raise ResultsError(
+                f"{run_dir} and {other} have no chute names in common "
+                f"({sorted(scores)} vs {sorted(scores_b)})"
+            )
+        for name in common:
+            out[name]["d"] = discriminant(scores[name].signal, scores_b[name].signal)
+            out[name]["d_id"] = discriminant(
+                scores[name].dispersion_signal, scores_b[name].dispersion_signal
+            )
+        out = {n: out[n] for n in common}
+    return out
+
+
+def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
+    """Chutes from least to most yield loss to collateral ejection, the figure a
+    sorter engineer acts on (ties: larger edge-corrected c first)."""
+    return sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
+
+
+def run_ladders(
+    config: ExperimentConfig,
+    exits: dict[str, dict[str, np.ndarray]],
+    scores: dict[str, dict[str, Any]],
+) -> dict[str, list[LadderRung]]:
+    """Per chute in ``scores``, the count statistics (:class:`LadderRung`) over
+    ``LADDER_BOX_M``, on the frames its scores were computed on (their span, frame count
+    and scan speed)."""
+    out = {}
+    for chute in config.chutes:
+        if chute.name not in scores:
+            continue
+        ex, sc = exits[chute.name], scores[chute.name]
+        fr = frames_from_exits(
+            ex["x"],
+            ex["t"],
+            sc["exit_width_m"],
+            sc["frames"],
+            scan_speed_m_s=sc["scan_speed_m_s"],
+            t0_s=sc["t0_s"],
+            t1_s=sc["t1_s"],
+        )
+        out[chute.name] = dispersion_ladder(fr, LADDER_BOX_M)
+    return out
