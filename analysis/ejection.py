@@ -53,19 +53,26 @@ class EjectorArray:
     defect_fraction: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ("valve_pitch_m", "open_time_s"):
+        def number(v: object) -> bool:  # a boolean is not a number here
+            return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+
+        for name, most in (("valve_pitch_m", 1.0), ("open_time_s", 1.0)):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"ejector.{name} = {v!r} is not allowed: a finite number > 0")
-        if not (isinstance(self.jitter_s, (int, float)) and 0 <= self.jitter_s < math.inf):
-            raise ValueError(f"ejector.jitter_s = {self.jitter_s!r} is not allowed: >= 0 seconds")
-        k = self.valves_per_defect
-        if not isinstance(k, int) or isinstance(k, bool) or k < 1:
+            if not (number(v) and 0 < v <= most):
+                raise ValueError(
+                    f"ejector.{name} = {v!r} is not allowed: a finite number > 0 and <= {most:g}"
+                )
+        if not (number(self.jitter_s) and 0 <= self.jitter_s <= 1.0):
             raise ValueError(
-                f"ejector.valves_per_defect = {k!r} is not allowed: a whole number >= 1"
+                f"ejector.jitter_s = {self.jitter_s!r} is not allowed: >= 0 and <= 1 seconds"
+            )
+        k = self.valves_per_defect
+        if not isinstance(k, int) or isinstance(k, bool) or not 1 <= k <= 1000:
+            raise ValueError(
+                f"ejector.valves_per_defect = {k!r} is not allowed: a whole number from 1 to 1000"
             )
         f = self.defect_fraction
-        if not (isinstance(f, (int, float)) and 0 < f < 1):
+        if not (number(f) and 0 < f < 1):
             raise ValueError(f"ejector.defect_fraction = {f!r} is not allowed: between 0 and 1")
 
 

@@ -43,6 +43,7 @@ Layout of the file (every key is checked; unknown keys are errors)::
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,6 +58,17 @@ from .march import MarchResult, initial_state, march
 from .riemann import parse_state
 from .schemes import Problem, Scheme, make_scheme
 from .steady import two_way_steady
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+MAX_CELLS = 1_000_000
+"""The most cells of a grid (a few tens of MB per array)."""
+MAX_OUTPUT_TIMES = 10_000
+MAX_STEPS = 1e8
+"""``output.dt_max`` may not force more steps than this to the last output time."""
+NU_MAX = 1e6
+"""Beyond this the viscous step is all there is (a mass error of 1e282 was seen at
+nu = 1e300): refused up front."""
 
 TOP_KEYS = ("name", "nu", "diagram", "grid", "scheme", "initial", "boundary", "output")
 
@@ -185,14 +197,22 @@ def from_dict(data: dict[str, Any], base: Path = Path(".")) -> Case:
     if unknown:
         raise bad(unknown[0], data[unknown[0]], f"a known key: {', '.join(TOP_KEYS)}")
     name = data.get("name", "continuum")
-    if not isinstance(name, str) or not name:
-        raise bad("name", name, "a non-empty string")
+    if not (isinstance(name, str) and len(name) <= 64 and _NAME.fullmatch(name)):
+        # it becomes the default output folder's name: one safe path component
+        raise bad(
+            "name",
+            name,
+            "one path component of letters, digits, '.', '-' and '_', starting with a "
+            "letter or digit, at most 64 characters",
+        )
     nu = _num(data, "nu", "case", 0.0)
+    if not 0 <= nu <= NU_MAX:
+        raise bad("nu", nu, f"a viscosity in [0, {NU_MAX:g}] (in the case's units)")
     d = _diagram(_table(data, "diagram", ("kind", "rho_t", "rho_max", "gamma")), base)
     gt = _table(data, "grid", ("x_left", "x_right", "cells"))
     cells = gt.get("cells")
-    if isinstance(cells, bool) or not isinstance(cells, int):
-        raise bad("grid.cells", cells, "a whole number >= 3")
+    if isinstance(cells, bool) or not isinstance(cells, int) or not 3 <= cells <= MAX_CELLS:
+        raise bad("grid.cells", cells, f"a whole number from 3 to {MAX_CELLS}")
     grid = Grid(x_left=_num(gt, "x_left", "grid"), x_right=_num(gt, "x_right", "grid"), cells=cells)
     st = dict(
         _table(
@@ -221,13 +241,23 @@ def from_dict(data: dict[str, Any], base: Path = Path(".")) -> Case:
         or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in times)
     ):
         raise bad("output.times", times, "a non-empty list of times")
+    if len(times) > MAX_OUTPUT_TIMES:
+        raise bad("output.times", f"{len(times)} times", f"at most {MAX_OUTPUT_TIMES} times")
     if any(v < 0 for v in times) or any(b < a for a, b in zip(times[:-1], times[1:], strict=True)):
         raise bad("output.times", times, "times >= 0 in increasing order")
     dt_max = ot.get("dt_max")
+    span = max(float(times[-1]), 1e-300)
     if dt_max is not None and (
-        isinstance(dt_max, bool) or not isinstance(dt_max, int | float) or dt_max <= 0
+        isinstance(dt_max, bool)
+        or not isinstance(dt_max, int | float)
+        or not math.isfinite(dt_max)
+        or dt_max < span / MAX_STEPS
     ):
-        raise bad("output.dt_max", dt_max, "a number > 0")
+        raise bad(
+            "output.dt_max",
+            dt_max,
+            f"a number >= the last output time / {MAX_STEPS:.0e} ({span / MAX_STEPS:.3g})",
+        )
     return Case(name, problem, scheme, state, tuple(float(v) for v in times), dt_max)
 
 
@@ -240,6 +270,8 @@ def load(path: Path) -> Case:
         raise ContinuumError(f"case file {str(path)!r} could not be read: {exc.strerror}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ContinuumError(f"case file {str(path)!r} is not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ContinuumError(f"case file {str(path)!r} is not UTF-8 text") from None
     return from_dict(data, Path(path).parent)
 
 

@@ -38,6 +38,7 @@ from scipy.optimize import elementwise
 
 from .diagrams import FundamentalDiagram
 from .errors import ContinuumError
+from .problem import CUSP_TOL
 
 Array = NDArray[np.float64]
 
@@ -376,7 +377,11 @@ def solve(
         d.check_density(st.rho, f"{name} density")
         if st.branch not in (1, -1):
             raise ContinuumError(f"{name} branch = {st.branch!r} is not allowed: +1 or -1")
-    cusp_tol = 1e-12 * (d.rho_max if math.isfinite(d.rho_max) else 1.0)
+    # a density within CUSP_TOL of a cusp is at it, as in the schemes: near a cusp of
+    # unbounded slope (the circle's) the hull of a sliver of density has no resolvable
+    # waves (1e-10+ | 0+ gave 778 waves that failed their checks)
+    cusp_tol = CUSP_TOL * (d.rho_max if math.isfinite(d.rho_max) else 1.0)
+    lt, rt = (_snap(d, lt, cusp_tol), _snap(d, rt, cusp_tol))
 
     def at_cusp(st: RiemannState) -> bool:
         return st.rho <= cusp_tol or (math.isfinite(d.rho_max) and st.rho >= d.rho_max - cusp_tol)
@@ -404,6 +409,15 @@ def solve(
     return RiemannSolution(
         d, RiemannState(lt.rho, lb), RiemannState(rt.rho, rb), tuple(waves), tuple(pieces)
     )
+
+
+def _snap(d: FundamentalDiagram, st: RiemannState, tol: float) -> RiemannState:
+    """The state with a density within ``tol`` of a cusp put on the cusp."""
+    if st.rho <= tol:
+        return RiemannState(0.0, st.branch)
+    if math.isfinite(d.rho_max) and st.rho >= d.rho_max - tol:
+        return RiemannState(float(d.rho_max), st.branch)
+    return st
 
 
 def _waves(d: FundamentalDiagram, pieces: list[_Piece], through: str | None) -> list[Wave]:

@@ -6,6 +6,7 @@ message names the key, the value given and what is allowed.
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 
@@ -20,3 +21,28 @@ class ResultsError(ValueError):
 def bad(key: str, value: Any, allowed: str) -> ConfigError:
     """Build the standard message: ``key = value: allowed``."""
     return ConfigError(f"{key} = {value!r} is not allowed: {allowed}")
+
+
+NAME_CHARACTERS = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+NAME_MAX = 64
+"""A name that goes into a path (a run's, a sweep's, a chute's): one path component of
+letters, digits, '.', '-' and '_', starting with a letter or digit, at most 64 long."""
+
+
+def check_name(key: str, value: Any, max_len: int = NAME_MAX) -> None:
+    """Refuse a name that is not one safe path component (``../x``, ``/tmp/x``, a name
+    longer than a file name may be).
+
+    >>> check_name("name", "../../x")
+    Traceback (most recent call last):
+    ...
+    sandbox.errors.ConfigError: name = '../../x' is not allowed: one path component of \
+letters, digits, '.', '-' and '_', starting with a letter or digit, at most 64 characters
+    """
+    if not (isinstance(value, str) and len(value) <= max_len and NAME_CHARACTERS.fullmatch(value)):
+        raise bad(
+            key,
+            value,
+            "one path component of letters, digits, '.', '-' and '_', starting with a "
+            f"letter or digit, at most {max_len} characters",
+        )

@@ -11,13 +11,14 @@ way down); bent (a dog-leg: both walls shift sideways over a sloped stretch).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import bad
+from .errors import bad, check_name
 
 Polyline = NDArray[np.float64]
 
@@ -27,9 +28,19 @@ def _number(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
 
 
+MAX_SIZE_M = 100.0
+"""The largest length or width of a chute (metres): real chutes are a metre or two, and
+a few kilometres would take gigabytes to check."""
+UNIT_WARNING_M = 5.0
+"""A chute longer or wider than this (metres) is warned about: likely a unit mistake."""
+MAX_VERTICES = 10_000
+"""The most vertices a polyline wall may have."""
+MAX_CHANNELS = 1000
+
+
 def _positive(name: str, value: float) -> None:
-    if not (_number(value) and value > 0):
-        raise bad(name, value, "a finite number > 0 (metres)")
+    if not (_number(value) and 0 < value <= MAX_SIZE_M):
+        raise bad(name, value, f"a finite number > 0 and <= {MAX_SIZE_M:g} (metres)")
 
 
 def _ordered(
@@ -62,16 +73,20 @@ class Chute:
     def __post_init__(self) -> None:
         if self.name == "":
             object.__setattr__(self, "name", self.kind)  # unnamed chutes go by their kind
-        plain = self.name.replace("_", "").replace("-", "") if isinstance(self.name, str) else ""
-        if not plain.isalnum():
-            raise bad(
-                f"chutes.{self.kind}.name",
-                self.name,
-                "a non-empty name of letters, digits, '-' and '_'",
-            )
+        check_name(f"chutes.{self.kind}.name", self.name)  # it goes into file names
         _positive(f"chutes.{self.name}.length_m", self.length_m)
         self._check()
         left, right = self.walls()
+        span = float(max(right[:, 0].max(), left[:, 0].max()) - min(left[:, 0].min(), 0.0))
+        across = "width_m" if hasattr(self, "width_m") else "walls' span"
+        for key, value in (("length_m", float(self.length_m)), (across, span)):
+            if value > UNIT_WARNING_M:
+                warnings.warn(
+                    f"chutes.{self.name}.{key} = {value:g} is {value:g} metres: lengths are "
+                    "in metres (a sorter's chute is 0.3 m wide and 1 m long)",
+                    UserWarning,
+                    stacklevel=4,
+                )
         if np.any(right[:, 0] - np.interp(right[:, 1], left[:, 1], left[:, 0]) <= 0) or np.any(
             np.interp(left[:, 1], right[:, 1], right[:, 0]) - left[:, 0] <= 0
         ):
@@ -276,9 +291,9 @@ class ChannelledChute(StraightChute):
         if (
             isinstance(self.channels, bool)
             or not isinstance(self.channels, int)
-            or self.channels < 1
+            or not 1 <= self.channels <= MAX_CHANNELS
         ):
-            raise bad(f"{p}.channels", self.channels, "a whole number >= 1")
+            raise bad(f"{p}.channels", self.channels, f"a whole number from 1 to {MAX_CHANNELS}")
         if not (_number(self.ridge_start_m) and 0 <= self.ridge_start_m < self.length_m):
             raise bad(
                 f"{p}.ridge_start_m", self.ridge_start_m, f"in [0, length_m = {self.length_m})"
@@ -309,6 +324,8 @@ class PolylineChute(Chute):
         p = self._prefix
         for side in ("left", "right"):
             pts = getattr(self, side)
+            if isinstance(pts, list | tuple) and len(pts) > MAX_VERTICES:
+                raise bad(f"{p}.{side}", f"{len(pts)} points", f"at most {MAX_VERTICES} points")
             try:
                 arr = np.asarray(pts, dtype=float)
             except (TypeError, ValueError):
@@ -318,8 +335,13 @@ class PolylineChute(Chute):
                 or arr.shape[1] != 2
                 or arr.shape[0] < 2
                 or not np.all(np.isfinite(arr))
+                or np.any(np.abs(arr) > MAX_SIZE_M)
             ):
-                raise bad(f"{p}.{side}", pts, "a list of at least two finite [x, y] pairs")
+                raise bad(
+                    f"{p}.{side}",
+                    pts,
+                    f"a list of at least two finite [x, y] pairs within {MAX_SIZE_M:g} m",
+                )
             if arr[0, 1] != 0.0 or abs(arr[-1, 1] - self.length_m) > 1e-12:
                 raise bad(
                     f"{p}.{side}", pts, f"must run from y = 0 to y = length_m ({self.length_m})"

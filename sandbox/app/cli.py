@@ -4,7 +4,10 @@ and turn every expected error into one line on stderr with exit status 2."""
 from __future__ import annotations
 
 import sys
+import warnings
 from collections.abc import Sequence
+
+import matplotlib
 
 from ..errors import ConfigError, ResultsError
 from . import commands
@@ -14,8 +17,15 @@ from .parser import parser as parser_of_commands
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``chute`` with ``argv`` (default: the process's arguments); the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    matplotlib.use("Agg")  # the command line draws to files, never to a screen
     parser = parser_of_commands()
     args = parser.parse_args(argv)
+    name = args.command or "chute"
+
+    def one_line(message: Warning | str, category: type[Warning], *_: object) -> str:
+        return f"chute {name}: warning: {message}\n"
+
+    warnings.formatwarning = one_line  # type: ignore[assignment]
     command = commands.COMMANDS.get(args.command)
     if command is None:
         parser.print_help()
@@ -25,8 +35,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ConfigError, ResultsError, ValueError, ArithmeticError) as exc:
         print(f"chute {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a read-only or full disk, a path under a file, a dangling link
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"chute {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
-        print(f"chute {args.command}: interrupted", file=sys.stderr)
+        hint = ""
+        if args.command == "run":
+            folder = args.resume or args.out
+            hint = f"; continue it with: chute run --resume {folder}" if folder else ""
+        elif args.command == "sweep":
+            hint = "; run the same command again to continue"
+        print(f"chute {args.command}: interrupted{hint}", file=sys.stderr)
         return 130
 
 

@@ -23,7 +23,7 @@ def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
 
 def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
     """A readable table of the scores, least collateral ejection first."""
-    from .experiment import ranking as rank_chutes
+    from .scoring import ranking as rank_chutes
 
     names = list(ranking) if ranking is not None else rank_chutes(scores)
     has_d = any("d" in scores[n] for n in names)
@@ -75,7 +75,8 @@ def _default_out(name: str) -> Path:
 
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .experiment import ranking, run_experiment
+    from .experiment import run_experiment
+    from .scoring import ranking
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
@@ -106,6 +107,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if args.seed is not None:
             config = dataclasses.replace(config, seed=args.seed)
         out = args.out or _default_out(config.name)
+        args.out = out  # named again if the run is interrupted
         print(
             f"chute run: experiment {config.name!r}, seed {config.seed}, "
             f"{len(config.chutes)} chutes -> {out}",
@@ -128,7 +130,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_score(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from .experiment import score_run
+    from .scoring import score_run
 
     scores = score_run(args.run_dir, args.other_dir)
     if args.json:
@@ -172,6 +174,8 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     spec = sw.load(args.sweep)
     out = args.out or Path("sweeps") / spec.name
     address = args.scheduler or os.environ.get(sw.SCHEDULER_ENV)
+    if address:
+        sw.check_scheduler(address)  # before a word is printed or a folder made
     n = len(spec.settings) * spec.replicates
     where = f"Dask scheduler {address}" if address else "local processes"
     print(f"chute sweep: {spec.name!r}, {n} runs on {where} -> {out}", file=sys.stderr)
@@ -332,10 +336,10 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..checks.compare import CompareSettings, Comparison, compare_run
     from ..draw.figures import compare_figure
-    from ..store.folder import read_trajectories, save_figure, write_json
+    from ..store.folder import load_run, read_trajectories, save_figure, write_json
 
     run_dir = Path(args.run_dir)
-    config = cfgmod.load(run_dir / "config.toml")
+    config, _ = load_run(run_dir)  # the manifest checks of every command
     traj = read_trajectories(run_dir / "trajectories.npz")
     settings = CompareSettings(
         cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
@@ -379,6 +383,18 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from ..store.folder import load_run, read_trajectories
+    from ..store.vtk import export_vtk
+
+    config, _ = load_run(args.run_dir)
+    traj = read_trajectories(Path(args.run_dir) / "trajectories.npz")
+    out = args.out or Path(args.run_dir) / "vtk"
+    for path in export_vtk(out, config.chutes, traj):
+        print(path)
+    return 0
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace, Sequence[str]], int]] = {
     "run": cmd_run,
     "score": cmd_score,
@@ -389,6 +405,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Sequence[str]], int]] = {
     "riemann": cmd_riemann,
     "continuum": cmd_continuum,
     "compare": cmd_compare,
+    "export": cmd_export,
 }
 """Each command by its name: a function of the parsed arguments and the raw ``argv``
 (which ``chute run`` records in the manifest) returning the exit status."""

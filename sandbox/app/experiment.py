@@ -12,31 +12,42 @@ import platform
 import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from analysis.boxcount import discriminant
-from analysis.ladder import LadderRung, dispersion_ladder
-from analysis.linescan import Outline, frames_from_exits
-from analysis.scores import FeedScore, score_exits
-
 from .. import config as cfgmod
-from ..config import ExperimentConfig, GrainConfig
+from ..config import ExperimentConfig
 from ..draw import animation, figures
 from ..errors import ResultsError
 from ..model.pool import simulate_all
 from ..model.records import INVARIANT_LIMITS, ChuteResult, violations
+from ..model.run import planned_grains
 from ..model.stop import sigterm_raises
 from ..store import folder as results
 from ..store.checkpoints import Checkpoints
 from ..store.folder import load_run, save_figure
 from .progress import ChuteProgress
+from .scoring import mixture_sizes, ranking, run_ladders, score_records
+
+__all__ = [
+    "animate_run",
+    "render_run",
+    "resume_run",
+    "run_experiment",
+    "summarise",
+    "versions",
+    "write_records",
+    "write_run_folder",
+]
 
 STATUS = ("running", "complete", "failed", "interrupted")
+
+Columns = Mapping[str, np.ndarray] | np.ndarray
+"""Records as columns by name: a dict of arrays, or a numpy structured array."""
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
 """Box sizes (metres) of the dispersion-against-box-size plot."""
 
@@ -49,140 +60,6 @@ def versions() -> dict[str, str]:
             out[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             out[pkg] = "not installed"
-    return out
-
-
-def score_records(
-    config: ExperimentConfig, exits: dict[str, dict[str, np.ndarray]]
-) -> dict[str, FeedScore]:
-    """Scores per chute: frames and boxes from the run's own configuration."""
-    outline = grain_outlines(config)
-    out = {}
-    for chute in config.chutes:
-        ex = exits.get(chute.name)
-        keep = ex["t"] >= config.score.t_start_s if ex is not None else None
-        if ex is None or keep is None or int(np.sum(keep)) < 2:
-            after = f" after score.t_start_s = {config.score.t_start_s} s" * bool(
-                config.score.t_start_s
-            )
-            raise ResultsError(
-                f"chute {chute.name!r} has fewer than 2 exit records to score{after}"
-            )
-        out[chute.name] = score_exits(
-            ex["x"][keep],
-            ex["t"][keep],
-            ex["vy"][keep],
-            chute.exit_width_m,
-            frames=config.score.frames,
-            box_m=config.score.box_m,
-            radius_m=config.grains.radius_m,
-            ejector=config.ejector,
-            scan_speed_m_s=config.score.scan_speed_m_s,
-            # the scan sees the front of a grain first: the image is the chute's mirrored in y
-            angle=-ex["angle"][keep],
-            outline=outline,
-            touch_gap_m=config.score.touch_gap_m,
-            type_index=_type_indices(config, ex, chute.name)[keep]
-            if len(config.types) > 1
-            else None,
-        )
-    return out
-
-
-def grain_outlines(config: ExperimentConfig) -> Outline | tuple[Outline, ...] | None:
-    """How the scores see the grains: None for one type of disks (the exact disk
-    formulas), one outline for one type of rice, one outline per type for a mixture."""
-
-    def outline(t: GrainConfig) -> Outline:
-        return (
-            Outline(t.length_m, t.width_m, t.corner_radius_m)
-            if t.rice
-            else Outline.disk(0.5 * t.diameter_m)
-        )
-
-    if len(config.types) > 1:
-        return tuple(outline(t) for t in config.types)
-    return outline(config.grains) if config.grains.rice else None
-
-
-def _mixture_sizes(
-    config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str
-) -> tuple[np.ndarray, np.ndarray, list[str]] | None:
-    """Each exit's width and length and type name, for drawing a mixture (None: one type)."""
-    outlines = grain_outlines(config)
-    if outlines is None or isinstance(outlines, Outline):  # one type (Outline is a tuple too)
-        return None
-    k = _type_indices(config, ex, chute)
-    widths = np.array([o.width_m for o in outlines])
-    lengths = np.array([o.length_m for o in outlines])
-    return widths[k], lengths[k], [config.types[i].name for i in k]
-
-
-def _type_indices(config: ExperimentConfig, ex: dict[str, np.ndarray], chute: str) -> np.ndarray:
-    """Each exit's grain type index from its type name ("": a file from before
-    mixtures, one type)."""
-    names = {t.name: k for k, t in enumerate(config.types)} | {"": 0}
-    unknown = sorted(set(ex["type"].tolist()) - set(names))
-    if unknown:
-        raise ResultsError(
-            f"chute {chute!r}: exit records name grain types {unknown} that the "
-            f"configuration does not have ({sorted(n for n in names if n)})"
-        )
-    return np.array([names[str(n)] for n in ex["type"]], dtype=np.int64)
-
-
-def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, Any]]:
-    """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
-    config, _ = load_run(run_dir)
-    scores = score_records(config, results.read_exits(Path(run_dir) / "exits.csv"))
-    out = {name: s.as_dict() for name, s in scores.items()}
-    if other is not None:
-        config_b, _ = load_run(other)
-        scores_b = score_records(config_b, results.read_exits(Path(other) / "exits.csv"))
-        common = [n for n in scores if n in scores_b]
-        if not common:
-            raise ResultsError(
-                f"{run_dir} and {other} have no chute names in common "
-                f"({sorted(scores)} vs {sorted(scores_b)})"
-            )
-        for name in common:
-            out[name]["d"] = discriminant(scores[name].signal, scores_b[name].signal)
-            out[name]["d_id"] = discriminant(
-                scores[name].dispersion_signal, scores_b[name].dispersion_signal
-            )
-        out = {n: out[n] for n in common}
-    return out
-
-
-def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:
-    """Chutes from least to most yield loss to collateral ejection, the figure a
-    sorter engineer acts on (ties: larger edge-corrected c first)."""
-    return sorted(scores, key=lambda n: (scores[n]["yield_loss"], -scores[n]["c_donnelly"]))
-
-
-def run_ladders(
-    config: ExperimentConfig,
-    exits: dict[str, dict[str, np.ndarray]],
-    scores: dict[str, dict[str, Any]],
-) -> dict[str, list[LadderRung]]:
-    """Per chute in ``scores``, the count statistics (:class:`LadderRung`) over
-    ``LADDER_BOX_M``, on the frames its scores were computed on (their span, frame count
-    and scan speed)."""
-    out = {}
-    for chute in config.chutes:
-        if chute.name not in scores:
-            continue
-        ex, sc = exits[chute.name], scores[chute.name]
-        fr = frames_from_exits(
-            ex["x"],
-            ex["t"],
-            sc["exit_width_m"],
-            sc["frames"],
-            scan_speed_m_s=sc["scan_speed_m_s"],
-            t0_s=sc["t0_s"],
-            t1_s=sc["t1_s"],
-        )
-        out[chute.name] = dispersion_ladder(fr, LADDER_BOX_M)
     return out
 
 
@@ -217,7 +94,7 @@ def render_run(
             length,
             # the scan sees the front of a grain first: the image is the chute's mirrored in y
             -ex["angle"],
-            _mixture_sizes(config, ex, chute.name),
+            mixture_sizes(config, ex, chute.name),
         )
         written.append(_save(fig, run_dir / f"linescan_{chute.name}.png", dpi))
     written.append(_save(figures.scores_figure(scores), run_dir / "scores.png", dpi))
@@ -282,16 +159,19 @@ def run_experiment(
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
     with sigterm_raises(_Terminated):
-        return _run_experiment(
-            config,
-            Path(out_dir),
-            argv,
-            workers,
-            show_progress,
-            log,
-            Checkpoints(Path(out_dir) / "checkpoints", checkpoint_every_s),
-            resume,
-        )
+        try:
+            return _run_experiment(
+                config,
+                Path(out_dir),
+                argv,
+                workers,
+                show_progress,
+                log,
+                Checkpoints(Path(out_dir) / "checkpoints", checkpoint_every_s),
+                resume,
+            )
+        finally:
+            results.unlock_folder(Path(out_dir))
 
 
 def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
@@ -306,6 +186,7 @@ def _start_manifest(
     config: ExperimentConfig, out_dir: Path, argv: Sequence[str], workers: int | None, resume: bool
 ) -> dict[str, Any]:
     if resume:
+        results.lock_folder(out_dir)  # not while another command writes it
         manifest: dict[str, Any] = results.read_json(out_dir / "manifest.json")
         if cfgmod.to_dict(cfgmod.load(out_dir / "config.toml")) != cfgmod.to_dict(config):
             raise ResultsError(f"{out_dir}: the configuration to resume is not the folder's own")
@@ -321,6 +202,7 @@ def _start_manifest(
         ]
         manifest.update(status="running", end=None)
         manifest.pop("error", None)
+        manifest.pop("files", None)  # recorded again when the run completes
     else:
         results.new_output_folder(out_dir)
         results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
@@ -352,17 +234,26 @@ def _run_experiment(
     say = log or (lambda s: print(s, file=sys.stderr))
     manifest = _start_manifest(config, out_dir, argv, workers, resume)
     start = time.perf_counter()
-    progress = ChuteProgress([c.name for c in config.chutes]) if show_progress else None
+    progress = None
+    if show_progress:
+        progress = ChuteProgress({c.name: planned_grains(config, c) for c in config.chutes})
     status = "failed"
     try:
         sims = simulate_all(config, workers, progress, checkpoints)
         if progress:
             progress.close()
-        _write_records(config, out_dir, sims)
         exits = {r.chute: r.exits for r in sims}
+        write_records(
+            config,
+            out_dir,
+            exits,
+            {r.chute: r.snapshots for r in sims},
+            {r.chute: r.trajectories for r in sims},
+        )
         scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
-        summary = _summary(sims, scores)
+        summary = summarise(sims, scores)
         results.write_json(out_dir / "summary.json", summary)
+        manifest["files"] = results.file_records(out_dir)  # checked on every read
         written = render_run(out_dir, scores=scores)
         say("images: " + ", ".join(p.name for p in written))
         shutil.rmtree(checkpoints.folder, ignore_errors=True)  # every result is written
@@ -386,24 +277,74 @@ def _run_experiment(
         results.write_json(out_dir / "manifest.json", manifest)
 
 
-def _write_records(config: ExperimentConfig, out_dir: Path, sims: list[ChuteResult]) -> None:
-    """The run's records: ``exits.csv``, ``snapshots.npz`` and ``trajectories.npz``."""
+def write_records(
+    config: ExperimentConfig,
+    out_dir: Path,
+    exits: Mapping[str, Columns],
+    snapshots: Mapping[str, dict[float, np.ndarray]],
+    trajectories: Mapping[str, Columns],
+) -> None:
+    """A run's records: ``exits.csv``, ``snapshots.npz`` and (when the configuration
+    records them) ``trajectories.npz``; ``exits`` and ``trajectories`` per chute as
+    columns by name (a dict, or a structured array)."""
     results.write_atomic(
         out_dir / "exits.csv",
         results.exits_csv(
-            config.name,
-            {t.name: t.shape for t in config.types},
-            ((r.chute, r.exits) for r in sims),
+            config.name, {t.name: t.shape for t in config.types}, list(exits.items())
         ),
     )
-    results.write_snapshots(out_dir / "snapshots.npz", {r.chute: r.snapshots for r in sims})
+    results.write_snapshots(out_dir / "snapshots.npz", dict(snapshots))
     if config.trajectory_interval_s > 0:
-        results.write_trajectories(
-            out_dir / "trajectories.npz", {r.chute: r.trajectories for r in sims}
-        )
+        cols = {c: {n: a[n] for n in _names(a)} for c, a in trajectories.items()}
+        results.write_trajectories(out_dir / "trajectories.npz", cols)
 
 
-def _summary(sims: list[ChuteResult], scores: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def _names(columns: Columns) -> list[str]:
+    names = getattr(getattr(columns, "dtype", None), "names", None)
+    return list(names) if names else list(columns)
+
+
+def write_run_folder(
+    config: ExperimentConfig,
+    out_dir: Path,
+    exits: Mapping[str, Columns],
+    snapshots: Mapping[str, dict[float, np.ndarray]],
+    trajectories: Mapping[str, Columns],
+    summary: dict[str, Any],
+    *,
+    images: bool = False,
+    command: Sequence[str] = (),
+) -> Path:
+    """A complete run folder from records already in memory (the layout of
+    ``chute run``): ``config.toml``, ``manifest.json``, the records, ``summary.json``,
+    and with ``images`` the PNGs. ``out_dir`` must not exist or be empty."""
+    out_dir = results.new_output_folder(Path(out_dir))
+    results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
+    write_records(config, out_dir, exits, snapshots, trajectories)
+    results.write_json(out_dir / "summary.json", summary)
+    now = _now()
+    manifest = {
+        "format_version": results.FORMAT_VERSION,
+        "status": "running" if images else "complete",
+        "command": list(command),
+        "seed": config.seed,
+        "versions": versions(),
+        "start": now,
+        "end": now,
+        "wall_s": sum(c.get("wall_s", 0.0) for c in summary["chutes"].values()),
+        "workers": None,
+    }
+    manifest["files"] = results.file_records(out_dir)
+    if images:  # drawn from the folder itself, as chute render does
+        results.write_json(out_dir / "manifest.json", manifest)
+        render_run(out_dir, scores={n: c["scores"] for n, c in summary["chutes"].items()})
+        manifest.update(status="complete", end=_now())
+    results.write_json(out_dir / "manifest.json", manifest)
+    results.unlock_folder(out_dir)
+    return out_dir
+
+
+def summarise(sims: list[ChuteResult], scores: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """What ``summary.json`` holds: per chute the counts, invariants and scores."""
     summary: dict[str, Any] = {
         "chutes": {},

@@ -262,8 +262,8 @@ def _linescans_html(groups: list[Group], limit: int = 12) -> str:
         parts.append(f"<h3>{esc(setting_text(s))}</h3><div class='row'>")
         for g in (g for g in groups if g.setting == s):
             r = min(g.records, key=lambda r: r.replicate)
-            png = r.run_dir / f"linescan_{g.chute}.png"
-            if png.exists():
+            png = results.regular_file_inside(r.run_dir, r.run_dir / f"linescan_{g.chute}.png")
+            if png is not None:
                 b64 = base64.b64encode(png.read_bytes()).decode()
                 caption = f"<figcaption>{esc(g.chute)}</figcaption>"
                 parts.append(f"<figure>{_img(b64, png.name)}{caption}</figure>")

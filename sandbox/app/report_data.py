@@ -24,7 +24,7 @@ from analysis.boxcount import Signal, discriminant
 
 from ..errors import ResultsError
 from ..store import folder as results
-from . import experiment, sweep
+from . import scoring, sweep
 
 METRICS = (
     ("yield_loss", "yield loss", "good grains ejected / good grains", 100.0, "%"),
@@ -109,9 +109,14 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
         if status != "complete":
             incomplete.append({"run": run_dir.name, "status": status})
             continue
-        manifest = results.read_json(run_dir / "manifest.json")
-        results.check_version(manifest, run_dir / "manifest.json")
+        config, _ = results.load_run(run_dir)  # the manifest and file checks
         summary = results.read_json(run_dir / "summary.json")
+        chutes = summary.get("chutes") if isinstance(summary, dict) else None
+        unknown = sorted(set(chutes or ()) - {c.name for c in config.chutes})
+        if unknown:
+            raise ResultsError(
+                f"{run_dir / 'summary.json'} names chutes {unknown} that config.toml does not have"
+            )
         labels = p.labels if p is not None else {}
         setting = tuple((k, v) for k, v in labels.items() if k not in IGNORED_KEYS)
         rep = p.replicate if p is not None else 0
@@ -217,9 +222,9 @@ def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
             by_run.setdefault(r.run_dir, {})[r.chute] = r.scores
     run_lad = {}
     for run_dir, scores in by_run.items():
-        config, _ = experiment.load_run(run_dir)
+        config, _ = results.load_run(run_dir)
         exits = results.read_exits(run_dir / "exits.csv")
-        run_lad[run_dir] = experiment.run_ladders(config, exits, scores)
+        run_lad[run_dir] = scoring.run_ladders(config, exits, scores)
     out = {}
     for g in groups:
         rungs: dict[float, dict[str, list[float]]] = {}

@@ -17,6 +17,7 @@ import shutil
 import signal
 import socket
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -27,7 +28,7 @@ from typing import Any
 from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
-from ..model.stop import sigterm_raises, stop_pool
+from ..model.stop import die_with_parent, sigterm_raises, stop_pool
 from ..store import folder as results
 from .progress import SweepProgress
 from .sweep_file import (
@@ -50,6 +51,7 @@ __all__ = [
     "SweepOutcome",
     "SweepPoint",
     "config_hash",
+    "check_scheduler",
     "dask_executor",
     "from_dict",
     "label",
@@ -117,8 +119,9 @@ def _check_same_config(run_dir: Path, point: SweepPoint) -> None:
         )
 
 
-def _init_worker() -> None:
+def _init_worker(parent_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+    die_with_parent(parent_pid)
 
 
 def run_point(
@@ -250,10 +253,15 @@ class SweepOutcome:
 
 
 def prepare(sweep: Sweep, out_dir: Path) -> None:
-    """Create the sweep folder, or check that an existing one holds the same sweep."""
+    """Create the sweep folder, or check that an existing one holds the same sweep; take
+    its lock, so that one sweep at a time writes it."""
     out_dir = Path(out_dir)
     text = sweep_toml(sweep)
     marker = out_dir / "sweep.toml"
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ResultsError(f"{out_dir} exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    results.lock_folder(out_dir)
     if marker.exists():
         if marker.read_text() != text:
             raise ResultsError(
@@ -261,9 +269,8 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
                 "use another --out folder or the same sweep file"
             )
     else:
-        if out_dir.exists() and any(out_dir.iterdir()):
+        if any(p.name != results.LOCK_NAME for p in out_dir.iterdir()):
             raise ResultsError(f"{out_dir} exists, is not empty and holds no sweep.toml")
-        out_dir.mkdir(parents=True, exist_ok=True)
         results.write_atomic(marker, text)
     (out_dir / "runs").mkdir(exist_ok=True)
 
@@ -287,7 +294,10 @@ def run_sweep(
     # A SIGTERM stops the sweep as an interrupt does: workers are stopped, and each
     # run they were doing is marked interrupted (and continued on the next call).
     with sigterm_raises(KeyboardInterrupt):
-        return _run_sweep(sweep, Path(out_dir), workers, executor, progress, verbose, stream)
+        try:
+            return _run_sweep(sweep, Path(out_dir), workers, executor, progress, verbose, stream)
+        finally:
+            results.unlock_folder(Path(out_dir))
 
 
 def _run_sweep(
@@ -364,7 +374,10 @@ def _run_parallel(
     if executor is None:
         ctx = mp.get_context("spawn")
         pool = ProcessPoolExecutor(
-            min(n_workers, len(todo)), mp_context=ctx, initializer=_init_worker
+            min(n_workers, len(todo)),
+            mp_context=ctx,
+            initializer=_init_worker,
+            initargs=(os.getpid(),),
         )
     else:
         pool = executor
@@ -399,9 +412,24 @@ def _run_parallel(
             pool.shutdown(wait=True)
 
 
-def dask_executor(address: str) -> tuple[Executor, Any]:
+def check_scheduler(address: str) -> tuple[str, int]:
+    """The host and port of a Dask scheduler address, ``tcp://HOST:PORT`` (the one
+    scheme supported); anything else is refused with what is allowed."""
+    allowed = "tcp://HOST:PORT (Dask's tcp scheme; tls://, ucx:// and inproc:// are not supported)"
+    host, _, port = (
+        address[len("tcp://") :].rpartition(":") if address.startswith("tcp://") else ("", "", "")
+    )
+    if not (host and port.isdigit() and 0 < int(port) < 65536 and "/" not in host):
+        raise ConfigError(f"--scheduler {address!r} is not allowed: {allowed}")
+    return host.strip("[]"), int(port)
+
+
+def dask_executor(address: str, timeout_s: float = 30.0) -> tuple[Executor, Any]:
     """A ``concurrent.futures`` executor on the Dask scheduler at ``address``, and the
-    client to close afterwards. Needs the optional ``dask`` extra."""
+    client to close afterwards. Needs the optional ``dask`` extra. A scheduler that
+    refuses the connection, or accepts it and never answers, is an error within
+    ``timeout_s`` (and a few seconds)."""
+    host, port = check_scheduler(address)
     try:
         from distributed import Client
     except ImportError:
@@ -409,18 +437,25 @@ def dask_executor(address: str) -> tuple[Executor, Any]:
             f"--scheduler {address}: Dask is not installed; "
             "pip install 'chute-flow[dask]' (or dask[distributed])"
         ) from None
-    if address.startswith("tcp://"):  # fail fast on a refused connection
-        host, _, port = address[len("tcp://") :].rpartition(":")
-        try:
-            socket.create_connection((host, int(port)), timeout=10).close()
-        except (OSError, ValueError) as exc:
-            raise ConfigError(
-                f"--scheduler {address}: cannot reach the scheduler ({exc})"
-            ) from None
-    try:
-        client = Client(address, timeout=30)
+    try:  # fail fast on a refused connection
+        socket.create_connection((host, port), timeout=min(10.0, timeout_s)).close()
     except OSError as exc:
         raise ConfigError(f"--scheduler {address}: cannot reach the scheduler ({exc})") from None
+    box: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            box["client"] = Client(address, timeout=timeout_s)
+        except Exception as exc:  # noqa: BLE001  # reported below, with the address
+            box["error"] = exc
+
+    thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 5.0)
+    if thread.is_alive() or "error" in box:
+        why = box.get("error", f"no answer within {timeout_s:g} s")
+        raise ConfigError(f"--scheduler {address}: cannot reach the scheduler ({why})")
+    client = box["client"]
     return client.get_executor(), client
 
 

@@ -50,7 +50,7 @@ import tomli_w
 
 from .. import config as cfgmod
 from ..config import ExperimentConfig
-from ..errors import ConfigError, bad
+from ..errors import ConfigError, bad, check_name
 
 _TOP = {"name", "base", "replicates", "axes", "points"}
 
@@ -182,8 +182,7 @@ def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:
             f"{unknown[0]} is not a known sweep key; allowed: " + ", ".join(sorted(_TOP))
         )
     name = data.get("name", "sweep")
-    if not isinstance(name, str) or not name:
-        raise bad("name", name, "a non-empty string")
+    check_name("name", name)  # it becomes the default output folder's name
     reps = data.get("replicates", 1)
     if not isinstance(reps, int) or isinstance(reps, bool) or not 1 <= reps <= 10_000:
         raise bad("replicates", reps, "a whole number from 1 to 10000")

@@ -75,8 +75,14 @@ class CompareSettings:
     fit_batches: int = 3
 
     def __post_init__(self) -> None:
-        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or self.cells < 10:
-            raise ConfigError(f"cells = {self.cells!r} is not allowed: a whole number >= 10")
+        if (
+            isinstance(self.cells, bool)
+            or not isinstance(self.cells, int)
+            or not 10 <= self.cells <= 100_000
+        ):
+            raise ConfigError(
+                f"cells = {self.cells!r} is not allowed: a whole number from 10 to 100000"
+            )
         if not (self.width_m > 0):
             raise ConfigError(f"width_m = {self.width_m!r} is not allowed: > 0 (metres)")
         if self.kernel not in ("gaussian", "lucy"):

@@ -12,7 +12,7 @@ from ..errors import bad
 from ..geometry import Chute, thesis_chutes
 from .feedline import check_feed
 from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
-from .values import check_int, check_number
+from .values import check_int, check_name, check_number
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -41,8 +41,7 @@ class ExperimentConfig:
     chutes: tuple[Chute, ...] = field(default_factory=thesis_chutes)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise bad("name", self.name, "a non-empty string")
+        check_name("name", self.name)  # it becomes the default output folder's name
         check_int("seed", self.seed, lo=0, hi=2**63 - 1)
         if not self.chutes:
             raise bad("chutes", [], "at least one [[chutes]] table")

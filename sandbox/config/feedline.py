@@ -136,6 +136,7 @@ def check_feed(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute
     along = max(along_m(t) for t in mixture.types)
     _check_spacing(feed, mixture, across)
     _check_depth(feed, chute, along, where)
+    _check_inlet(feed, chute, across, where)
     xs = spawn_x(chute, feed.spacing_m, feed.spawn_y_m)
     _check_line_fits(feed, chute, xs, where)
     _check_wall_clearance(feed, chute, xs, across, along, where)
@@ -169,6 +170,30 @@ def _check_depth(feed: FeedConfig, chute: Chute, along: float, where: str) -> No
             "feed.spawn_y_m",
             feed.spawn_y_m,
             f"between half a grain ({0.5 * along:.4g} m) and {where}.length_m ({chute.length_m})",
+        )
+
+
+MAX_LINE_GRAINS = 100_000
+"""The most grains one feed line may hold (a 0.3 m chute at 2 mm holds 150)."""
+
+
+def _check_inlet(feed: FeedConfig, chute: Chute, across: float, where: str) -> None:
+    """The inlet takes a grain, named by the chute's own width key (a width given in
+    millimetres is caught here, not as a spacing), and the line stays a line."""
+    inlet = chute.inlet_width_m
+    if inlet < across and not chute.ridges():
+        key = "top_width_m" if hasattr(chute, "top_width_m") else "width_m"
+        raise bad(
+            f"{where}.{key}",
+            getattr(chute, key, inlet),
+            f"wider than a grain ({across:.4g} m) at the feed line: widths are in metres",
+        )
+    if inlet / feed.spacing_m > MAX_LINE_GRAINS:
+        raise bad(
+            "feed.spacing_m",
+            feed.spacing_m,
+            f"at least {inlet / MAX_LINE_GRAINS:.3g} m on {where} ({inlet:g} m wide): at most "
+            f"{MAX_LINE_GRAINS} grains on a feed line",
         )
 
 
@@ -263,7 +288,15 @@ def _check_delay(feed: FeedConfig, physics: PhysicsConfig, along: float) -> None
     if moved >= 1.05 * along:
         return
     if g > 0:
-        words = f"at least {math.sqrt(2.1 * along / g):.3g} s with feed.v_mean_m_s = 0"
+        need = math.sqrt(2.1 * along / g)
+        words = f"at least {need:.3g} s with feed.v_mean_m_s = 0"
+        if physics.incline_deg < 5:  # the likely mistake: an angle in radians
+            raise bad(
+                "physics.incline_deg",
+                physics.incline_deg,
+                "an angle in degrees from the horizontal (was it given in radians?): so flat "
+                f"a chute needs feed.delay_s >= {need:.3g} s for a batch to clear the next",
+            )
     else:  # no gravity along the chute: only the inlet speed moves a batch on
         words = (
             "feed.v_mean_m_s x feed.delay_s at least 1.05 grain lengths, as there is "

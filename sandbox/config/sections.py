@@ -12,6 +12,15 @@ from dataclasses import dataclass, field
 from ..errors import bad
 from .values import check_choice, check_int, check_number
 
+MAX_TIME_S = 3600.0
+"""The longest a run, a feed, a delay or a scoring start may be: an hour."""
+MAX_STEPS = 1e9
+"""The most time steps a run may take (t_max_s / dt_s)."""
+MAX_LENGTH_M = 100.0
+"""The largest length a configuration may give (metres): a chute is a metre or two."""
+MAX_SPEED_M_S = 100.0
+"""The fastest speed a configuration may give (m/s): grains leave a chute at 4-5 m/s."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class PhysicsConfig:
@@ -89,7 +98,16 @@ class PhysicsConfig:
         )
         if not isinstance(self.touching_normal, bool):
             raise bad("physics.touching_normal", self.touching_normal, "true or false")
-        check_number("physics.t_max_s", self.t_max_s, lo=0, lo_open=True, unit="seconds")
+        check_number(
+            "physics.t_max_s", self.t_max_s, lo=0, hi=MAX_TIME_S, lo_open=True, unit="seconds"
+        )
+        if self.t_max_s / self.dt_s > MAX_STEPS:
+            raise bad(
+                "physics.t_max_s",
+                self.t_max_s,
+                f"at most {MAX_STEPS:.0e} steps of physics.dt_s = {self.dt_s:g} s "
+                f"({MAX_STEPS * self.dt_s:g} s)",
+            )
         for name in ("friction_grain_grain", "friction_grain_wall", "base_friction"):
             check_number(f"physics.{name}", getattr(self, name), lo=0, hi=10)
         check_number(
@@ -152,16 +170,34 @@ class GrainConfig:
             isinstance(self.name, str)
             and self.name.replace("_", "").isalnum()
             and self.name.isascii()
+            and len(self.name) <= 64
             and self.name != "wall"
         ):
-            raise bad("grains.name", self.name, "a name of letters, digits and _ other than 'wall'")
+            raise bad(
+                "grains.name",
+                self.name,
+                "a name of letters, digits and _, at most 64 long, other than 'wall'",
+            )
         check_number(
             "grains.fraction", self.fraction, lo=0, hi=1, lo_open=False, unit="of the feed"
         )
         check_choice("grains.shape", self.shape, ("disk", "rice"))
         for key in ("diameter_m", "length_m", "width_m"):
             check_number(
-                f"grains.{key}", getattr(self, key), lo=0, hi=0.1, lo_open=True, unit="metres"
+                f"grains.{key}",
+                getattr(self, key),
+                lo=1e-5,
+                hi=0.1,
+                unit="metres: a food grain is 0.01 mm to 10 cm",
+            )
+        size = self.length_m if self.shape == "rice" else self.diameter_m
+        if size >= 0.02:
+            key = "length_m" if self.shape == "rice" else "diameter_m"
+            warnings.warn(
+                f"grains.{key} = {size:g} is {1e3 * size:g} mm: lengths are in metres (rice "
+                "is about 0.006 m long)",
+                UserWarning,
+                stacklevel=4,
             )
         if self.width_m > self.length_m:
             raise bad("grains.width_m", self.width_m, f"at most grains.length_m ({self.length_m})")
@@ -261,9 +297,11 @@ class FeedConfig:
 
     def __post_init__(self) -> None:
         check_choice("feed.kind", self.kind, ("batches", "continuous"))
-        check_number("feed.rate_grains_s", self.rate_grains_s, lo=0, unit="grains per second")
-        check_number("feed.rate_t_h", self.rate_t_h, lo=0, unit="tonnes per hour")
-        check_number("feed.duration_s", self.duration_s, lo=0, unit="seconds")
+        check_number(
+            "feed.rate_grains_s", self.rate_grains_s, lo=0, hi=1e8, unit="grains per second"
+        )
+        check_number("feed.rate_t_h", self.rate_t_h, lo=0, hi=1e4, unit="tonnes per hour")
+        check_number("feed.duration_s", self.duration_s, lo=0, hi=MAX_TIME_S, unit="seconds")
         if self.kind == "continuous" and (self.rate_grains_s > 0) == (self.rate_t_h > 0):
             raise bad(
                 "feed.rate_grains_s",
@@ -273,16 +311,24 @@ class FeedConfig:
             )
         check_int("feed.batches", self.batches, lo=1, hi=10_000)
         check_int("feed.count", self.count, lo=0)
-        check_number("feed.spacing_m", self.spacing_m, lo=0, lo_open=True, unit="metres")
-        check_number("feed.delay_s", self.delay_s, lo=0, lo_open=True, unit="seconds")
-        check_number("feed.spawn_y_m", self.spawn_y_m, lo=0, lo_open=True, unit="metres")
+        check_number(
+            "feed.spacing_m", self.spacing_m, lo=0, hi=MAX_LENGTH_M, lo_open=True, unit="metres"
+        )
+        check_number(
+            "feed.delay_s", self.delay_s, lo=0, hi=MAX_TIME_S, lo_open=True, unit="seconds"
+        )
+        check_number(
+            "feed.spawn_y_m", self.spawn_y_m, lo=0, hi=MAX_LENGTH_M, lo_open=True, unit="metres"
+        )
         check_choice(
             "feed.u_distribution", self.u_distribution, ("uniform", "normal", "cosine", "thesis")
         )
-        check_number("feed.u_wavelength_m", self.u_wavelength_m, lo=0, lo_open=True, unit="metres")
-        check_number("feed.u_fluctuation_m_s", self.u_fluctuation_m_s, lo=0, unit="m/s")
-        check_number("feed.v_mean_m_s", self.v_mean_m_s, lo=0, unit="m/s, down the chute")
-        check_number("feed.v_fluctuation_m_s", self.v_fluctuation_m_s, lo=0, unit="m/s")
+        check_number(
+            "feed.u_wavelength_m", self.u_wavelength_m, lo=0, hi=MAX_LENGTH_M, lo_open=True,
+            unit="metres",
+        )  # fmt: skip
+        for key in ("u_fluctuation_m_s", "v_mean_m_s", "v_fluctuation_m_s"):
+            check_number(f"feed.{key}", getattr(self, key), lo=0, hi=MAX_SPEED_M_S, unit="m/s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -306,15 +352,19 @@ class ScoreConfig:
     a camera pixel: the camera sees them as one blob)."""
 
     def __post_init__(self) -> None:
-        check_int("score.frames", self.frames, lo=2, hi=10_000)
-        check_number("score.box_m", self.box_m, lo=0, lo_open=True, unit="metres")
+        check_int("score.frames", self.frames, lo=2, hi=1000)
+        check_number(
+            "score.box_m", self.box_m, lo=1e-4, hi=MAX_LENGTH_M,
+            unit="metres; boxes finer than 0.1 mm, a camera pixel, resolve nothing",
+        )  # fmt: skip
         check_number(
             "score.scan_speed_m_s",
             self.scan_speed_m_s,
             lo=0,
+            hi=MAX_SPEED_M_S,
             unit="m/s; 0 means the chute's mean exit speed",
         )
-        check_number("score.t_start_s", self.t_start_s, lo=0, unit="seconds")
+        check_number("score.t_start_s", self.t_start_s, lo=0, hi=MAX_TIME_S, unit="seconds")
         check_number("score.touch_gap_m", self.touch_gap_m, lo=0, hi=0.1, unit="metres")
 
 

@@ -120,6 +120,12 @@ def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, A
         raise ConfigError(f"{what} {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"{path}: not valid TOML: it is not UTF-8 text") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{what} {str(path)!r} is a folder, not a file") from None
+    except OSError as exc:
+        raise ConfigError(f"{what} {str(path)!r} cannot be read: {exc.strerror}") from None
 
 
 def load(path: str | Path) -> ExperimentConfig:

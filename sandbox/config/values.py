@@ -6,7 +6,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..errors import bad
+from ..errors import bad, check_name
+
+__all__ = ["check_choice", "check_int", "check_name", "check_number"]
 
 
 def check_number(

@@ -21,7 +21,7 @@ import numpy as np
 from ..config import ExperimentConfig
 from .records import ChuteResult, Progress
 from .run import simulate_chute
-from .stop import stop_pool
+from .stop import die_with_parent, stop_pool
 
 
 class CheckpointStore(Protocol):
@@ -54,10 +54,11 @@ def chute_streams(seed: int, n: int) -> list[np.random.SeedSequence]:
 _queue: Any = None
 
 
-def _init_worker(queue: Any) -> None:
+def _init_worker(queue: Any, parent_pid: int) -> None:
     global _queue
     _queue = queue
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+    die_with_parent(parent_pid)
 
 
 def simulate_one(
@@ -136,7 +137,9 @@ def _simulate_in_pool(
     a queue; any error or interrupt stops the whole pool."""
     ctx = mp.get_context("spawn")
     queue = ctx.Queue()
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(queue,))
+    pool = ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_init_worker, initargs=(queue, os.getpid())
+    )
     try:
         futures: dict[Future[ChuteResult], int] = {
             pool.submit(_simulate_in_worker, config, i, s, checkpoints): i

@@ -17,9 +17,8 @@ The loop order of :func:`simulate_chute`, per time step ``dt``:
    - store the snapshot or the trajectory frame of the grains still on the chute;
 4. stop when every grain has entered and left, or at ``physics.t_max_s``.
 
-The loop's whole state is one picklable object,
-:class:`~sandbox.model.state.LoopState`; a checkpoint is that object pickled (the pymunk
-space pickles itself).
+The loop's whole state is one object, :class:`~sandbox.model.state.LoopState`; a
+checkpoint of it is data (arrays and a JSON text), from which the space is rebuilt.
 """
 
 from __future__ import annotations
@@ -114,6 +113,12 @@ def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
     )
 
 
+def planned_grains(config: ExperimentConfig, chute: Chute) -> int:
+    """How many grains the feed releases on ``chute`` (a continuous feed: its rate times
+    its duration, rounded), known before the run."""
+    return _plan(config, chute).planned
+
+
 class _Clock:
     """Progress reports and checkpoints by wall time, looked at every
     :data:`REPORT_EVERY_STEPS` steps."""
@@ -163,13 +168,14 @@ def simulate_chute(
     :func:`dump_state`) every ``checkpoint_every_s`` of wall time; ``resume``
     continues from such bytes instead of starting afresh (``rng`` is then
     unused: the checkpoint carries its own). Taking a checkpoint does not change
-    the run; a resumed run continues from the checkpoint's records, but Chipmunk's
-    contact caches are not pickled, so it is not bit-identical to an unbroken run.
+    the run; a resumed run continues from the checkpoint's records in a rebuilt space
+    (no contact caches, the bodies added in a new order), so after the checkpoint it
+    is statistically, not bit for bit, the unbroken run.
     """
     clock = _Clock(progress, progress_every_s, checkpoint, checkpoint_every_s)
     plan = _plan(config, chute)
     if resume is not None:
-        st = load_state(resume)
+        st = load_state(resume, config, chute)
     else:
         space = world.make_space(config.physics, config.mixture, n_grains_hint=plan.planned)
         world.add_walls(space, chute, config.mixture)
@@ -229,7 +235,7 @@ def _add(
     body, shape = world.add_grain(
         st.space, mix.types[type_index], x, y, u, v, scale, angle, type_index
     )
-    st.on_chute[body.id] = (st.entered, batch, body, shape)
+    st.on_chute[body.id] = (st.entered, batch, body, shape, scale)
     st.entered += 1
 
 
@@ -284,7 +290,7 @@ def _read(
         _record_exits(st, ids[past], state[past], chute, config.physics.g_along_m_s2, t)
     for bid, row in zip(ids[out], state[out], strict=True):
         st.lanes.pop(int(bid), None)
-        _, _, body, shape = st.on_chute.pop(int(bid))
+        _, _, body, shape, _ = st.on_chute.pop(int(bid))
         st.escapes.append((float(row[0]), float(row[1])))
         world.remove(st.space, body, shape)
     keep = ~(past | out)  # the grains still on the chute
@@ -356,7 +362,7 @@ def _record_exits(
     cross[:, 1] -= chute.exit[0]
     for bid, row in zip(ids, cross, strict=True):
         st.lanes.pop(int(bid), None)
-        gid, batch, body, shape = st.on_chute.pop(int(bid))
+        gid, batch, body, shape, _ = st.on_chute.pop(int(bid))
         st.rows.append(np.concatenate([[gid, batch], row, [world.type_index_of(shape)]]))
         world.remove(st.space, body, shape)
         st.exited += 1
@@ -435,6 +441,8 @@ def _result(
     exits: dict[str, NDArray[Any]] = {
         name: table[:, i] for i, name in enumerate(EXIT_COLUMNS) if name != "type_index"
     }
+    for name in ("grain_id", "batch"):  # whole numbers, as exits.csv has them
+        exits[name] = exits[name].astype(np.int64)
     exits["type"] = np.array(gr.names)[table[:, EXIT_COLUMNS.index("type_index")].astype(np.int64)]
     return ChuteResult(
         chute=chute.name,
@@ -470,4 +478,7 @@ def _invariants(st: LoopState, gr: Mixture) -> dict[str, float]:
 
 def _columns(frames: list[NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
     table = np.concatenate(frames) if frames else np.empty((0, len(TRAJECTORY_COLUMNS)))
-    return {name: table[:, i] for i, name in enumerate(TRAJECTORY_COLUMNS)}
+    out = {name: table[:, i] for i, name in enumerate(TRAJECTORY_COLUMNS)}
+    for name in ("grain_id", "batch"):
+        out[name] = out[name].astype(np.int64)
+    return out

@@ -1,28 +1,55 @@
-"""The loop state of :func:`sandbox.model.run.simulate_chute`: everything the loop
-carries from step to step, as one picklable object, which is what a checkpoint is."""
+"""The loop state of :func:`sandbox.model.run.simulate_chute`, and checkpoints of it
+that are data, not code.
+
+A checkpoint (:func:`dump_state`) is a ``.npz`` archive of plain arrays and one JSON
+text: every grain on the chute (id, batch, grain type, size factor, position,
+velocity, angle, angular velocity), the records so far (exit rows, escapes,
+snapshots, trajectory frames), the counters, the contact logs and the random
+generator's state (``bit_generator.state``, a plain dict). It is read with
+``allow_pickle=False``, every array checked, and the pymunk space rebuilt from it
+through :mod:`sandbox.model.world` (:func:`load_state`): reading a checkpoint from
+someone else never runs code from it.
+
+What a resume promises: every grain leaves once; the records from before the
+checkpoint are the unbroken run's, bit for bit; after it the run is statistically the
+same one (the rebuilt space has no contact caches and adds the bodies in a new order,
+so the records are not bit-identical to an unbroken run's).
+"""
 
 from __future__ import annotations
 
-import pickle
+import io
+import json
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-OnChute = dict[int, tuple[int, int, Any, Any]]
-"""The grains on the chute: body id -> (grain id, batch, body, shape)."""
+from ..config import ExperimentConfig
+from ..errors import ResultsError
+from ..geometry import Chute
+from . import world
+from .records import EXIT_COLUMNS, TRAJECTORY_COLUMNS
+
+OnChute = dict[int, tuple[int, int, Any, Any, float]]
+"""The grains on the chute: body id -> (grain id, batch, body, shape, size factor)."""
+
+CHECKPOINT_FORMAT = 1
+"""Version of the checkpoint layout, in its JSON text."""
+
+_COUNTERS = ("entered", "exited", "next_batch", "step", "resumed", "reads")
+_FLOATS = ("energy_gain", "energy_scale", "wall_s", "feed_due")
+_GRAIN_FLOATS = ("scale", "x", "y", "vx", "vy", "angle", "omega")
 
 
 @dataclass
 class LoopState:
-    """Everything the loop of :func:`simulate_chute` carries from step to step.
-
-    It pickles as one object (the pymunk space with its bodies, shapes and
-    handlers, and the random generator), which is what a checkpoint is.
-    ``on_chute`` maps a grain's body to (grain id, batch, body, shape); body ids
-    change when a space is unpickled, so the map is rebuilt on loading.
-    """
+    """Everything the loop of :func:`simulate_chute` carries from step to step: the
+    pymunk space with its bodies, shapes and handlers, the random generator, the grains
+    on the chute (``on_chute``: body id -> grain id, batch, body, shape, size factor),
+    the records so far and the counters."""
 
     space: Any
     rng: np.random.Generator
@@ -48,30 +75,178 @@ class LoopState:
     lanes: dict[int, int] = field(default_factory=dict)  # grain id -> lane among ridges
     reads: int = 0
 
-    def __getstate__(self) -> dict[str, Any]:
-        out = dict(self.__dict__)
-        out["on_chute"] = list(self.on_chute.values())
-        return out
 
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        on_chute = state.pop("on_chute")
-        self.__dict__.update(state)
-        self.on_chute = {g[2].id: g for g in on_chute}
-        # ids of the last read belong to the old bodies: start the energy check afresh
-        self.prev_ids = np.zeros(0, dtype=np.uintp)
-        self.prev_e = np.zeros(0)
-        self.lanes = {}
+def dump_state(st: LoopState) -> bytes:
+    """A checkpoint of the loop state: a ``.npz`` of plain arrays and one JSON text."""
+    grains = list(st.on_chute.values())
+    arrays: dict[str, NDArray[Any]] = {
+        "grain_id": np.array([g[0] for g in grains], dtype=np.int64),
+        "batch": np.array([g[1] for g in grains], dtype=np.int64),
+        "type_index": np.array([world.type_index_of(g[3]) for g in grains], dtype=np.int64),
+        "scale": np.array([g[4] for g in grains], dtype=np.float64),
+    }
+    bodies = [g[2] for g in grains]
+    for name, read in (
+        ("x", lambda b: b.position.x),
+        ("y", lambda b: b.position.y),
+        ("vx", lambda b: b.velocity.x),
+        ("vy", lambda b: b.velocity.y),
+        ("angle", lambda b: b.angle),
+        ("omega", lambda b: b.angular_velocity),
+    ):
+        arrays[name] = np.array([read(b) for b in bodies], dtype=np.float64)
+    arrays["rows"] = np.array(st.rows, dtype=np.float64).reshape(-1, len(EXIT_COLUMNS))
+    arrays["escapes"] = np.array(st.escapes, dtype=np.float64).reshape(-1, 2)
+    arrays["traj"] = (
+        np.concatenate(st.traj) if st.traj else np.zeros((0, len(TRAJECTORY_COLUMNS)))
+    ).astype(np.float64)
+    times = sorted(st.snapshots)
+    arrays["snapshot_times"] = np.array(times, dtype=np.float64)
+    for k, t in enumerate(times):
+        arrays[f"snapshot_{k}"] = np.asarray(st.snapshots[t], dtype=np.float64)
+    logs = world.pair_logs(st.space)
+    for k, log in enumerate(logs.values()):
+        arrays[f"approaches_{k}"] = log.approaches.astype(np.int64)
+    meta = {
+        "format": CHECKPOINT_FORMAT,
+        "rng": st.rng.bit_generator.state,
+        **{k: int(getattr(st, k)) for k in _COUNTERS},
+        **{k: float(getattr(st, k)) for k in _FLOATS},
+        "contacts": [
+            {
+                "pair": list(p),
+                "max_depth_m": c.max_depth_m,
+                "max_approach_m_s": c.max_approach_m_s,
+                "calls": c.calls,
+            }
+            for p, c in logs.items()
+        ],  # fmt: skip
+    }
+    arrays["meta"] = np.array(json.dumps(meta))
+    buf = io.BytesIO()
+    np.savez_compressed(buf, allow_pickle=False, **arrays)
+    return buf.getvalue()
 
 
-def dump_state(state: LoopState) -> bytes:
-    """A checkpoint: the loop state, pickled (the pymunk space pickles itself)."""
-    return pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL)
+def load_state(blob: bytes, config: ExperimentConfig, chute: Chute) -> LoopState:
+    """The loop state of a checkpoint from :func:`dump_state`, its space rebuilt for
+    ``config`` and ``chute``; counted as one more resume. A damaged or foreign
+    checkpoint raises :class:`~sandbox.errors.ResultsError` saying what is wrong."""
+    try:
+        with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+        meta = json.loads(str(arrays.pop("meta")))
+    except (OSError, ValueError, KeyError, EOFError) as exc:
+        raise ResultsError(f"not a chute checkpoint: {exc}") from None
+    if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
+        raise ResultsError(
+            f"a checkpoint of format {_get(meta, 'format')!r}, not {CHECKPOINT_FORMAT}"
+        )
+    st = LoopState(space=None, rng=_generator(meta.get("rng")))
+    for k in _COUNTERS:
+        setattr(st, k, _whole(meta, k))
+    for k in _FLOATS:
+        setattr(st, k, _finite(meta, k))
+    st.space = world.make_space(config.physics, config.mixture, n_grains_hint=max(1, st.entered))
+    world.add_walls(st.space, chute, config.mixture)
+    _restore_logs(st.space, meta.get("contacts"), arrays)
+    _restore_grains(st, config, arrays)
+    _restore_records(st, arrays)
+    st.resumed += 1
+    return st
 
 
-def load_state(blob: bytes) -> LoopState:
-    """The loop state from :func:`dump_state`; counted as one more resume."""
-    state = pickle.loads(blob)
-    if not isinstance(state, LoopState):
-        raise TypeError(f"not a chute checkpoint: {type(state).__name__}")
-    state.resumed += 1
-    return state
+def _get(meta: Any, key: str) -> Any:
+    return meta.get(key) if isinstance(meta, dict) else None
+
+
+def _whole(meta: dict[str, Any], key: str) -> int:
+    v = meta.get(key)
+    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        raise ResultsError(f"checkpoint: {key} = {v!r} is not a whole number >= 0")
+    return v
+
+
+def _finite(meta: dict[str, Any], key: str) -> float:
+    v = meta.get(key)
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise ResultsError(f"checkpoint: {key} = {v!r} is not a finite number")
+    return float(v)
+
+
+def _generator(state: Any) -> np.random.Generator:
+    """The random generator from its ``bit_generator.state`` (PCG64 only)."""
+    if not isinstance(state, dict) or state.get("bit_generator") != "PCG64":
+        raise ResultsError("checkpoint: the random generator's state is not a PCG64 state")
+    gen = np.random.Generator(np.random.PCG64())
+    try:
+        gen.bit_generator.state = state
+    except (TypeError, ValueError, KeyError) as exc:
+        raise ResultsError(f"checkpoint: the random generator's state is damaged: {exc}") from None
+    return gen
+
+
+def _array(arrays: dict[str, NDArray[Any]], name: str, kind: str, shape: tuple[int, ...]) -> Any:
+    """An array of the checkpoint, checked: its kind (``f`` or ``i``), shape (-1: any
+    length) and, for floats, finite values."""
+    a = arrays.get(name)
+    if a is None:
+        raise ResultsError(f"checkpoint: no {name!r} array")
+    ok_kind = a.dtype.kind == kind or (kind == "f" and a.dtype.kind == "i")
+    ok_shape = a.ndim == len(shape) and all(
+        s in (-1, n) for s, n in zip(shape, a.shape, strict=True)
+    )
+    if not (ok_kind and ok_shape) or (a.dtype.kind == "f" and not np.all(np.isfinite(a))):
+        raise ResultsError(f"checkpoint: {name!r} is damaged (dtype {a.dtype}, shape {a.shape})")
+    return a
+
+
+def _restore_logs(space: Any, contacts: Any, arrays: dict[str, NDArray[Any]]) -> None:
+    logs = world.pair_logs(space)
+    if not isinstance(contacts, list) or [tuple(c.get("pair", ())) for c in contacts] != list(logs):
+        raise ResultsError("checkpoint: its contact logs are not this configuration's pairs")
+    for k, (c, log) in enumerate(zip(contacts, logs.values(), strict=True)):
+        log.max_depth_m = _finite(c, "max_depth_m")
+        log.max_approach_m_s = _finite(c, "max_approach_m_s")
+        log.calls = _whole(c, "calls")
+        log.approaches[:] = _array(arrays, f"approaches_{k}", "i", log.approaches.shape)
+
+
+def _restore_grains(
+    st: LoopState, config: ExperimentConfig, arrays: dict[str, NDArray[Any]]
+) -> None:
+    """The grains back on the chute, each rebuilt by :func:`world.add_grain`."""
+    mix = config.mixture
+    ints = {k: _array(arrays, k, "i", (-1,)) for k in ("grain_id", "batch", "type_index")}
+    floats = {k: _array(arrays, k, "f", (-1,)) for k in _GRAIN_FLOATS}
+    n = len(ints["grain_id"])
+    if any(len(a) != n for a in (*ints.values(), *floats.values())):
+        raise ResultsError("checkpoint: the grains' arrays differ in length")
+    types = ints["type_index"]
+    if n and (types.min() < 0 or types.max() >= len(mix.types)):
+        raise ResultsError(f"checkpoint: grain types outside the {len(mix.types)} configured")
+    scale = floats["scale"]
+    if n and (scale.min() <= 0 or scale.max() > 2):
+        raise ResultsError("checkpoint: a grain's size factor is outside (0, 2]")
+    for i in range(n):
+        k = int(types[i])
+        body, shape = world.add_grain(
+            st.space, mix.types[k], float(floats["x"][i]), float(floats["y"][i]),
+            float(floats["vx"][i]), float(floats["vy"][i]), float(scale[i]),
+            float(floats["angle"][i]), k,
+        )  # fmt: skip
+        body.angle = float(floats["angle"][i])
+        body.angular_velocity = float(floats["omega"][i])
+        st.on_chute[body.id] = (int(ints["grain_id"][i]), int(ints["batch"][i]), body, shape,
+                                float(scale[i]))  # fmt: skip
+
+
+def _restore_records(st: LoopState, arrays: dict[str, NDArray[Any]]) -> None:
+    st.rows = list(_array(arrays, "rows", "f", (-1, len(EXIT_COLUMNS))))
+    st.escapes = [(float(x), float(y)) for x, y in _array(arrays, "escapes", "f", (-1, 2))]
+    traj = _array(arrays, "traj", "f", (-1, len(TRAJECTORY_COLUMNS)))
+    st.traj = [traj] if len(traj) else []
+    times = _array(arrays, "snapshot_times", "f", (-1,))
+    st.snapshots = {
+        float(t): _array(arrays, f"snapshot_{k}", "f", (-1, 3)) for k, t in enumerate(times)
+    }

@@ -4,7 +4,10 @@ the run loop even from inside a pymunk callback, and a process pool is stopped n
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -41,6 +44,14 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
         STOP.exc = KeyboardInterrupt
         raise KeyboardInterrupt
 
+    def quiet(unraisable: Any) -> None:
+        # pymunk's cffi callbacks report an exception they drop ("Exception ignored from
+        # cffi callback") with a traceback; a stop asked for by a signal is not an error
+        if not isinstance(unraisable.exc_value, exc | KeyboardInterrupt):
+            old_hook(unraisable)
+
+    old_hook = sys.unraisablehook
+    sys.unraisablehook = quiet
     old = signal.signal(signal.SIGTERM, handler)
     old_int = signal.getsignal(signal.SIGINT)
     if old_int is signal.default_int_handler:  # not where interrupts are ignored (workers)
@@ -48,6 +59,7 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
     try:
         yield
     finally:
+        sys.unraisablehook = old_hook
         signal.signal(signal.SIGTERM, old)
         if old_int is signal.default_int_handler:
             signal.signal(signal.SIGINT, old_int)
@@ -60,3 +72,32 @@ def stop_pool(pool: ProcessPoolExecutor, *, wait: bool) -> None:
     for proc in list(getattr(pool, "_processes", {}).values()):
         proc.terminate()
     pool.shutdown(wait=wait, cancel_futures=True)
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """In a worker process: be sent SIGTERM when the parent ``parent_pid`` dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``; elsewhere a thread that watches the parent), so that
+    killing only the parent of ``chute run`` or ``chute sweep`` ends its workers too,
+    instead of leaving them to write checkpoints that race a later resume."""
+    if sys.platform.startswith("linux"):
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):
+            _watch_parent(parent_pid)
+    else:
+        _watch_parent(parent_pid)
+    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def _watch_parent(parent_pid: int) -> None:
+    def watch() -> None:
+        while os.getppid() == parent_pid:
+            threading.Event().wait(1.0)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()

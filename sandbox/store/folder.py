@@ -11,10 +11,13 @@ into place, so a reader never sees a half-written file.
 from __future__ import annotations
 
 import csv
+import fcntl
+import hashlib
 import io
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -77,19 +80,65 @@ def write_atomic(path: Path, data: bytes | str) -> None:
         raise
 
 
-def new_output_folder(path: Path) -> Path:
-    """Create ``path`` for new results, refusing a folder that exists and is not empty.
+LOCK_NAME = ".lock"
+"""Not used for the lock (the folder itself is locked); ignored where old folders hold it."""
 
-    Earlier results are never overwritten: every command that writes a run
-    folder goes through here.
+_LOCKS: dict[Path, int] = {}
+
+
+def lock_folder(path: Path) -> None:
+    """Take the exclusive lock of the folder ``path`` (``flock`` on the folder itself)
+    for this process, or refuse: two commands never write one folder at once. The
+    operating system releases the lock when the process ends, however it ends, so a
+    killed run can be resumed; no file is left behind. :func:`unlock_folder` releases
+    it earlier."""
+    path = Path(path)
+    key = path.resolve()
+    if key in _LOCKS:
+        return
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_DIRECTORY)
+    except OSError as exc:
+        raise ResultsError(f"{path}: cannot take its lock ({exc.strerror})") from None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        raise ResultsError(
+            f"{path} is being written by another chute command: wait for it to end, or "
+            "choose another folder"
+        ) from None
+    _LOCKS[key] = fd
+
+
+def unlock_folder(path: Path) -> None:
+    """Release the lock :func:`lock_folder` took (nothing if this process holds none)."""
+    fd = _LOCKS.pop(Path(path).resolve(), None)
+    if fd is not None:
+        os.close(fd)
+
+
+def new_output_folder(path: Path) -> Path:
+    """Create ``path`` for new results and take its lock, refusing a folder that exists
+    and is not empty, or that another command is writing.
+
+    Earlier results are never overwritten, and two runs never mix their files: every
+    command that writes a new folder goes through here.
     """
     path = Path(path)
-    if path.exists() and (not path.is_dir() or any(path.iterdir())):
+    if path.exists() and not path.is_dir():
+        raise ResultsError(f"output folder {path} exists and is not a folder")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ResultsError(f"output folder {path} cannot be made: {exc.strerror}") from None
+    lock_folder(path)
+    if any(p.name != LOCK_NAME for p in path.iterdir()):
+        unlock_folder(path)
         raise ResultsError(
             f"output folder {path} exists and is not empty: choose another "
             "--out so that earlier results are kept"
         )
-    path.mkdir(parents=True, exist_ok=True)
     return path
 
 
@@ -114,9 +163,7 @@ def write_json(path: Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
 
 
-def exits_csv(
-    run: str, shapes: dict[str, str], per_chute: Iterable[tuple[str, dict[str, NDArray[Any]]]]
-) -> str:
+def exits_csv(run: str, shapes: dict[str, str], per_chute: Iterable[tuple[str, Any]]) -> str:
     """CSV text of the exit records, floats with 17 significant digits (exact);
     ``shapes`` maps each grain type's name to its shape."""
     buf = io.StringIO()
@@ -145,6 +192,13 @@ def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
     path = Path(path)
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
+    try:
+        return _read_exits(path)
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{path} is not a readable CSV file: {exc}") from None
+
+
+def _read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
     with path.open(newline="") as fh:
         reader = csv.reader(fh)
         header = next(reader, None)
@@ -188,8 +242,48 @@ def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
     return out
 
 
+def regular_file_inside(folder: Path, path: Path) -> Path | None:
+    """``path`` if it is a regular file inside ``folder`` (no symbolic link on the way,
+    and resolved it stays inside), None if it does not exist; a link or a path leading
+    out of the folder is refused with :class:`ResultsError`. A run folder from someone
+    else may hold links to any file: they are never followed.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     (Path(tmp) / "a.png").write_bytes(b"png")
+    ...     (Path(tmp) / "b.png").symlink_to("/etc/passwd")
+    ...     regular_file_inside(Path(tmp), Path(tmp) / "a.png").name
+    ...     regular_file_inside(Path(tmp), Path(tmp) / "b.png")
+    Traceback (most recent call last):
+    ...
+    sandbox.errors.ResultsError: .../b.png is a symbolic link: files of a run folder are
+    never followed out of it
+    """
+    folder, path = Path(folder), Path(path)
+    try:
+        parts = path.relative_to(folder).parts
+    except ValueError:
+        raise ResultsError(f"{path} is not inside {folder}") from None
+    step = folder
+    for part in parts:
+        step = step / part
+        if step.is_symlink():
+            raise ResultsError(
+                f"{step} is a symbolic link: files of a run folder are never followed out of it"
+            )
+    if not path.exists():
+        return None
+    if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
+        raise ResultsError(f"{path} is not a regular file inside {folder}")
+    return path
+
+
 def read_json(path: Path) -> Any:
     path = Path(path)
+    if path.is_symlink():
+        raise ResultsError(
+            f"{path} is a symbolic link: files of a run folder are never followed out of it"
+        )
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
     try:
@@ -198,7 +292,10 @@ def read_json(path: Path) -> Any:
         raise ResultsError(f"{path} is not valid JSON: {exc}") from None
 
 
-def check_version(manifest: dict[str, Any], where: Path) -> None:
+def check_version(manifest: Any, where: Path) -> None:
+    """A manifest is a JSON object of a format version this toolkit reads."""
+    if not isinstance(manifest, dict):
+        raise ResultsError(f"{where} is not a JSON object (it holds a {type(manifest).__name__})")
     v = manifest.get("format_version")
     if not isinstance(v, int) or v > FORMAT_VERSION:
         raise ResultsError(
@@ -232,11 +329,12 @@ def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
         )
     out: dict[str, dict[str, NDArray[np.float64]]] = {}
     try:
-        with np.load(path) as z:
+        with np.load(io.BytesIO(Path(path).read_bytes()), allow_pickle=False) as z:
             for key in z.files:
                 chute, name = key.rsplit("@", 1)
-                out.setdefault(chute, {})[name] = z[key].astype(float)
-    except (OSError, ValueError) as exc:
+                whole = name in ("grain_id", "batch")
+                out.setdefault(chute, {})[name] = z[key].astype(np.int64 if whole else float)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ResultsError(f"{path} could not be read: {exc}") from None
     for chute, cols in out.items():
         missing = [c for c in TRAJECTORY_COLUMNS if c not in cols]
@@ -249,18 +347,66 @@ def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
     out: dict[str, dict[float, NDArray[np.float64]]] = {}
     if not Path(path).is_file():
         return out
-    with np.load(path) as z:
-        for key in z.files:
-            chute, t = key.rsplit("@", 1)
-            out.setdefault(chute, {})[float(t)] = z[key]
+    try:
+        with np.load(io.BytesIO(Path(path).read_bytes()), allow_pickle=False) as z:
+            for key in z.files:
+                chute, t = key.rsplit("@", 1)
+                out.setdefault(chute, {})[float(t)] = z[key]
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise ResultsError(f"{path} could not be read: {exc}") from None
     return out
 
 
+RECORDED_FILES = ("exits.csv", "summary.json", "snapshots.npz", "trajectories.npz")
+"""The data files whose size, row count and SHA-256 a complete run's manifest records."""
+
+
+def file_records(run_dir: Path) -> dict[str, dict[str, Any]]:
+    """Size, SHA-256 and (for a CSV) rows of the data files of ``run_dir``, for its
+    manifest."""
+    out = {}
+    for name in RECORDED_FILES:
+        path = Path(run_dir) / name
+        if path.is_file():
+            data = path.read_bytes()
+            rec: dict[str, Any] = {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+            if name.endswith(".csv"):
+                rec["rows"] = data.count(b"\n") - 1  # less the header
+            out[name] = rec
+    return out
+
+
+def check_files(run_dir: Path, manifest: dict[str, Any]) -> None:
+    """Every data file the manifest records is there, whole and unchanged: a file cut
+    short (say at a row boundary) or edited is refused, never read in part."""
+    records = manifest.get("files")
+    if records is None:
+        return  # a folder written before files were recorded
+    if not isinstance(records, dict):
+        raise ResultsError(f"{run_dir / 'manifest.json'}: 'files' is not a table")
+    for name, rec in records.items():
+        if name not in RECORDED_FILES or not isinstance(rec, dict):
+            raise ResultsError(f"{run_dir / 'manifest.json'}: files.{name} is not a data file")
+        path = regular_file_inside(Path(run_dir), Path(run_dir) / name)
+        if path is None:
+            raise ResultsError(f"{Path(run_dir) / name} is missing: the manifest records it")
+        data = path.read_bytes()
+        if len(data) != rec.get("bytes") or hashlib.sha256(data).hexdigest() != rec.get("sha256"):
+            lines = data.count(b"\n") - 1
+            rows = f", {lines} rows for {rec['rows']}" if "rows" in rec else ""
+            raise ResultsError(
+                f"{path} does not match its record in manifest.json ({len(data)} bytes for "
+                f"{rec.get('bytes')}{rows}): the file is torn or was changed"
+            )
+
+
 def load_run(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
-    """The configuration and manifest of a saved run, checked."""
+    """The configuration and manifest of a saved run, checked: the manifest's version,
+    and every data file it records (whole and unchanged)."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ResultsError(f"{run_dir} is not a folder")
     manifest = read_json(run_dir / "manifest.json")
     check_version(manifest, run_dir / "manifest.json")
+    check_files(run_dir, manifest)
     return load_config(run_dir / "config.toml"), manifest

@@ -292,3 +292,20 @@ def test_json_form_of_waves() -> None:
     assert set(first) >= {"kind", "speed", "left", "right"}
     assert first["left"] == {"rho": 5.0, "branch": "+"}
     assert len(out["waves"][1]["speeds"]) == 2  # type: ignore[index]
+
+
+@pytest.mark.parametrize("tiny", [1e-15, 1e-12, 1e-10, 1e-7, 1e-4, 1e-2])
+@pytest.mark.parametrize("name", ["circle", "thesis"])
+def test_densities_within_round_off_of_a_cusp_snap_to_it(tiny: float, name: str) -> None:
+    """Found by hypothesis: 1e-10+ | 0+ on the circle gave 778 waves that failed their
+    own checks. A density within CUSP_TOL * rho_max of a cusp is at the cusp."""
+    from continuum.diagrams import named
+    from continuum.problem import CUSP_TOL
+
+    d = named(name)
+    for left, right in (((tiny, 1), (0.0, 1)), ((d.rho_max - tiny, 1), (d.rho_max, -1))):
+        sol = solve(d, left, right)
+        assert sol.verify() == []
+        assert len(sol.waves) <= 1
+        snapped = tiny <= CUSP_TOL * d.rho_max
+        assert (sol.left.rho in (0.0, d.rho_max)) == snapped

@@ -37,7 +37,7 @@ def test_integers_are_accepted_for_floats(tmp_path) -> None:
         (lambda d: d["physics"].update(dt_s=-1.0), ["physics.dt_s", "-1.0", "> 0"]),
         (lambda d: d["physics"].update(restitution=0.4), ["physics.restitution", "allowed keys"]),
         (lambda d: d.update(sead=3), ["sead", "top-level"]),
-        (lambda d: d["grains"].update(diameter_m=0.0), ["grains.diameter_m", "0.0", "> 0"]),
+        (lambda d: d["grains"].update(diameter_m=0.0), ["grains.diameter_m", "0.0", ">= 1e-05"]),
         (lambda d: d["grains"].update(shape="cube"), ["grains.shape", "'cube'", "'disk'"]),
         (lambda d: d["chutes"][0].update(kind="spiral"), ["chutes[0].kind", "'spiral'", "'bent'"]),
         (lambda d: d["chutes"][0].update(width_m=-0.3), ["width_m", "-0.3", "> 0"]),

@@ -60,9 +60,13 @@ def test_resuming_from_a_checkpoint_continues_the_records() -> None:
     whole = simulate_chute(
         cfg, cfg.chutes[0], np.random.default_rng(4), checkpoint=blobs.append, checkpoint_every_s=0
     )
+
     # a checkpoint in the middle of the flow: about half the grains out
-    blob = min(blobs, key=lambda b: abs(len(load_state(b).rows) - whole.exited / 2))
-    before = {int(r[0]) for r in load_state(blob).rows}
+    def rows(b: bytes) -> list[np.ndarray]:
+        return load_state(b, cfg, cfg.chutes[0]).rows
+
+    blob = min(blobs, key=lambda b: abs(len(rows(b)) - whole.exited / 2))
+    before = {int(r[0]) for r in rows(blob)}
     assert 0.3 * whole.exited < len(before) < 0.7 * whole.exited
     resumed = simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(999), resume=blob)
     ids = resumed.exits["grain_id"].astype(int)
@@ -78,7 +82,7 @@ def test_resuming_from_a_checkpoint_continues_the_records() -> None:
             whole.exits[k][rows_whole[g]] == resumed.exits[k][rows_res[g]] for k in whole.exits
         )
     # after it, the same flow: the exit times agree in distribution (same grains, same
-    # releases); bit-identity is not promised (contact caches are not pickled)
+    # releases); bit-identity is not promised (the space is rebuilt from the checkpoint's data)
     t_w = np.sort(whole.exits["t"])
     t_r = np.sort(resumed.exits["t"])
     assert np.max(np.abs(t_w - t_r)) < 0.05 * (t_w[-1] - t_w[0])
@@ -94,7 +98,7 @@ def test_kill_a_run_then_resume_it(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "sandbox", "run", str(path), "--out", str(out)]
     cmd += ["--checkpoint-every", "0.3", "--workers", "1", "--quiet"]
     log = tmp_path / "stderr.txt"
-    state = out / "checkpoints" / "s.state.pkl"
+    state = out / "checkpoints" / "s.state.npz"
     with log.open("wb") as err:
         proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL, stderr=err)
     deadline = time.time() + 120

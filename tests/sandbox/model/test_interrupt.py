@@ -42,13 +42,16 @@ def test_sigterm_marks_the_run_interrupted(tmp_path: Path) -> None:
     # a chute's first checkpoint shows its loop is running (not a clock guess): the
     # signal then lands inside the simulation, which takes tens of seconds
     deadline = time.monotonic() + 120
-    while not list(out.glob("checkpoints/*.state.pkl")) and time.monotonic() < deadline:
+    while not list(out.glob("checkpoints/*.state.npz")) and time.monotonic() < deadline:
         assert proc.poll() is None, proc.communicate()
         time.sleep(0.05)
-    assert list(out.glob("checkpoints/*.state.pkl")), "the run never reached its loop"
+    assert list(out.glob("checkpoints/*.state.npz")), "the run never reached its loop"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
+    lines = err.decode().strip().splitlines()
+    assert lines[-1] == f"chute run: interrupted; continue it with: chute run --resume {out}"
+    assert "Traceback" not in err.decode() and "Exception ignored" not in err.decode()
     data = json.loads(manifest.read_text())
     assert data["status"] == "interrupted"
     assert data["end"] is not None

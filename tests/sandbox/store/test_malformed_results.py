@@ -24,23 +24,52 @@ def _cell(lines: list[str], column: str, value: str) -> list[str]:
     return [lines[0], ",".join(row), *lines[2:]]
 
 
+def _unrecorded(damage: Callable[[Path], None]) -> Callable[[Path], None]:
+    """The damage done to a folder whose manifest records no files (as folders written
+    before files were recorded), so that the reader's own checks speak."""
+
+    def both(d: Path) -> None:
+        manifest = json.loads((d / "manifest.json").read_text())
+        manifest.pop("files", None)
+        (d / "manifest.json").write_text(json.dumps(manifest))
+        damage(d)
+
+    return both
+
+
+def _torn(d: Path) -> None:
+    """exits.csv cut at a row boundary: a file that parses, with grains missing."""
+    _lines(d / "exits.csv", lambda ls: ls[:60])
+
+
 CASES: list[tuple[str, Callable[[Path], None], str]] = [
-    ("no exits", lambda d: (d / "exits.csv").unlink(), "does not exist"),
-    ("empty exits", lambda d: (d / "exits.csv").write_text(""), "is empty"),
+    ("torn at a row boundary", _torn, "exits.csv does not match its record in manifest.json"),
+    ("torn rows counted", _torn, "59 rows for 8400"),
+    ("edited summary", lambda d: (d / "summary.json").write_text("{}"), "torn or was changed"),
+    ("manifest a list", lambda d: (d / "manifest.json").write_text("[]"), "not a JSON object"),
+    ("no exits", lambda d: (d / "exits.csv").unlink(), "exits.csv is missing"),
+    ("unrecorded no exits", _unrecorded(lambda d: (d / "exits.csv").unlink()), "does not exist"),
+    ("empty exits", _unrecorded(lambda d: (d / "exits.csv").write_text("")), "is empty"),
     (
         "missing column",
-        lambda d: _lines(d / "exits.csv", lambda ls: [ln.rsplit(",", 2)[0] for ln in ls]),
+        _unrecorded(
+            lambda d: _lines(d / "exits.csv", lambda ls: [ln.rsplit(",", 2)[0] for ln in ls])
+        ),
         "missing columns ['omega']",
     ),
     (
         "non-numeric",
-        lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "x", "abc")),
+        _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "x", "abc"))),
         "'abc' is not a number",
     ),
-    ("nan", lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "vy", "nan")), "is not finite"),
+    (
+        "nan",
+        _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "vy", "nan"))),
+        "is not finite",
+    ),
     (
         "short row",
-        lambda d: _lines(d / "exits.csv", lambda ls: [ls[0], "1,2,3", *ls[2:]]),
+        _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: [ls[0], "1,2,3", *ls[2:]])),
         "line 2: 3 cells",
     ),
     (
@@ -51,7 +80,29 @@ CASES: list[tuple[str, Callable[[Path], None], str]] = [
         "format_version 99",
     ),
     ("bad config", lambda d: (d / "config.toml").write_text("seed = 'one'\n"), "seed"),
+    (
+        "a 200 kB field",
+        _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "x", "9" * 200_000))),
+        "is not a readable CSV file",
+    ),
 ]
+
+
+@pytest.mark.parametrize("command", ["render", "compare", "export"])
+@pytest.mark.parametrize("name", ["snapshots.npz", "trajectories.npz"])
+def test_a_truncated_npz_is_a_clear_error(default_run, tmp_path, capsys, command, name) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run"
+    shutil.copytree(default_run, run)
+    _unrecorded(lambda d: (d / name).write_bytes((d / name).read_bytes()[:1000]))(run)
+    args = [command, str(run), "--vtk"] if command == "export" else [command, str(run)]
+    code = main(args)
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    reads = {"render": "snapshots.npz", "compare": "trajectories.npz", "export": "trajectories.npz"}
+    if name != reads[command]:
+        assert code == 0  # a command that does not read the file is not stopped by it
+    else:
+        assert code == 2 and "could not be read" in err, err
 
 
 @pytest.mark.parametrize(("name", "damage", "match"), CASES, ids=[c[0] for c in CASES])
@@ -64,4 +115,4 @@ def test_score_refuses_a_damaged_run_folder(
     assert main(["score", str(run)]) == 2
     err = capsys.readouterr().err
     assert match in err, err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -1,0 +1,95 @@
+"""Run folders and names from someone else: a link in a folder is never followed, and
+a name never becomes a path outside the output folder."""
+
+from __future__ import annotations
+
+import base64
+from pathlib import Path
+
+import pytest
+
+import sandbox
+from sandbox.app.cli import main
+from tests.helpers import EXAMPLES
+
+SMALL = {
+    "feed": {"batches": 4},
+    "score": {"frames": 4, "box_m": 0.005},
+    "chutes": [{"kind": "straight", "name": "s", "width_m": 0.05, "length_m": 0.3}],
+}
+
+
+def test_a_linked_image_is_not_embedded_in_the_report(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    run = sandbox.simulate(sandbox.configure(SMALL)).save(tmp_path / "run", images=True)
+    secret = tmp_path / "secret.txt"
+    secret.write_text("the neighbour's private key")
+    (run / "linescan_s.png").unlink()
+    (run / "linescan_s.png").symlink_to(secret)
+    assert main(["report", str(run)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "symbolic link" in err[0]
+    leaked = base64.b64encode(secret.read_bytes()).decode()
+    page = run / "report.html"
+    assert not page.exists() or leaked not in page.read_text()
+
+
+def test_a_linked_summary_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    run = sandbox.simulate(sandbox.configure(SMALL)).save(tmp_path / "run")
+    target = tmp_path / "elsewhere.json"
+    (run / "summary.json").rename(target)
+    (run / "summary.json").symlink_to(target)
+    assert main(["report", str(run)]) == 2
+    assert "symbolic link" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", ["../../x", "/tmp/x", "a/b", ".hidden", "x" * 65, ""])
+def test_a_run_name_is_one_safe_path_component(
+    name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    cases = {
+        "run": (f"name = {name!r}\n", ["run"]),
+        "continuum": (
+            (EXAMPLES / "continuum_shock.toml")
+            .read_text()
+            .replace('name = "translating-shock"', f"name = {name!r}"),
+            ["continuum"],
+        ),
+        "sweep": (f'name = {name!r}\n[axes]\n"seed" = [1, 2]\n', ["sweep"]),
+    }
+    for what, (text, command) in cases.items():
+        path = tmp_path / f"{what}.toml"
+        path.write_text(text)
+        assert main([*command, str(path), "--quiet"]) == 2, what
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "name = " in err[0] and "one path component" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "continuum.toml",
+        "run.toml",
+        "sweep.toml",
+    ]
+    assert not (tmp_path.parent / "x").exists()
+
+
+def test_chute_names_are_bounded() -> None:
+    with pytest.raises(sandbox.ConfigError, match="at most 64 characters"):
+        sandbox.StraightChute(name="c" * 250)
+
+
+def test_a_summary_naming_a_chute_the_config_lacks(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    run = sandbox.simulate(sandbox.configure(SMALL)).save(tmp_path / "run")
+    summary = json.loads((run / "summary.json").read_text())
+    summary["chutes"]["ghost"] = summary["chutes"]["s"]
+    (run / "summary.json").write_text(json.dumps(summary))
+    manifest = json.loads((run / "manifest.json").read_text())
+    manifest.pop("files")  # as a folder of an older version: no records to catch it
+    (run / "manifest.json").write_text(json.dumps(manifest))
+    assert main(["report", str(run)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "names chutes ['ghost']" in err[0]
