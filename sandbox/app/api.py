@@ -106,7 +106,7 @@ class RunResult:
 
     @property
     def chutes(self) -> list[str]:
-        """The chute names, in the configuration's order."""
+        """The chute names, in the configuration's order (``result.chutes``)."""
         return [c.name for c in self.config.chutes]
 
     @property
@@ -116,7 +116,15 @@ class RunResult:
 
     def to_pandas(self, what: str = "exits") -> Any:
         """The exit records (or ``what="trajectories"``) of every chute as one pandas
-        DataFrame with a ``chute`` column; needs pandas."""
+        DataFrame with a ``chute`` column; needs pandas.
+
+        >>> import sandbox
+        >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+        ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+        >>> df = sandbox.simulate(sandbox.configure(small)).to_pandas()
+        >>> len(df), str(df["grain_id"].dtype), sorted(set(df["chute"]))
+        (100, 'int64', ['straight'])
+        """
         try:
             import pandas as pd
         except ImportError:
@@ -130,7 +138,18 @@ class RunResult:
     def save(self, folder: str | Path, *, images: bool = False) -> Path:
         """Write the result as a run folder (``chute score``, ``render``, ``report`` and
         :func:`load_result` read it); ``folder`` must not exist or be empty. With
-        ``images``, the PNGs of ``chute run`` too. Returns the folder."""
+        ``images``, the PNGs of ``chute run`` too. Returns the folder.
+
+        >>> import tempfile
+        >>> import sandbox
+        >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+        ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     folder = sandbox.simulate(sandbox.configure(small)).save(Path(tmp) / "run")
+        ...     sorted(p.name for p in folder.iterdir())
+        ['config.toml', 'exits.csv', 'manifest.json', 'snapshots.npz', 'summary.json',
+         'trajectories.npz']
+        """
         return experiment.write_run_folder(
             self.config,
             Path(folder),
@@ -149,7 +168,15 @@ def simulate(
     """Run every chute of ``config`` (default: the built-in experiment) in memory and
     score it; nothing is printed (``progress=True`` shows a bar on stderr) and no file
     is written. ``workers > 1`` runs the chutes in spawned processes: a script doing
-    that needs an ``if __name__ == "__main__":`` guard. See the module's example."""
+    that needs an ``if __name__ == "__main__":`` guard.
+
+    >>> import sandbox
+    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
+    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
+    >>> result = simulate(sandbox.configure(small))
+    >>> result.summary["chutes"]["straight"]["exited"], result.chutes
+    (100, ['straight'])
+    """
     config = config if config is not None else ExperimentConfig()
     bar = None
     if progress:

@@ -129,7 +129,16 @@ def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, A
 
 
 def load(path: str | Path) -> ExperimentConfig:
-    """Read a TOML configuration file."""
+    """Read a TOML configuration file.
+
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     path = Path(tmp) / "c.toml"
+    ...     _ = path.write_text("seed = 7\\n[feed]\\nbatches = 3\\n")
+    ...     config = load(path)
+    >>> config.seed, config.feed.batches
+    (7, 3)
+    """
     return from_dict(read_toml(path))
 
 

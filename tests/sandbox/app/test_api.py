@@ -151,3 +151,20 @@ def test_the_readme_reference_lists_exactly_the_public_names() -> None:
     documented = _readme_names("### Reference")
     public = set(sandbox.__all__) | set(continuum.__all__)
     assert documented == public
+
+
+def test_every_public_function_has_an_example() -> None:
+    """Each public function and class of the API carries a doctest (run by the suite)."""
+    import inspect
+
+    import sandbox.app.api as api
+
+    names = [getattr(sandbox, n) for n in sandbox.__all__ if n != "__version__"]
+    names += [getattr(continuum, n) for n in continuum.__all__]
+    names += [api.RunResult.save, api.RunResult.to_pandas]
+    lacking = [
+        getattr(f, "__qualname__", str(f))
+        for f in names
+        if inspect.isfunction(f) and ">>>" not in (f.__doc__ or "")
+    ]
+    assert lacking == []
