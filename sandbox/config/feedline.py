@@ -145,6 +145,7 @@ def check_feed(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute
         _check_rate(feed, mixture, physics, xs.size, where)
     elif feed.batches > 1:
         _check_delay(feed, physics, along)
+    _check_total(feed, mixture, physics, xs.size, where)
     _check_step(feed, mixture, physics, chute, where)
 
 
@@ -277,6 +278,33 @@ def _check_rate(
             f"({places} places, each free again {clear:.3g} s after a "
             f"grain enters at feed.v_mean_m_s = {feed.v_mean_m_s}); this is {rate:.4g} "
             "grains/s. A faster inlet speed or a wider chute takes more",
+        )
+
+
+MAX_GRAINS = 10_000_000
+"""The most grains one chute's feed may release (a default chute takes 2400)."""
+
+
+def _check_total(
+    feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, places: int, where: str
+) -> None:
+    """The grains a feed releases stay countable (a continuous feed of 1e8 grains/s for
+    an hour overflowed the world's 32-bit counts)."""
+    if feed.kind == "continuous":
+        total = resolved_rate_grains_s(feed, mixture) * resolved_duration_s(feed, physics)
+        key, value = (
+            ("feed.rate_grains_s", feed.rate_grains_s)
+            if feed.rate_grains_s
+            else ("feed.rate_t_h", feed.rate_t_h)
+        )
+    else:
+        count = feed.count or places
+        total, key, value = float(feed.batches * count), "feed.batches", feed.batches
+    if total > MAX_GRAINS:
+        raise bad(
+            key,
+            value,
+            f"a feed of at most {MAX_GRAINS:.0e} grains on {where}; this one releases {total:.3g}",
         )
 
 

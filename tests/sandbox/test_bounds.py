@@ -27,6 +27,11 @@ CASES = [
     ("[ejector]\nvalve_pitch_m = true\n", "ejector.valve_pitch_m = True"),
     ("[grains]\ndiameter_m = 1e-9\n", "grains.diameter_m = 1e-09"),
     (
+        "[physics]\nt_max_s = 3600\n[feed]\nkind = 'continuous'\nrate_grains_s = 5000\n"
+        "v_mean_m_s = 2.0\n",
+        "feed.rate_grains_s = 5000.0",
+    ),
+    (
         "[[chutes]]\nkind = 'polyline'\nlength_m = 1.0\nleft = [[0.0, 0.0], [0.0, 1.0]]\n"
         f"right = [{', '.join(f'[0.3, {k / 10**6}]' for k in range(10**6))}, [0.3, 1.0]]\n",
         "chutes.polyline.right = '1000001 points'",
