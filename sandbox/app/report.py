@@ -23,6 +23,7 @@ from .report_data import (
     METRICS,
     Group,
     mean_ci,
+    pair_words,
     report_numbers,
     setting_text,
 )
@@ -226,24 +227,32 @@ def _pairs_html(n: dict[str, Any]) -> str:
     if not n["pairs"]:
         return ""
     parts = [
-        "<h2>Discriminant between chutes</h2><p>d = (m<sub>A</sub> - m<sub>B</sub>) / "
-        "(noise<sub>A</sub> + noise<sub>B</sub>) (thesis C.7), mean over replicates: d &lt; 0 "
-        "means A is the more uniform; |d| below about 1 is within the noise. "
-        "d<sub>ID</sub> is the same with the index of dispersion, which does not depend on "
-        "the density as m does.</p><table>",
+        "<h2>Discriminant between chutes</h2><p>d<sub>ID</sub> = (ID<sub>A</sub> - "
+        "ID<sub>B</sub>) / (noise<sub>A</sub> + noise<sub>B</sub>) on the index of "
+        "dispersion of the box counts, mean over replicates: d<sub>ID</sub> &lt; 0 means A "
+        "is the more uniform; |d<sub>ID</sub>| below about 1 is within the noise. The words "
+        "follow d<sub>ID</sub>, which does not grow with the density of the feed. The "
+        "thesis's d (C.7), on the standard deviation m of the counts, is shown beside it: m "
+        "grows with density, so between feeds of different throughput d can have the "
+        "other sign.</p><table>",
         _row(
-            ["setting", "A", "B", "d", "noise (grains per box)", "d<sub>ID</sub>", "in words"],
+            [
+                "setting",
+                "A",
+                "B",
+                "d<sub>ID</sub>",
+                "in words",
+                "d (thesis C.7)",
+                "noise (grains per box)",
+            ],
             head=True,
             left=3,
-        ),
+        ),  # fmt: skip
     ]
     for p in n["pairs"]:
-        d = p["d"][0]
-        words = "A more uniform" if d < 0 else "B more uniform" if d > 0 else "equal"
-        if abs(d) < 1:
-            words += " (within the noise)"
+        d_id = p["d_id"][0]
         cells = [esc(setting_text(tuple(p["setting"].items()))), esc(p["a"]), esc(p["b"])]
-        cells += [_fmt(d), _fmt(p["noise"]), _fmt(p["d_id"][0]), words]
+        cells += [_fmt(d_id), pair_words(d_id), _fmt(p["d"][0]), _fmt(p["noise"])]
         parts.append(_row(cells, left=3))
     parts.append("</table>")
     return "\n".join(parts)

@@ -317,6 +317,21 @@ def _pair(a: Group, b: Group, s: tuple[tuple[str, str], ...]) -> dict[str, Any]:
         "b": b.chute,
         "d": mean_ci(np.array(ds)),
         "d_id": mean_ci(np.array(dids)),
+        "words": pair_words(float(np.mean(dids))) if dids else "not known",
         "noise": float(np.mean(noises)) if noises else math.nan,
         "replicates": len(ds),
     }
+
+
+def pair_words(d_id: float) -> str:
+    """What a pair's discriminant on the index of dispersion says, in words: the measure
+    that does not grow with the density of the feed (the thesis's d does, so between
+    chutes fed at different rates its sign can say the opposite).
+
+    >>> pair_words(-0.76), pair_words(2.5)
+    ('A more uniform (within the noise)', 'B more uniform')
+    """
+    words = "A more uniform" if d_id < 0 else "B more uniform" if d_id > 0 else "equal"
+    if not math.isfinite(d_id):
+        return "not known"
+    return words + (" (within the noise)" if abs(d_id) < 1 else "")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import math
 import re
 from pathlib import Path
 
@@ -233,3 +234,18 @@ def test_report_of_damaged_run_folders(replicated: Path, tmp_path: Path, damage,
     with pytest.raises(ResultsError, match=words):
         report.write_report(run)
     assert main(["report", str(run)]) == 2  # a clear error on the command line, no traceback
+
+
+def test_pair_words_follow_d_id_where_d_disagrees() -> None:
+    """Straight against bent on the default run read d = +0.12 ("B more uniform" by d)
+    and d_id = -0.76: the words must follow d_id, the density-robust measure."""
+    numbers = {
+        "pairs": [
+            {"setting": {}, "a": "straight", "b": "bent", "d": (0.12, math.nan, math.nan),
+             "d_id": (-0.76, math.nan, math.nan), "noise": 0.4, "replicates": 1},
+        ]
+    }  # fmt: skip
+    page = report._pairs_html(numbers)
+    row = page.split("<tr>")[-1]
+    assert "A more uniform (within the noise)" in row and "B more uniform" not in row
+    assert row.index("-0.76") < row.index("A more uniform") < row.index("0.12")
