@@ -111,8 +111,9 @@ class RunResult:
 
     @property
     def scores(self) -> dict[str, dict[str, Any]]:
-        """Per chute, its scores (the keys of ``summary.json``'s ``scores``)."""
-        return {n: c["scores"] for n, c in self.summary["chutes"].items()}
+        """Per chute, its scores (the keys of ``summary.json``'s ``scores``); a chute that
+        could not be scored is left out (its summary says why, in ``score_error``)."""
+        return scoring.scored(self.summary)
 
     def to_pandas(self, what: str = "exits") -> Any:
         """The exit records (or ``what="trajectories"``) of every chute as one pandas
@@ -189,13 +190,13 @@ def simulate(
         if bar is not None:
             bar.close()
     exits = {r.chute: r.exits for r in sims}
-    scores = {n: s.as_dict() for n, s in scoring.score_records(config, exits).items()}
+    scores, reasons = scoring.scores_or_reasons(config, exits)
     return RunResult(
         config=config,
         exits={r.chute: _records(r.exits, EXIT_DTYPE) for r in sims},
         trajectories={r.chute: _records(r.trajectories, TRAJECTORY_DTYPE) for r in sims},
         snapshots={r.chute: r.snapshots for r in sims},
-        summary=experiment.summarise(sims, scores),
+        summary=experiment.summarise(sims, scores, reasons, config.snapshot_times_s),
     )
 
 

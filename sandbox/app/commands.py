@@ -76,7 +76,7 @@ def _default_out(name: str) -> Path:
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .experiment import run_experiment
-    from .scoring import ranking
+    from .scoring import ranking, scored
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
@@ -114,13 +114,19 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
             file=sys.stderr,
         )
         summary = run_experiment(config, out, argv=["chute", *argv], **options)
-    scores = {n: c["scores"] for n, c in summary["chutes"].items()}
+    scores = scored(summary)
     counts = summary["chutes"]
     print(f"{'chute':<12}{'entered':>9}{'exited':>9}{'remaining':>11}{'escaped':>9}")
     for n, c in counts.items():
         print(f"{n:<12}{c['entered']:>9}{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}")
     print()
     print(score_table(scores, ranking(scores)))
+    for n, c in counts.items():
+        if c.get("scores") is None:
+            print(f"{n}: not scored: {c.get('score_error', '')}")
+        if c.get("snapshots_missing_s"):
+            times = ", ".join(f"{t:g}" for t in c["snapshots_missing_s"])
+            print(f"{n}: no snapshot at {times} s: every grain had left by {c['t_end_s']:g} s")
     print(f"\nresults in {out}")
     wrong = [f"{n}: {v}" for n, c in counts.items() for v in c["violations"]]
     if wrong:

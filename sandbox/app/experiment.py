@@ -31,7 +31,7 @@ from ..store import folder as results
 from ..store.checkpoints import Checkpoints
 from ..store.folder import load_run, save_figure
 from .progress import ChuteProgress
-from .scoring import mixture_sizes, ranking, run_ladders, score_records
+from .scoring import mixture_sizes, ranking, run_ladders, scored, scores_or_reasons
 
 __all__ = [
     "animate_run",
@@ -75,7 +75,7 @@ def render_run(
     config, _ = load_run(run_dir)
     exits = results.read_exits(run_dir / "exits.csv")
     if scores is None:
-        scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
+        scores, _ = scores_or_reasons(config, exits)
     written = []
     gr = config.grains
     width, length = (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
@@ -84,6 +84,8 @@ def render_run(
     if drawn is not None:
         written.append(_save(drawn[0], run_dir / "snapshot.png", dpi))
     for chute in config.chutes:
+        if chute.name not in scores:
+            continue  # no frames to draw: summary.json says why it was not scored
         ex = exits[chute.name]
         fig = figures.linescan_figure(
             chute.name,
@@ -97,9 +99,11 @@ def render_run(
             mixture_sizes(config, ex, chute.name),
         )
         written.append(_save(fig, run_dir / f"linescan_{chute.name}.png", dpi))
-    written.append(_save(figures.scores_figure(scores), run_dir / "scores.png", dpi))
-    ladders = run_ladders(config, exits, scores)
-    written.append(_save(figures.dispersion_figure(ladders), run_dir / "dispersion.png", dpi))
+    if scores:
+        written.append(_save(figures.scores_figure(scores), run_dir / "scores.png", dpi))
+        ladders = run_ladders(config, exits, scores)
+        path = run_dir / "dispersion.png"
+        written.append(_save(figures.dispersion_figure(ladders), path, dpi))
     return written
 
 
@@ -250,8 +254,8 @@ def _run_experiment(
             {r.chute: r.snapshots for r in sims},
             {r.chute: r.trajectories for r in sims},
         )
-        scores = {n: s.as_dict() for n, s in score_records(config, exits).items()}
-        summary = summarise(sims, scores)
+        scores, reasons = scores_or_reasons(config, exits)
+        summary = summarise(sims, scores, reasons, config.snapshot_times_s)
         results.write_json(out_dir / "summary.json", summary)
         manifest["files"] = results.file_records(out_dir)  # checked on every read
         written = render_run(out_dir, scores=scores)
@@ -337,15 +341,22 @@ def write_run_folder(
     manifest["files"] = results.file_records(out_dir)
     if images:  # drawn from the folder itself, as chute render does
         results.write_json(out_dir / "manifest.json", manifest)
-        render_run(out_dir, scores={n: c["scores"] for n, c in summary["chutes"].items()})
+        render_run(out_dir, scores=scored(summary))
         manifest.update(status="complete", end=_now())
     results.write_json(out_dir / "manifest.json", manifest)
     results.unlock_folder(out_dir)
     return out_dir
 
 
-def summarise(sims: list[ChuteResult], scores: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """What ``summary.json`` holds: per chute the counts, invariants and scores."""
+def summarise(
+    sims: list[ChuteResult],
+    scores: dict[str, dict[str, Any]],
+    reasons: dict[str, str] | None = None,
+    snapshot_times_s: Sequence[float] = (),
+) -> dict[str, Any]:
+    """What ``summary.json`` holds: per chute the counts, invariants and scores (null,
+    with ``score_error`` saying why, for a chute that cannot be scored), and the
+    snapshot times asked for that the run did not reach."""
     summary: dict[str, Any] = {
         "chutes": {},
         "ranking": ranking(scores),
@@ -363,6 +374,11 @@ def summarise(sims: list[ChuteResult], scores: dict[str, dict[str, Any]]) -> dic
             "t_end_s": r.t_end_s,
             "steps": r.steps,
             "wall_s": round(r.wall_s, 3),
-            "scores": scores[r.chute],
+            "scores": scores.get(r.chute),
         }
+        if r.chute not in scores:
+            summary["chutes"][r.chute]["score_error"] = (reasons or {}).get(r.chute, "")
+        missing = [t for t in snapshot_times_s if t not in r.snapshots]
+        if missing:  # asked for, but the run had ended (every grain out) before them
+            summary["chutes"][r.chute]["snapshots_missing_s"] = missing
     return summary

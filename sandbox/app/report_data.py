@@ -125,7 +125,7 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
             for chute, scores in _scores(summary, run_dir / "summary.json")
         )
     if not recs:
-        raise ResultsError(f"{folder} has no complete run to report on")
+        raise ResultsError(f"{folder} has no complete run with a scored chute to report on")
     info["incomplete"] = incomplete
     return recs, info
 
@@ -138,6 +138,8 @@ def _scores(summary: Any, path: Path) -> list[tuple[str, dict[str, Any]]]:
     out = []
     for chute, c in summary["chutes"].items():
         scores = c.get("scores") if isinstance(c, dict) else None
+        if scores is None and isinstance(c, dict) and c.get("score_error"):
+            continue  # a chute that could not be scored, and says why: nothing to report
         if not isinstance(scores, dict):
             raise ResultsError(f"{path}: chute {chute!r} has no scores")
         missing = sorted(need - set(scores))

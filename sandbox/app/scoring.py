@@ -72,6 +72,28 @@ def score_records(
     return out
 
 
+def scores_or_reasons(
+    config: ExperimentConfig, exits: Mapping[str, Mapping[str, np.ndarray]]
+) -> tuple[dict[str, dict[str, Any]], dict[str, str]]:
+    """Per chute its scores (as in ``summary.json``), or why it cannot be scored (a
+    degenerate but valid run: one row released at once leaves in one instant, a feed
+    that left fewer than two grains): the run keeps its records and says why."""
+    scores, reasons = {}, {}
+    for chute in config.chutes:
+        try:
+            scores[chute.name] = score_records(config, exits, [chute.name])[chute.name].as_dict()
+        except (ValueError, ResultsError) as exc:
+            reasons[chute.name] = str(exc)
+    return scores, reasons
+
+
+def scored(summary: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """The scores of a ``summary.json`` by chute, leaving out the chutes that could not
+    be scored (``"scores": null`` with a ``score_error``)."""
+    chutes = summary.get("chutes", {})
+    return {n: c["scores"] for n, c in chutes.items() if c.get("scores") is not None}
+
+
 def grain_outlines(config: ExperimentConfig) -> Outline | tuple[Outline, ...] | None:
     """How the scores see the grains: None for one type of disks (the exact disk
     formulas), one outline for one type of rice, one outline per type for a mixture."""

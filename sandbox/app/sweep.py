@@ -196,7 +196,10 @@ def _table_rows(
         for chute, c in summary["chutes"].items():
             row = {**base, "chute": chute}
             row.update({k: c[k] for k in COUNT_COLUMNS})
-            row.update({k: c["scores"][k] for k in SCORE_COLUMNS})
+            scores = c.get("scores") or {}  # null: the chute could not be scored
+            row.update({k: scores.get(k, "") for k in SCORE_COLUMNS})
+            if not scores:
+                row["error"] = c.get("score_error", "not scored")
             mine.append(row)
         done[p.index] = mine
         rows.extend(mine)
