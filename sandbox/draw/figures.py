@@ -16,6 +16,7 @@ keeps its own.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -23,6 +24,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogLocator
 from numpy.typing import NDArray
 
 from ..checks.compare import Comparison
@@ -299,25 +301,50 @@ def score_axes(
     return ax
 
 
+SCORE_PANELS = (
+    ("yield_loss", 100.0, "yield loss (%)", "good grains lost with the defects"),
+    ("collateral_index", 1.0, "collateral index (1: random)", "hits per defect / a random feed's"),
+    ("c_donnelly", 1.0, "nearest-neighbour c (0: random)", "edge-corrected (Donnelly)"),
+    ("dispersion", 1.0, "index of dispersion (1: random)", "box counts: variance / mean"),
+)
+"""The panels of ``scores.png``: score, display scale, axis label, title."""
+
+
+def _standard_error(score: dict[str, Any], key: str) -> float:
+    """A score's standard error: its own ``_se``, or for the index of dispersion its
+    spread over frames / sqrt(frames); 0 where there is none (the yield loss)."""
+    if f"{key}_se" in score:
+        return float(score[f"{key}_se"])
+    if key == "dispersion":
+        return float(score["dispersion_noise"]) / math.sqrt(score["frames"])
+    return 0.0
+
+
 def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
-    """Bar charts of c (with its standard error) and the box-count signal m (with noise)."""
+    """The scores an engineer acts on, a bar per chute: the yield lost to collateral
+    ejection, the collateral index, and two clustering measures that a random feed
+    reads as 0 and 1 (error bars: standard errors where the scores have them)."""
     names = list(scores)
     pos = np.arange(len(names))
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
-    c = [scores[n]["c"] for n in names]
-    a1.bar(pos, c, yerr=[scores[n]["c_se"] for n in names], color="tab:blue", capsize=4)
-    a1.axhline(0, color="k", lw=0.8)
-    a1.set_ylabel("nearest-neighbour statistic c")
-    a1.set_title("c (C.1): 0 random, 1 lattice, < 0 clustered", fontsize=9)
-    m = [scores[n]["m"] for n in names]
-    a2.bar(pos, m, yerr=[scores[n]["noise"] for n in names], color="tab:orange", capsize=4)
-    a2.set_ylabel("box-count signal m (grains per box)")
-    a2.set_title("m (C.5) with noise (C.6): lower is more uniform", fontsize=9)
-    for ax in (a1, a2):
-        ax.set_xticks(pos, names)
+    fig, axes = plt.subplots(1, len(SCORE_PANELS), figsize=(3.4 * len(SCORE_PANELS), 3.8))
+    for ax, (key, scale, label, title) in zip(axes, SCORE_PANELS, strict=True):
+        values = [scale * float(scores[n][key]) for n in names]
+        err = [scale * _standard_error(scores[n], key) for n in names]
+        ax.bar(pos, values, yerr=err, capsize=4, color="tab:blue")
+        random_value = {"collateral_index": 1.0, "c_donnelly": 0.0, "dispersion": 1.0}.get(key)
+        if random_value is not None:
+            ax.axhline(random_value, color="k", lw=0.8, ls="--")
+        ax.set_xticks(pos, names, rotation=20)
+        ax.set_ylabel(label)
+        ax.set_title(title, fontsize=8)
+    fig.suptitle("Scores per chute (dashes: a random feed)", fontsize=10)
     fig.tight_layout()
     return fig
 
+
+P_FLOOR = 1e-20
+"""Chi-square p-values below this are drawn on it (they reach 1e-200 and underflow to 0
+for strongly clustered feeds; all of them mean clustered)."""
 
 LADDER_PANELS = {
     "dispersion": ("index of dispersion (variance / mean)", 1.0),
@@ -335,13 +362,19 @@ def ladder_axes(ax: Any, ladders: dict[str, list[Any]], statistic: str = "disper
     if statistic not in LADDER_PANELS:
         raise ValueError(f"statistic = {statistic!r} is not allowed: one of {list(LADDER_PANELS)}")
     what, random_value = LADDER_PANELS[statistic]
+    floored = False
     for name, rungs in ladders.items():
         b = 1e3 * np.array([r.box_m for r in rungs])
-        se = [getattr(r, f"{statistic}_se") for r in rungs] if statistic != "chi2_p" else None
-        ax.errorbar(
-            b, [getattr(r, statistic) for r in rungs], yerr=se, marker="o", ms=3, capsize=2,
-            label=name,
-        )  # fmt: skip
+        values = np.array([getattr(r, statistic) for r in rungs], dtype=float)
+        if statistic == "chi2_p":  # p underflows to 0 for strong clustering: draw a floor
+            low = values < P_FLOOR
+            floored |= bool(low.any())
+            values = np.maximum(values, P_FLOOR)
+            line = ax.plot(b, values, marker="o", ms=3, label=name)[0]
+            ax.plot(b[low], values[low], "v", ms=7, color=line.get_color())
+            continue
+        se = [getattr(r, f"{statistic}_se") for r in rungs]
+        ax.errorbar(b, values, yerr=se, marker="o", ms=3, capsize=2, label=name)
     ticks = sorted({float(1e3 * r.box_m) for rungs in ladders.values() for r in rungs})
     if random_value is not None:
         ax.axhline(random_value, color="k", lw=0.8, ls="--")
@@ -350,7 +383,12 @@ def ladder_axes(ax: Any, ladders: dict[str, list[Any]], statistic: str = "disper
             ax.axhline(v, color="k", lw=0.6, ls=":")
     if statistic == "chi2_p":
         ax.set_yscale("log")
+        ax.set_ylim(P_FLOOR / 10, 3.0)
+        ax.yaxis.set_major_locator(LogLocator(base=10, numticks=6))
         ax.axhline(0.05, color="k", lw=0.6, ls=":")
+        if floored:
+            ax.text(0.97, 0.55, f"\u25bc: p below {P_FLOOR:g}\n(underflows), drawn at it",
+                    transform=ax.transAxes, fontsize=8, ha="right")  # fmt: skip
     ax.set_xscale("log")
     ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
     ax.minorticks_off()
@@ -367,8 +405,9 @@ def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
     for ax, statistic in zip(axes.flat, LADDER_PANELS, strict=True):
         ladder_axes(ax, ladders, statistic)
     fig.suptitle(
-        "random feed: ID and Morisita 1 (dashes), standardised Morisita within +-0.5 (dots); "
-        "clustered above\nbelow at grain-sized boxes because grains cannot overlap",
+        "Box counts against box size. A random feed reads 1 on the index of dispersion and "
+        "Morisita's index (dashes)\nand within \u00b10.5 on the standardised Morisita (dots); "
+        "above is clustered; below, at grain-sized boxes, grains cannot overlap",
         fontsize=9,
     )
     axes[0, 0].legend(fontsize=8)
