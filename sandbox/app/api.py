@@ -272,14 +272,9 @@ def score(
                 f"({names}); name the one the records left"
             )
         chute = names[0]
-    columns = {n: np.asarray(exits[n]) for n in _column_names(exits)}
+    columns = {n: np.asarray(exits[n]) for n in results.column_names(exits)}
     columns.setdefault("type", np.full(len(columns["t"]), config.grains.name))
     return scoring.score_records(config, {chute: columns}, chutes=[chute])[chute]
-
-
-def _column_names(exits: Mapping[str, NDArray[Any]] | NDArray[Any]) -> list[str]:
-    names = getattr(getattr(exits, "dtype", None), "names", None)
-    return list(names) if names else list(exits)
 
 
 def _new_axes(ax: Any) -> Any:
@@ -359,7 +354,7 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
 
 def ladders(result: RunResult) -> dict[str, list[LadderRung]]:
     """Per chute, the count statistics against box size on its scored frames."""
-    exits = {n: {c: a[c] for c in _column_names(a)} for n, a in result.exits.items()}
+    exits = {n: {c: a[c] for c in results.column_names(a)} for n, a in result.exits.items()}
     return scoring.run_ladders(result.config, exits, result.scores)
 
 

@@ -1,6 +1,6 @@
 """A geometry experiment end to end: simulate every chute, record, score, draw.
 
-:func:`run_experiment` writes a run folder (see :mod:`sandbox.results`);
+:func:`run_experiment` writes a run folder (see :mod:`sandbox.store.folder`);
 :func:`score_run` and :func:`render_run` work from a saved folder alone, so
 ``chute score`` and ``chute render`` never re-simulate.
 """
@@ -299,13 +299,8 @@ def write_records(
     )
     results.write_snapshots(out_dir / "snapshots.npz", dict(snapshots))
     if config.trajectory_interval_s > 0:
-        cols = {c: {n: a[n] for n in _names(a)} for c, a in trajectories.items()}
+        cols = {c: {n: a[n] for n in results.column_names(a)} for c, a in trajectories.items()}
         results.write_trajectories(out_dir / "trajectories.npz", cols)
-
-
-def _names(columns: Columns) -> list[str]:
-    names = getattr(getattr(columns, "dtype", None), "names", None)
-    return list(names) if names else list(columns)
 
 
 def write_run_folder(

@@ -189,7 +189,7 @@ def _add_sweep(sub: Any) -> None:
         "sweep",
         help="run a parameter sweep: many experiments, in parallel, resumable",
         description="Run every point of a sweep file (a base configuration and the axes to "
-        "vary, or a list of points; see examples/sweep_*.toml and the sandbox.sweep "
+        "vary, or a list of points; see examples/sweep_*.toml and the sandbox.app.sweep_file "
         "docstring). Each run goes to DIR/runs/<hash of its resolved configuration>/ with "
         "the layout of chute run; DIR/table.csv lists every run and chute with its "
         "parameters, status, wall time and scores. Re-running the same sweep into the same "

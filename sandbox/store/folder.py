@@ -163,6 +163,16 @@ def write_json(path: Path, obj: Any) -> None:
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
 
 
+def column_names(columns: Any) -> list[str]:
+    """The column names of records given as a dict of arrays or a structured array.
+
+    >>> column_names({"t": [0.0], "x": [0.1]}), column_names(np.zeros(2, dtype=[("t", float)]))
+    (['t', 'x'], ['t'])
+    """
+    names = getattr(getattr(columns, "dtype", None), "names", None)
+    return list(names) if names else list(columns)
+
+
 def exits_csv(run: str, shapes: dict[str, str], per_chute: Iterable[tuple[str, Any]]) -> str:
     """CSV text of the exit records, floats with 17 significant digits (exact);
     ``shapes`` maps each grain type's name to its shape."""
