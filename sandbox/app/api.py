@@ -196,7 +196,7 @@ def simulate(
         exits={r.chute: _records(r.exits, EXIT_DTYPE) for r in sims},
         trajectories={r.chute: _records(r.trajectories, TRAJECTORY_DTYPE) for r in sims},
         snapshots={r.chute: r.snapshots for r in sims},
-        summary=experiment.summarise(sims, scores, reasons, config.snapshot_times_s),
+        summary=experiment.summarise(sims, scores, reasons, config),
     )
 
 

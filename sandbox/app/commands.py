@@ -41,7 +41,9 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
     ]
     if has_d:
         cols += [("d", "d", 2), ("d_ID", "d_id", 2)]
-    head = f"{'rank':>4}  {'chute':<12}{'n':>6}" + "".join(f"{h:>9}" for h, _, _ in cols)
+    head = f"{'rank':>4}  {'chute':<12}{'fed g/s':>8}{'n':>6}" + "".join(
+        f"{h:>9}" for h, _, _ in cols
+    )
     lines = [head, "-" * len(head)]
     for i, n in enumerate(names, 1):
         sc = scores[n]
@@ -49,10 +51,11 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
         for _, key, prec in cols:
             v = sc.get(key, float("nan"))
             vals.append(_fmt(100 * v if key == "yield_loss" else v, prec=prec))
-        lines.append(f"{i:>4}  {n:<12}{sc['n']:>6d}" + "".join(vals))
+        rate = sc.get("feed_rate_grains_s", float("nan"))
+        lines.append(f"{i:>4}  {n:<12}{_fmt(rate, 8, 0)}{sc['n']:>6d}" + "".join(vals))
     lines += [
         "Ranked by yield loss: good grains blown out with defects / good grains, for the "
-        "configured [ejector].",
+        "configured [ejector]; fed g/s: the rate each chute is fed at, n: grains scored.",
         "hits/def: good grains hit per defect; P(none): defects with no collateral; index: "
         "hits / hits of a random feed (1 random, > 1 clustered).",
         "c: nearest-neighbour statistic (C.1) as in the thesis, biased up by the image edges; "
@@ -116,9 +119,17 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         summary = run_experiment(config, out, argv=["chute", *argv], **options)
     scores = scored(summary)
     counts = summary["chutes"]
-    print(f"{'chute':<12}{'entered':>9}{'exited':>9}{'remaining':>11}{'escaped':>9}")
+    print(
+        f"{'chute':<12}{'fed g/s':>9}{'t/h':>8}{'entered':>9}{'exited':>9}{'remaining':>11}"
+        f"{'escaped':>9}"
+    )
     for n, c in counts.items():
-        print(f"{n:<12}{c['entered']:>9}{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}")
+        print(
+            f"{n:<12}{c['feed_rate_grains_s']:>9.0f}{c['feed_rate_t_h']:>8.3f}{c['entered']:>9}"
+            f"{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}"
+        )
+    if "throughput_warning" in summary:
+        print(f"chute run: warning: {summary['throughput_warning']}", file=sys.stderr)
     print()
     print(score_table(scores, ranking(scores)))
     for n, c in counts.items():

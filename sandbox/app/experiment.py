@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import config as cfgmod
 from ..config import ExperimentConfig
+from ..config.feedline import feed_rate_grains_s
 from ..draw import animation, figures
 from ..errors import ResultsError
 from ..model.pool import simulate_all
@@ -31,7 +32,14 @@ from ..store import folder as results
 from ..store.checkpoints import Checkpoints
 from ..store.folder import load_run, save_figure
 from .progress import ChuteProgress
-from .scoring import mixture_sizes, ranking, run_ladders, scored, scores_or_reasons
+from .scoring import (
+    THROUGHPUT_TOLERANCE,
+    mixture_sizes,
+    ranking,
+    run_ladders,
+    scored,
+    scores_or_reasons,
+)
 
 __all__ = [
     "animate_run",
@@ -255,7 +263,7 @@ def _run_experiment(
             {r.chute: r.trajectories for r in sims},
         )
         scores, reasons = scores_or_reasons(config, exits)
-        summary = summarise(sims, scores, reasons, config.snapshot_times_s)
+        summary = summarise(sims, scores, reasons, config)
         results.write_json(out_dir / "summary.json", summary)
         manifest["files"] = results.file_records(out_dir)  # checked on every read
         written = render_run(out_dir, scores=scores)
@@ -346,19 +354,36 @@ def write_run_folder(
 def summarise(
     sims: list[ChuteResult],
     scores: dict[str, dict[str, Any]],
-    reasons: dict[str, str] | None = None,
-    snapshot_times_s: Sequence[float] = (),
+    reasons: dict[str, str],
+    config: ExperimentConfig,
 ) -> dict[str, Any]:
-    """What ``summary.json`` holds: per chute the counts, invariants and scores (null,
-    with ``score_error`` saying why, for a chute that cannot be scored), and the
-    snapshot times asked for that the run did not reach."""
+    """What ``summary.json`` holds: per chute the feed rate (grains/s and t/h), the
+    counts, invariants and scores (null, with ``score_error`` saying why, for a chute
+    that cannot be scored), and the snapshot times asked for that the run did not
+    reach; and, when the chutes' feed rates differ by more than
+    :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``."""
+    chutes = {c.name: c for c in config.chutes}
+    rates = {
+        r.chute: feed_rate_grains_s(config.feed, config.mixture, chutes[r.chute]) for r in sims
+    }
+    grain_kg = config.mixture.mass_mean_kg
     summary: dict[str, Any] = {
         "chutes": {},
         "ranking": ranking(scores),
         "invariant_limits": INVARIANT_LIMITS,
     }
+    spread = max(rates.values()) / min(rates.values()) - 1.0 if min(rates.values()) > 0 else 0.0
+    if spread > THROUGHPUT_TOLERANCE:
+        summary["throughput_warning"] = (
+            "the chutes are fed at different rates ("
+            + ", ".join(f"{n} {v:.4g} grains/s" for n, v in rates.items())
+            + "): a ranking compares their throughput as well as their geometry; set "
+            "feed.equal_throughput = true and feed.count = 0 to compare them at one rate"
+        )
     for r in sims:
         summary["chutes"][r.chute] = {
+            "feed_rate_grains_s": rates[r.chute],
+            "feed_rate_t_h": rates[r.chute] * grain_kg * 3.6,
             "entered": r.entered,
             "exited": r.exited,
             "remaining": r.remaining,
@@ -373,7 +398,7 @@ def summarise(
         }
         if r.chute not in scores:
             summary["chutes"][r.chute]["score_error"] = (reasons or {}).get(r.chute, "")
-        missing = [t for t in snapshot_times_s if t not in r.snapshots]
+        missing = [t for t in config.snapshot_times_s if t not in r.snapshots]
         if missing:  # asked for, but the run had ended (every grain out) before them
             summary["chutes"][r.chute]["snapshots_missing_s"] = missing
     return summary

@@ -193,7 +193,15 @@ def _ranking_html(n: dict[str, Any]) -> str:
     for block in n["ranking"]:
         order = " &lt; ".join(esc(c) for c in block["order"])
         where = esc(setting_text(tuple(block["setting"].items())))
-        parts.append(f"<li><b>{where}</b>: {order}<ul>")
+        rates = ", ".join(
+            f"{esc(c)} {v:.4g}" for c, v in block.get("feed_rate_grains_s", {}).items()
+            if math.isfinite(v)
+        )  # fmt: skip
+        fed = f" (fed grains/s: {rates})" if rates else ""
+        flag = " <b>Fed at different rates: not a like-for-like ranking.</b>" * bool(
+            block.get("throughput_differs")
+        )
+        parts.append(f"<li><b>{where}</b>: {order}{fed}{flag}<ul>")
         parts.extend(f"<li>{esc(c['text'])}</li>" for c in block["comparisons"])
         parts.append("</ul></li>")
     parts.append("</ul>")

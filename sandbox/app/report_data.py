@@ -25,6 +25,7 @@ from analysis.boxcount import Signal, discriminant
 from ..errors import ResultsError
 from ..store import folder as results
 from . import scoring, sweep
+from .scoring import THROUGHPUT_TOLERANCE
 
 METRICS = (
     ("yield_loss", "yield loss", "good grains ejected / good grains", 100.0, "%"),
@@ -285,12 +286,36 @@ def _ranking(gs: list[Group], s: tuple[tuple[str, str], ...]) -> dict[str, Any]:
     """The chutes of one setting from least to most yield loss, each compared in words
     with the first."""
     ranked = sorted(gs, key=lambda g: float(np.mean(g.values("yield_loss"))))
+    rates = {g.chute: _feed_rate(g) for g in ranked}
+    known = [v for v in rates.values() if math.isfinite(v) and v > 0]
+    differs = bool(known) and max(known) / min(known) - 1.0 > THROUGHPUT_TOLERANCE
     comparisons = []
     for other in ranked[1:]:
         c = compare(ranked[0], other)
         c["text"] = sentence(c, setting_text(s))
+        if differs:
+            c["text"] = (
+                f"Fed at different rates ({ranked[0].chute} {rates[ranked[0].chute]:.4g} "
+                f"grains/s, {other.chute} {rates[other.chute]:.4g} grains/s), so this compares "
+                "throughput as well as geometry: " + c["text"]
+            )
         comparisons.append(c)
-    return {"setting": dict(s), "order": [g.chute for g in ranked], "comparisons": comparisons}
+    block: dict[str, Any] = {
+        "setting": dict(s),
+        "order": [g.chute for g in ranked],
+        "comparisons": comparisons,
+    }
+    block["feed_rate_grains_s"] = rates
+    block["throughput_differs"] = differs
+    return block
+
+
+def _feed_rate(g: Group) -> float:
+    """The mean feed rate (grains/s) of a group's runs; nan for folders written before
+    scores carried it."""
+    rates = [r.scores.get("feed_rate_grains_s") for r in g.records]
+    ok = [float(v) for v in rates if isinstance(v, int | float) and not isinstance(v, bool)]
+    return float(np.mean(ok)) if ok else math.nan
 
 
 def _pair(a: Group, b: Group, s: tuple[tuple[str, str], ...]) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from analysis.linescan import Outline, frames_from_exits
 from analysis.scores import FeedScore, score_exits
 
 from ..config import ExperimentConfig, GrainConfig
+from ..config.feedline import feed_rate_grains_s
 from ..errors import ResultsError
 from ..store import folder as results
 from ..store.folder import load_run
@@ -81,10 +82,25 @@ def scores_or_reasons(
     scores, reasons = {}, {}
     for chute in config.chutes:
         try:
-            scores[chute.name] = score_records(config, exits, [chute.name])[chute.name].as_dict()
+            score = score_records(config, exits, [chute.name])[chute.name].as_dict()
         except (ValueError, ResultsError) as exc:
             reasons[chute.name] = str(exc)
+            continue
+        scores[chute.name] = {**score, **throughput(config, chute.name)}
     return scores, reasons
+
+
+THROUGHPUT_TOLERANCE = 0.03
+"""Chutes whose feed rates differ by more than this fraction are flagged in the words,
+``summary.json`` and ``report.json``, never ranked silently."""
+
+
+def throughput(config: ExperimentConfig, chute: str) -> dict[str, float]:
+    """The rate ``chute`` is fed at, grains/s and t/h: every score carries it, so that no
+    two chutes are compared without it (``grains scored`` is the score's ``n``)."""
+    c = next(c for c in config.chutes if c.name == chute)
+    rate = feed_rate_grains_s(config.feed, config.mixture, c)
+    return {"feed_rate_grains_s": rate, "feed_rate_t_h": rate * config.mixture.mass_mean_kg * 3.6}
 
 
 def scored(summary: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -140,7 +156,7 @@ def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, A
     """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
     config, _ = load_run(run_dir)
     scores = score_records(config, results.read_exits(Path(run_dir) / "exits.csv"))
-    out = {name: s.as_dict() for name, s in scores.items()}
+    out = {name: {**s.as_dict(), **throughput(config, name)} for name, s in scores.items()}
     if other is not None:
         config_b, _ = load_run(other)
         scores_b = score_records(config_b, results.read_exits(Path(other) / "exits.csv"))

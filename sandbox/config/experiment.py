@@ -10,7 +10,7 @@ from analysis.ejection import EjectorArray
 
 from ..errors import bad
 from ..geometry import Chute, thesis_chutes
-from .feedline import check_feed
+from .feedline import check_feed, spawn_x
 from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
 from .values import check_int, check_name, check_number
 
@@ -80,6 +80,12 @@ class ExperimentConfig:
             )
         for chute in self.chutes:
             check_feed(self.feed, self.mixture, self.physics, chute)
+        fd = self.feed
+        if fd.kind == "batches" and fd.count == 0 and fd.equal_throughput and len(self.chutes) > 1:
+            # one feed rate for every chute: as many grains per batch as the shortest line
+            # holds (resolved here, so that config.toml records it)
+            count = min(spawn_x(c, fd.spacing_m, fd.spawn_y_m).size for c in self.chutes)
+            object.__setattr__(self, "feed", dataclasses.replace(fd, count=count))
 
     def _check_mixture(self) -> None:
         if self.grains.fraction != 0:

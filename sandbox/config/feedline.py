@@ -43,13 +43,43 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
 
 def line_x(chute: Chute, feed: FeedConfig) -> NDArray[np.float64]:
     """Centres of one batch line: the whole line at ``feed.spacing_m``
-    (:func:`spawn_x`), or with ``feed.count > 0`` that many grains ``spacing_m``
-    apart in the middle of it (checked to fit by :func:`check_feed`)."""
+    (:func:`spawn_x`), or with ``feed.count > 0`` that many grains: spread evenly over
+    the whole inlet with ``feed.equal_throughput`` (as a vibrating tray covers it;
+    never closer than ``spacing_m``), else ``spacing_m`` apart in the middle. The count
+    is checked to fit by :func:`check_feed`.
+
+    >>> from sandbox.geometry import StraightChute
+    >>> line_x(StraightChute(width_m=0.01), FeedConfig(count=2)).tolist()
+    [0.0025, 0.0075]
+    >>> line_x(StraightChute(width_m=0.01), FeedConfig(count=2, equal_throughput=False)).tolist()
+    [0.003, 0.005]
+    """
     xs = spawn_x(chute, feed.spacing_m, feed.spawn_y_m)
     if feed.count == 0 or feed.count >= xs.size:
         return xs
+    if feed.equal_throughput:
+        return _spread(chute.lanes(feed.spawn_y_m), feed.count, feed.spacing_m)
     first = (xs.size - feed.count) // 2
     return xs[first : first + feed.count]
+
+
+def _spread(lanes: list[tuple[float, float]], count: int, spacing_m: float) -> NDArray[np.float64]:
+    """``count`` centres over the lanes, each lane's share by its width (at most what it
+    holds at ``spacing_m``), evenly spaced within it."""
+    widths = np.array([hi - lo for lo, hi in lanes])
+    room = np.floor(widths / spacing_m + 1e-9).astype(int)
+    share = np.minimum(np.floor(count * widths / widths.sum()).astype(int), room)
+    for k in np.argsort(-(count * widths / widths.sum() - share)):  # the rest, largest first
+        if share.sum() == count:
+            break
+        if share[k] < room[k]:
+            share[k] += 1
+    out = [
+        lo + (hi - lo) / n * (np.arange(n) + 0.5)
+        for (lo, hi), n in zip(lanes, share, strict=True)
+        if n
+    ]
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def _turned(grains: GrainConfig) -> float:
@@ -96,6 +126,20 @@ def resolved_rate_grains_s(feed: FeedConfig, mixture: Mixture) -> float:
     if feed.rate_grains_s > 0:
         return feed.rate_grains_s
     return feed.rate_t_h * 1000.0 / 3600.0 / mixture.mass_mean_kg
+
+
+def feed_rate_grains_s(feed: FeedConfig, mixture: Mixture, chute: Chute) -> float:
+    """The rate grains are fed onto ``chute`` (grains per second): a continuous feed's
+    rate, or a batch line's grains every ``delay_s``.
+
+    >>> from sandbox.config import ExperimentConfig
+    >>> c = ExperimentConfig()
+    >>> [round(feed_rate_grains_s(c.feed, c.mixture, ch)) for ch in c.chutes]
+    [3750, 3750, 3750, 3750]
+    """
+    if feed.kind == "continuous":
+        return resolved_rate_grains_s(feed, mixture)
+    return line_x(chute, feed).size / feed.delay_s
 
 
 def resolved_duration_s(feed: FeedConfig, physics: PhysicsConfig) -> float:

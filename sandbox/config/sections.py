@@ -278,7 +278,13 @@ class FeedConfig:
     kind: str = "batches"
     batches: int = 16
     count: int = 0
-    """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line."""
+    """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line (with
+    ``equal_throughput``, the shortest line of the experiment's chutes)."""
+    equal_throughput: bool = True
+    """Batches: compare the chutes at one feed rate, every chute fed as many grains per
+    batch as the narrowest inlet takes (``count = 0`` is resolved to that, and
+    config.toml records it). False: each chute's line is filled, so a narrow inlet is
+    fed less."""
     spacing_m: float = 2e-3
     delay_s: float = 0.02
     spawn_y_m: float = 2e-3
@@ -311,6 +317,8 @@ class FeedConfig:
             )
         check_int("feed.batches", self.batches, lo=1, hi=10_000)
         check_int("feed.count", self.count, lo=0)
+        if not isinstance(self.equal_throughput, bool):
+            raise bad("feed.equal_throughput", self.equal_throughput, "true or false")
         check_number(
             "feed.spacing_m", self.spacing_m, lo=0, hi=MAX_LENGTH_M, lo_open=True, unit="metres"
         )

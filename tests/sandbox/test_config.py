@@ -81,12 +81,36 @@ def test_resolved_toml_lists_every_default() -> None:
     assert [c["kind"] for c in data["chutes"]] == ["straight", "widening", "tapered", "bent"]
 
 
+def test_feed_count_spreads_the_grains_over_the_inlet_at_equal_throughput() -> None:
+    from sandbox.config.feedline import line_x
+    from sandbox.geometry import ChannelledChute, StraightChute
+
+    xs = line_x(StraightChute(name="s", width_m=0.1), FeedConfig(count=7, spacing_m=0.004))
+    np.testing.assert_allclose(xs, (np.arange(7) + 0.5) * 0.1 / 7, rtol=0, atol=1e-15)
+    lanes = ChannelledChute(name="c", width_m=0.1, channels=4)
+    xs = line_x(lanes, FeedConfig(count=10, spacing_m=0.004))
+    assert xs.size == 10 and np.all(np.diff(xs) >= 0.004 - 1e-12)
+    per_lane = np.histogram(xs, bins=[lo for lo, _ in lanes.lanes(0.002)] + [0.1])[0]
+    assert sorted(per_lane.tolist()) == [2, 2, 3, 3]  # shares by width, the rest spread
+
+
+def test_equal_throughput_feeds_every_chute_the_shortest_line() -> None:
+    cfg = ExperimentConfig()  # the thesis's four chutes: the widening inlet holds 75
+    assert cfg.feed.count == 75
+    from sandbox.config.feedline import feed_rate_grains_s
+
+    rates = {feed_rate_grains_s(cfg.feed, cfg.mixture, c) for c in cfg.chutes}
+    assert rates == {75 / cfg.feed.delay_s}
+    off = dataclasses.replace(cfg, feed=FeedConfig(equal_throughput=False))
+    assert off.feed.count == 0
+
+
 def test_feed_count_places_that_many_grains_in_the_middle() -> None:
     from sandbox.config.feedline import line_x, spawn_x
     from sandbox.geometry import StraightChute
 
     chute = StraightChute(name="s", width_m=0.1)
-    feed = FeedConfig(count=7, spacing_m=0.004)
+    feed = FeedConfig(count=7, spacing_m=0.004, equal_throughput=False)
     xs = line_x(chute, feed)
     full = spawn_x(chute, 0.004, feed.spawn_y_m)
     assert xs.size == 7

@@ -132,3 +132,46 @@ def test_bad_config_is_a_clear_error(tmp_path, capsys) -> None:
 def test_score_reports_malformed_results(tmp_path, capsys) -> None:
     assert main(["score", str(tmp_path)]) == 2
     assert "manifest.json does not exist" in capsys.readouterr().err
+
+
+def test_the_default_run_compares_its_chutes_at_equal_throughput(default_run) -> None:  # type: ignore[no-untyped-def]
+    summary = json.loads((default_run / "summary.json").read_text())
+    chutes = summary["chutes"]
+    rates = {c["feed_rate_grains_s"] for c in chutes.values()}
+    assert len(rates) == 1 and len({c["entered"] for c in chutes.values()}) == 1
+    assert {c["scores"]["feed_rate_grains_s"] for c in chutes.values()} == rates
+    assert all(c["scores"]["n"] == c["exited"] for c in chutes.values())  # grains scored
+    assert "throughput_warning" not in summary
+
+
+def test_unequal_feed_rates_are_flagged(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "unequal.toml"
+    path.write_text(
+        "[feed]\nbatches = 6\nequal_throughput = false\n"
+        "[[chutes]]\nkind = 'straight'\n[[chutes]]\nkind = 'widening'\n"
+    )
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert "fed at different rates" in summary["throughput_warning"]
+    assert "widening 3750 grains/s" in summary["throughput_warning"]
+    assert "chute run: warning: the chutes are fed at different rates" in capsys.readouterr().err
+    from sandbox.app import report
+
+    _, numbers = report.build(tmp_path / "run")
+    block = numbers["ranking"][0]
+    assert block["throughput_differs"] is True
+    assert all(c["text"].startswith("Fed at different rates") for c in block["comparisons"])
+
+
+def test_the_geometry_sweep_compares_its_chutes_at_equal_throughput() -> None:
+    from sandbox.app import sweep as sw
+    from sandbox.config.feedline import feed_rate_grains_s
+    from tests.helpers import EXAMPLES
+
+    spec = sw.load(EXAMPLES / "sweep_geometry.toml")
+    rates = {
+        feed_rate_grains_s(p.config.feed, p.config.mixture, c)
+        for p in spec.points()
+        for c in p.config.chutes
+    }
+    assert rates == {75 / 0.02}
