@@ -364,7 +364,8 @@ def summarise(
     :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``."""
     chutes = {c.name: c for c in config.chutes}
     rates = {
-        r.chute: feed_rate_grains_s(config.feed, config.mixture, chutes[r.chute]) for r in sims
+        r.chute: feed_rate_grains_s(config.feed, config.mixture, chutes[r.chute], config.line_count)
+        for r in sims
     }
     grain_kg = config.mixture.mass_mean_kg
     summary: dict[str, Any] = {

@@ -99,7 +99,7 @@ def throughput(config: ExperimentConfig, chute: str) -> dict[str, float]:
     """The rate ``chute`` is fed at, grains/s and t/h: every score carries it, so that no
     two chutes are compared without it (``grains scored`` is the score's ``n``)."""
     c = next(c for c in config.chutes if c.name == chute)
-    rate = feed_rate_grains_s(config.feed, config.mixture, c)
+    rate = feed_rate_grains_s(config.feed, config.mixture, c, config.line_count)
     return {"feed_rate_grains_s": rate, "feed_rate_t_h": rate * config.mixture.mass_mean_kg * 3.6}
 
 

@@ -10,7 +10,7 @@ from analysis.ejection import EjectorArray
 
 from ..errors import bad
 from ..geometry import Chute, thesis_chutes
-from .feedline import check_feed, spawn_x
+from .feedline import check_feed, line_count
 from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
 from .values import check_int, check_name, check_number
 
@@ -80,12 +80,6 @@ class ExperimentConfig:
             )
         for chute in self.chutes:
             check_feed(self.feed, self.mixture, self.physics, chute)
-        fd = self.feed
-        if fd.kind == "batches" and fd.count == 0 and fd.equal_throughput and len(self.chutes) > 1:
-            # one feed rate for every chute: as many grains per batch as the shortest line
-            # holds (resolved here, so that config.toml records it)
-            count = min(spawn_x(c, fd.spacing_m, fd.spawn_y_m).size for c in self.chutes)
-            object.__setattr__(self, "feed", dataclasses.replace(fd, count=count))
 
     def _check_mixture(self) -> None:
         if self.grains.fraction != 0:
@@ -134,6 +128,12 @@ class ExperimentConfig:
     def types(self) -> tuple[GrainConfig, ...]:
         """Every grain type, ``[grains]`` first."""
         return (self.grains, *self.grain_types)
+
+    @property
+    def line_count(self) -> int:
+        """Grains per batch line (0: the whole line), at equal throughput the shortest
+        line of the chutes (see :func:`sandbox.config.feedline.line_count`)."""
+        return line_count(self.feed, self.chutes)
 
     @property
     def mixture(self) -> Mixture:

@@ -14,6 +14,7 @@ mistaken for the raw keys ``feed.rate_grains_s`` and ``feed.duration_s``.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,12 +42,27 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def line_x(chute: Chute, feed: FeedConfig) -> NDArray[np.float64]:
+def line_count(feed: FeedConfig, chutes: Sequence[Chute]) -> int:
+    """Grains per batch line for an experiment of these chutes: ``feed.count``, or with
+    ``feed.equal_throughput`` and ``count = 0`` (several chutes, batches) what the
+    shortest line holds, so that every chute is fed at one rate; 0: the whole line.
+
+    >>> from sandbox.geometry import thesis_chutes
+    >>> line_count(FeedConfig(), thesis_chutes()), line_count(FeedConfig(), thesis_chutes()[:1])
+    (75, 0)
+    """
+    if feed.kind != "batches" or feed.count or not feed.equal_throughput or len(chutes) < 2:
+        return feed.count
+    return min(spawn_x(c, feed.spacing_m, feed.spawn_y_m).size for c in chutes)
+
+
+def line_x(chute: Chute, feed: FeedConfig, count: int | None = None) -> NDArray[np.float64]:
     """Centres of one batch line: the whole line at ``feed.spacing_m``
     (:func:`spawn_x`), or with ``feed.count > 0`` that many grains: spread evenly over
     the whole inlet with ``feed.equal_throughput`` (as a vibrating tray covers it;
     never closer than ``spacing_m``), else ``spacing_m`` apart in the middle. The count
-    is checked to fit by :func:`check_feed`.
+    is checked to fit by :func:`check_feed`; ``count`` (default ``feed.count``) is the
+    experiment's :func:`line_count`.
 
     >>> from sandbox.geometry import StraightChute
     >>> line_x(StraightChute(width_m=0.01), FeedConfig(count=2)).tolist()
@@ -54,13 +70,14 @@ def line_x(chute: Chute, feed: FeedConfig) -> NDArray[np.float64]:
     >>> line_x(StraightChute(width_m=0.01), FeedConfig(count=2, equal_throughput=False)).tolist()
     [0.003, 0.005]
     """
+    n = feed.count if count is None else count
     xs = spawn_x(chute, feed.spacing_m, feed.spawn_y_m)
-    if feed.count == 0 or feed.count >= xs.size:
+    if n == 0 or n >= xs.size:
         return xs
     if feed.equal_throughput:
-        return _spread(chute.lanes(feed.spawn_y_m), feed.count, feed.spacing_m)
-    first = (xs.size - feed.count) // 2
-    return xs[first : first + feed.count]
+        return _spread(chute.lanes(feed.spawn_y_m), n, feed.spacing_m)
+    first = (xs.size - n) // 2
+    return xs[first : first + n]
 
 
 def _spread(lanes: list[tuple[float, float]], count: int, spacing_m: float) -> NDArray[np.float64]:
@@ -128,18 +145,20 @@ def resolved_rate_grains_s(feed: FeedConfig, mixture: Mixture) -> float:
     return feed.rate_t_h * 1000.0 / 3600.0 / mixture.mass_mean_kg
 
 
-def feed_rate_grains_s(feed: FeedConfig, mixture: Mixture, chute: Chute) -> float:
+def feed_rate_grains_s(
+    feed: FeedConfig, mixture: Mixture, chute: Chute, count: int | None = None
+) -> float:
     """The rate grains are fed onto ``chute`` (grains per second): a continuous feed's
     rate, or a batch line's grains every ``delay_s``.
 
     >>> from sandbox.config import ExperimentConfig
     >>> c = ExperimentConfig()
-    >>> [round(feed_rate_grains_s(c.feed, c.mixture, ch)) for ch in c.chutes]
+    >>> [round(feed_rate_grains_s(c.feed, c.mixture, ch, c.line_count)) for ch in c.chutes]
     [3750, 3750, 3750, 3750]
     """
     if feed.kind == "continuous":
         return resolved_rate_grains_s(feed, mixture)
-    return line_x(chute, feed).size / feed.delay_s
+    return line_x(chute, feed, count).size / feed.delay_s
 
 
 def resolved_duration_s(feed: FeedConfig, physics: PhysicsConfig) -> float:

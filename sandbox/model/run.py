@@ -80,7 +80,7 @@ class _Plan:
 def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
     ph, gr, fd = config.physics, config.mixture, config.feed
     dt = ph.dt_s
-    xs_line = line_x(chute, fd)
+    xs_line = line_x(chute, fd, config.line_count)
     continuous = fd.kind == "continuous"
     rate, feed_steps = 0.0, 0
     if continuous:

@@ -96,13 +96,13 @@ def test_feed_count_spreads_the_grains_over_the_inlet_at_equal_throughput() -> N
 
 def test_equal_throughput_feeds_every_chute_the_shortest_line() -> None:
     cfg = ExperimentConfig()  # the thesis's four chutes: the widening inlet holds 75
-    assert cfg.feed.count == 75
+    assert cfg.line_count == 75 and cfg.feed.count == 0  # derived, not rewritten
     from sandbox.config.feedline import feed_rate_grains_s
 
-    rates = {feed_rate_grains_s(cfg.feed, cfg.mixture, c) for c in cfg.chutes}
+    rates = {feed_rate_grains_s(cfg.feed, cfg.mixture, c, cfg.line_count) for c in cfg.chutes}
     assert rates == {75 / cfg.feed.delay_s}
     off = dataclasses.replace(cfg, feed=FeedConfig(equal_throughput=False))
-    assert off.feed.count == 0
+    assert off.line_count == 0
 
 
 def test_feed_count_places_that_many_grains_in_the_middle() -> None:

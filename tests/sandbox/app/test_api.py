@@ -111,7 +111,10 @@ def test_configure_checks_as_a_toml_file_does(tmp_path: Path) -> None:
 
 def test_scores_from_records_and_their_errors(small: sandbox.RunResult) -> None:
     s = sandbox.score(small.exits["tapered"], small.config, chute="tapered")
-    assert s.as_dict() == small.scores["tapered"]
+    run_scores = dict(small.scores["tapered"])
+    assert run_scores.pop("feed_rate_grains_s") == 1250.0  # 25 grains a batch, 0.02 s apart
+    run_scores.pop("feed_rate_t_h")
+    assert s.as_dict() == run_scores
     with pytest.raises(ConfigError, match="chute = None is not allowed: the configuration has 2"):
         sandbox.score(small.exits["tapered"], small.config)
     with pytest.raises(sandbox.ResultsError, match=r"chutes \['nope'\] are not in"):

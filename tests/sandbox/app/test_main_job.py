@@ -39,8 +39,9 @@ def test_counts_are_conserved_and_nothing_escapes(default_run) -> None:
         assert c["entered"] == c["exited"] + c["remaining"], name
         assert c["escaped"] == 0, name
         assert c["entered"] > 0
-    # thesis Fig. 3.15: only half as many grains fit into the widening chute
-    assert summary["chutes"]["widening"]["entered"] * 2 == summary["chutes"]["straight"]["entered"]
+    # thesis Fig. 3.15: only half as many grains fit into the widening chute's line, and at
+    # equal throughput every chute is fed that many
+    assert {c["entered"] for c in summary["chutes"].values()} == {16 * 75}
 
 
 def test_run_folder_layout(default_run) -> None:
@@ -170,7 +171,7 @@ def test_the_geometry_sweep_compares_its_chutes_at_equal_throughput() -> None:
 
     spec = sw.load(EXAMPLES / "sweep_geometry.toml")
     rates = {
-        feed_rate_grains_s(p.config.feed, p.config.mixture, c)
+        feed_rate_grains_s(p.config.feed, p.config.mixture, c, p.config.line_count)
         for p in spec.points()
         for c in p.config.chutes
     }

@@ -181,8 +181,9 @@ def test_another_sweep_into_the_same_folder_is_refused(serial_sweep: Path) -> No
         sw.run_sweep(tiny_sweep(replicates=2), serial_sweep, workers=1, progress=False)
 
 
-def test_a_failing_run_is_recorded_not_fatal(tmp_path: Path) -> None:
-    # with t_max_s = 0.05 no grain reaches the exit, so that run cannot be scored
+def test_a_run_that_cannot_be_scored_is_recorded_with_why(tmp_path: Path) -> None:
+    # with t_max_s = 0.05 no grain reaches the exit, so that run cannot be scored: it
+    # completes (its records are kept) and the table says why its scores are empty
     s = sw.from_dict(
         {
             "base": {**TINY, "snapshot_times_s": [0.01]},
@@ -191,10 +192,11 @@ def test_a_failing_run_is_recorded_not_fatal(tmp_path: Path) -> None:
     )
     done = sw.run_sweep(s, tmp_path / "f", workers=2, progress=False)
     rows = {r["physics.t_max_s"]: r for r in sw.read_table(tmp_path / "f" / "table.csv")}
-    assert rows["0.05"]["status"] == "failed"
+    assert rows["0.05"]["status"] == "complete"
     assert "fewer than 2 exit records" in rows["0.05"]["error"]
-    assert rows["1"]["status"] == "complete"
-    assert (done.complete, done.failed) == (1, 1)
+    assert rows["0.05"]["yield_loss"] == ""
+    assert rows["1"]["status"] == "complete" and rows["1"]["yield_loss"] != ""
+    assert (done.complete, done.failed) == (2, 0)
 
 
 def _start_until_one_completes(

@@ -44,7 +44,7 @@ def _torn(d: Path) -> None:
 
 CASES: list[tuple[str, Callable[[Path], None], str]] = [
     ("torn at a row boundary", _torn, "exits.csv does not match its record in manifest.json"),
-    ("torn rows counted", _torn, "59 rows for 8400"),
+    ("torn rows counted", _torn, "59 rows for 4800"),
     ("edited summary", lambda d: (d / "summary.json").write_text("{}"), "torn or was changed"),
     ("manifest a list", lambda d: (d / "manifest.json").write_text("[]"), "not a JSON object"),
     ("no exits", lambda d: (d / "exits.csv").unlink(), "exits.csv is missing"),
