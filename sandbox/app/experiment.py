@@ -135,7 +135,7 @@ def animate_run(
         title=config.name,
         diameter_m=config.grains.diameter_m,
         fps=fps,
-        dpi=60 if dpi is None else dpi,
+        dpi=animation.ANIMATION_DPI if dpi is None else dpi,
         every=every,
     )
 

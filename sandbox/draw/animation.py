@@ -24,6 +24,10 @@ from ..geometry import Chute
 
 FORMATS = (".gif", ".mp4")
 
+ANIMATION_DPI = 100
+"""Dots per inch of an animation: 940 x 560 pixels for four chutes (60 gave 564 x 336,
+too small to read)."""
+
 Trajectories = dict[str, dict[str, np.ndarray]]
 
 
@@ -62,7 +66,7 @@ def animate(
     title: str = "",
     diameter_m: float = 1e-3,
     fps: int = 20,
-    dpi: int = 60,
+    dpi: int = ANIMATION_DPI,
     every: int = 1,
 ) -> Path:
     """Write an animation of the grains of every chute to ``out`` (.gif or .mp4): one

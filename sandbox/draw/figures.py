@@ -17,6 +17,7 @@ keeps its own.
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,6 +25,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 from matplotlib.ticker import LogLocator
 from numpy.typing import NDArray
 
@@ -95,7 +97,9 @@ def snapshot_figure(
     fig, axes = plt.subplots(
         1, len(chutes), figsize=(2.6 * len(chutes) + 0.6, 6.8), sharey=True, squeeze=False
     )
-    fig.suptitle(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", fontsize=10)
+    inches = 2.6 * len(chutes) + 0.6
+    fig.suptitle(_fit(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", inches),
+                 fontsize=10)  # fmt: skip
     for ax, chute in zip(axes[0], chutes, strict=True):
         _chute_frame(ax, chute, span)
         pos = snaps.get(chute.name, {}).get(t_best)
@@ -112,11 +116,21 @@ def snapshot_figure(
             )
     if enlarged:  # said in the title: a footnote would sit on the last x label
         fig.suptitle(
-            f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
-            "grains drawn enlarged to stay visible",
+            _fit(
+                f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
+                "grains drawn enlarged to stay visible",
+                inches,
+            ),
             fontsize=10,
         )
+        fig.tight_layout()
     return fig, t_best
+
+
+def _fit(title: str, inches: float) -> str:
+    """A title broken into lines that fit a figure ``inches`` wide at 10 points (about
+    13 characters an inch), so that one or two chutes do not clip it."""
+    return "\n".join(textwrap.wrap(title, width=max(20, int(13 * inches))))
 
 
 def _chute_frame(ax: Any, chute: Chute, span: float) -> None:
@@ -186,8 +200,9 @@ def linescan_figure(
 ) -> Figure:
     """The line-scan exit image: x across against y = scan speed x (t - t0).
 
-    Left: the whole recorded span with the frame boundaries; right: the
-    middle frame's left third at true scale, where single grains show.
+    Left: the whole recorded span with the frame boundaries; right: the middle frame
+    at true scale, where single grains show, across the part of the exit where its
+    grains are densest (marked on the left).
     ``mixture``: each grain's width and length and its type's name, for grains of
     several types (each type drawn in its own colour).
     """
@@ -195,7 +210,12 @@ def linescan_figure(
     y = v * (t - t0)
     fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, 8.5), width_ratios=(1, 1.6))
     _linescan_axes(ax, chute, score)
-    sel, (k, zx) = _zoom_axes(az, x, y, score, diameter_m)
+    sel, (k, x0, zx) = _zoom_axes(az, x, y, score, diameter_m)
+    y0 = k * _scan(score)[2] / score["frames"]
+    ax.add_patch(
+        Rectangle((x0, y0), zx, _scan(score)[2] / score["frames"], fill=False,
+                  edgecolor="tab:red", lw=1.0, ls="--")
+    )  # fmt: skip
     fig.tight_layout()
     turn = angles if angles is not None else np.zeros(x.size)
     d: float | NDArray[np.float64] = diameter_m
@@ -210,7 +230,8 @@ def linescan_figure(
         az, x[sel], y[sel], sub(d), color=sub(colour), length=sub(long), angles=turn[sel]
     )
     az.set_title(
-        f"frame {k + 1} of {score['frames']}, x < {zx:.3g} m, grains "
+        f"frame {k + 1} of {score['frames']}, x {x0:.3g} to {x0 + zx:.3g} m (red on the left), "
+        "grains "
         + ("enlarged" if zoom_enlarged else "to scale")
         + (
             f" ({1e3 * diameter_m:g} mm)"
@@ -254,20 +275,27 @@ def _zoom_axes(
     y: NDArray[np.float64],
     score: dict[str, Any],
     diameter_m: float,
-) -> tuple[NDArray[np.bool_], tuple[int, float]]:
-    """The zoom on the middle frame's left part; returns the grains in it, the frame
-    index and the zoom's width."""
+) -> tuple[NDArray[np.bool_], tuple[int, float, float]]:
+    """The zoom on the middle frame, at the across-exit window where its grains are
+    densest (a feed that leaves part of the exit empty is zoomed where it is); returns
+    the grains in it, the frame index and the window's left edge and width."""
     _, _, length, frames = _scan(score)
+    width = score["exit_width_m"]
     k = frames // 2
     y0, y1 = k * length / frames, (k + 1) * length / frames
-    zx = min(score["exit_width_m"], 1.5 * (y1 - y0))
-    az.set_xlim(0, zx)
+    zx = min(width, 1.5 * (y1 - y0))
+    in_frame = x[(y >= y0) & (y <= y1)]
+    starts = np.linspace(0.0, width - zx, 61)
+    counts = [np.count_nonzero((in_frame >= a) & (in_frame <= a + zx)) for a in starts]
+    x0 = float(starts[int(np.argmax(counts))])
+    az.set_xlim(x0, x0 + zx)
     az.set_ylim(y1, y0)
     az.set_aspect("equal")
-    sel = (y >= y0 - diameter_m) & (y <= y1 + diameter_m) & (x <= zx + diameter_m)
-    az.set_xlabel("x (m)")
+    sel = (y >= y0 - diameter_m) & (y <= y1 + diameter_m)
+    sel &= (x >= x0 - diameter_m) & (x <= x0 + zx + diameter_m)
+    az.set_xlabel("x across the exit (m)")
     az.set_ylabel("v (t - t0) (m)")
-    return sel, (k, zx)
+    return sel, (k, x0, zx)
 
 
 def _type_colours(fig: Figure, types: list[str]) -> NDArray[Any]:

@@ -161,7 +161,7 @@ def test_animation_gif_has_one_frame_per_stored_time(replicated: Path, tmp_path:
     with Image.open(tmp_path / "a.gif") as im:
         n_frames, size = im.n_frames, im.size
     assert n_frames == len(times[::2])
-    assert size == (int(round((2.2 * 2 + 0.6) * 60)), int(round(5.6 * 60)))
+    assert size == (int(round((2.2 * 2 + 0.6) * 100)), int(round(5.6 * 100)))  # readable
 
 
 def test_animation_flags_are_named_on_the_command_line(
