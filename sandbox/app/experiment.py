@@ -21,7 +21,6 @@ import numpy as np
 
 from .. import config as cfgmod
 from ..config import ExperimentConfig
-from ..config.feedline import feed_rate_grains_s
 from ..draw import animation, figures
 from ..errors import ResultsError
 from ..model.pool import simulate_all
@@ -39,6 +38,7 @@ from .scoring import (
     run_ladders,
     scored,
     scores_or_reasons,
+    throughput,
 )
 
 __all__ = [
@@ -194,6 +194,28 @@ def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
     return run_experiment(config, Path(run_dir), resume=True, **kwargs)
 
 
+def new_manifest(
+    config: ExperimentConfig,
+    status: str,
+    command: Sequence[str],
+    *,
+    workers: int | None = None,
+) -> dict[str, Any]:
+    """A run folder's ``manifest.json`` as it starts: format, status, command, seed,
+    versions and start time (the end, wall time and data files are added later)."""
+    return {
+        "format_version": results.FORMAT_VERSION,
+        "status": status,
+        "command": list(command),
+        "seed": config.seed,
+        "versions": versions(),
+        "start": _now(),
+        "end": None,
+        "wall_s": None,
+        "workers": workers,
+    }
+
+
 def _start_manifest(
     config: ExperimentConfig, out_dir: Path, argv: Sequence[str], workers: int | None, resume: bool
 ) -> dict[str, Any]:
@@ -218,17 +240,7 @@ def _start_manifest(
     else:
         results.new_output_folder(out_dir)
         results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
-        manifest = {
-            "format_version": results.FORMAT_VERSION,
-            "status": "running",
-            "command": list(argv),
-            "seed": config.seed,
-            "versions": versions(),
-            "start": _now(),
-            "end": None,
-            "wall_s": None,
-            "workers": workers,
-        }
+        manifest = new_manifest(config, "running", argv, workers=workers)
     results.write_json(out_dir / "manifest.json", manifest)
     return manifest
 
@@ -329,18 +341,10 @@ def write_run_folder(
     results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
     write_records(config, out_dir, exits, snapshots, trajectories)
     results.write_json(out_dir / "summary.json", summary)
-    now = _now()
-    manifest = {
-        "format_version": results.FORMAT_VERSION,
-        "status": "running" if images else "complete",
-        "command": list(command),
-        "seed": config.seed,
-        "versions": versions(),
-        "start": now,
-        "end": now,
-        "wall_s": sum(c.get("wall_s", 0.0) for c in summary["chutes"].values()),
-        "workers": None,
-    }
+    manifest = new_manifest(config, "running" if images else "complete", command)
+    manifest.update(
+        end=manifest["start"], wall_s=sum(c.get("wall_s", 0.0) for c in summary["chutes"].values())
+    )
     manifest["files"] = results.file_records(out_dir)
     if images:  # drawn from the folder itself, as chute render does
         results.write_json(out_dir / "manifest.json", manifest)
@@ -362,12 +366,8 @@ def summarise(
     that cannot be scored), and the snapshot times asked for that the run did not
     reach; and, when the chutes' feed rates differ by more than
     :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``."""
-    chutes = {c.name: c for c in config.chutes}
-    rates = {
-        r.chute: feed_rate_grains_s(config.feed, config.mixture, chutes[r.chute], config.line_count)
-        for r in sims
-    }
-    grain_kg = config.mixture.mass_mean_kg
+    fed = {r.chute: throughput(config, r.chute) for r in sims}
+    rates = {n: f["feed_rate_grains_s"] for n, f in fed.items()}
     summary: dict[str, Any] = {
         "chutes": {},
         "ranking": ranking(scores),
@@ -383,8 +383,7 @@ def summarise(
         )
     for r in sims:
         summary["chutes"][r.chute] = {
-            "feed_rate_grains_s": rates[r.chute],
-            "feed_rate_t_h": rates[r.chute] * grain_kg * 3.6,
+            **fed[r.chute],
             "entered": r.entered,
             "exited": r.exited,
             "remaining": r.remaining,

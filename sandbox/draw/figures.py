@@ -210,12 +210,8 @@ def linescan_figure(
     y = v * (t - t0)
     fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, 8.5), width_ratios=(1, 1.6))
     _linescan_axes(ax, chute, score)
-    sel, (k, x0, zx) = _zoom_axes(az, x, y, score, diameter_m)
-    y0 = k * _scan(score)[2] / score["frames"]
-    ax.add_patch(
-        Rectangle((x0, y0), zx, _scan(score)[2] / score["frames"], fill=False,
-                  edgecolor="tab:red", lw=1.0, ls="--")
-    )  # fmt: skip
+    sel, (k, x0, zx, y0, y1) = _zoom_axes(az, x, y, score, diameter_m)
+    ax.add_patch(Rectangle((x0, y0), zx, y1 - y0, fill=False, edgecolor="tab:red", lw=1.0, ls="--"))
     fig.tight_layout()
     turn = angles if angles is not None else np.zeros(x.size)
     d: float | NDArray[np.float64] = diameter_m
@@ -275,10 +271,11 @@ def _zoom_axes(
     y: NDArray[np.float64],
     score: dict[str, Any],
     diameter_m: float,
-) -> tuple[NDArray[np.bool_], tuple[int, float, float]]:
+) -> tuple[NDArray[np.bool_], tuple[int, float, float, float, float]]:
     """The zoom on the middle frame, at the across-exit window where its grains are
     densest (a feed that leaves part of the exit empty is zoomed where it is); returns
-    the grains in it, the frame index and the window's left edge and width."""
+    the grains in it, the frame index, the window's left edge and width, and the
+    frame's top and bottom."""
     _, _, length, frames = _scan(score)
     width = score["exit_width_m"]
     k = frames // 2
@@ -295,7 +292,7 @@ def _zoom_axes(
     sel &= (x >= x0 - diameter_m) & (x <= x0 + zx + diameter_m)
     az.set_xlabel("x across the exit (m)")
     az.set_ylabel("v (t - t0) (m)")
-    return sel, (k, x0, zx)
+    return sel, (k, x0, zx, y0, y1)
 
 
 def _type_colours(fig: Figure, types: list[str]) -> NDArray[Any]:

@@ -252,6 +252,13 @@ def _read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
     return out
 
 
+def _refuse_link(path: Path) -> None:
+    if path.is_symlink():
+        raise ResultsError(
+            f"{path} is a symbolic link: files of a run folder are never followed out of it"
+        )
+
+
 def regular_file_inside(folder: Path, path: Path) -> Path | None:
     """``path`` if it is a regular file inside ``folder`` (no symbolic link on the way,
     and resolved it stays inside), None if it does not exist; a link or a path leading
@@ -277,10 +284,7 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
     step = folder
     for part in parts:
         step = step / part
-        if step.is_symlink():
-            raise ResultsError(
-                f"{step} is a symbolic link: files of a run folder are never followed out of it"
-            )
+        _refuse_link(step)
     if not path.exists():
         return None
     if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
@@ -290,10 +294,7 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
 
 def read_json(path: Path) -> Any:
     path = Path(path)
-    if path.is_symlink():
-        raise ResultsError(
-            f"{path} is a symbolic link: files of a run folder are never followed out of it"
-        )
+    _refuse_link(path)
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
     try:
