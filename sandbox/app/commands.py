@@ -227,6 +227,39 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+def cmd_capacity(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    from . import capacity as cap
+    from .report import write_report
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
+    target = cap.parse_target(args.target_loss)
+    config = cfgmod.load(args.config)
+    rates = cap.parse_rates(args.rates) if args.rates else cap.default_rates(config)
+    spec = cap.ladder(config, rates, args.replicates)  # every check before any work
+    out = args.out or Path("sweeps") / spec.name
+    n = len(spec.settings) * spec.replicates
+    print(
+        f"chute capacity: {config.name!r}, {len(config.chutes)} chutes x {len(rates)} rates "
+        f"x {args.replicates} replicates ({n} runs) -> {out}",
+        file=sys.stderr,
+    )
+    measure = cap.run_ladder(workers=args.workers, progress=not args.quiet)
+    result = cap.run_capacity(config, rates, args.replicates, target, out, measure)
+    print(cap.capacity_table(result))
+    if result.curves:
+        print(f"chart: {result.figure}")
+        print(f"report: {write_report(out)}")
+    if result.incomplete:
+        print(
+            f"error: {result.incomplete} runs did not complete (see {out / 'table.csv'}); "
+            "run the same command again to redo them",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
 def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..checks.validation import run_cases
 
@@ -417,6 +450,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Sequence[str]], int]] = {
     "score": cmd_score,
     "render": cmd_render,
     "sweep": cmd_sweep,
+    "capacity": cmd_capacity,
     "validate": cmd_validate,
     "report": cmd_report,
     "riemann": cmd_riemann,

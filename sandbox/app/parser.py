@@ -28,6 +28,7 @@ def parser() -> argparse.ArgumentParser:
     _add_score(sub)
     _add_render(sub)
     _add_sweep(sub)
+    _add_capacity(sub)
     _add_validate(sub)
     _add_report(sub)
     _add_riemann(sub)
@@ -218,6 +219,45 @@ def _add_sweep(sub: Any) -> None:
     )
     w.add_argument("--quiet", action="store_true", help="no progress bar")
     w.add_argument("--verbose", action="store_true", help="also each run's own progress (debug)")
+
+
+def _add_capacity(sub: Any) -> None:
+    c = sub.add_parser(
+        "capacity",
+        help="capacity curves: each chute over a ladder of feed rates, and its capacity",
+        description="Run every chute of CONFIG (a continuous feed) at each feed rate of a "
+        "ladder, with seed replicates, and give the yield loss and collateral index against "
+        "throughput with replicate 95%% CIs, and each chute's capacity: the throughput at "
+        "which its yield loss reaches --target-loss, interpolated between rungs, with its "
+        "CI. The ladder is a sweep in DIR (resumable: the same command continues it); "
+        "DIR/capacity.png, capacity.json, capacity.csv and report.html hold the answer.",
+    )
+    c.add_argument("config", type=Path, metavar="CONFIG.toml", help="configuration (continuous feed)")
+    c.add_argument(
+        "--target-loss",
+        default="1%",
+        metavar="LOSS",
+        help="the yield loss the capacity is read at: '1%%' or a fraction such as 0.01 "
+        "(default 1%%)",
+    )
+    c.add_argument(
+        "--rates",
+        metavar="R1,R2,...",
+        help="the ladder's feed rates in t/h (default: the configured rate x 0.5, 1, 1.5, 2)",
+    )
+    c.add_argument(
+        "--replicates", type=int, default=3, metavar="N", help="seeds per rate (default 3)"
+    )
+    c.add_argument(
+        "--out", type=Path, metavar="DIR", help="ladder folder (default: sweeps/capacity-<name>)"
+    )
+    c.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="runs in parallel (default: one per core); results do not depend on it",
+    )
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _add_validate(sub: Any) -> None:

@@ -161,7 +161,53 @@ def _fmt(v: float, scale: float = 1.0) -> str:
 def build(folder: Path) -> tuple[str, dict[str, Any]]:
     """The report's HTML and its numbers."""
     info, groups, numbers, lad = report_numbers(folder)
-    return _html(folder, info, groups, numbers, lad), numbers
+    found = numbers["capacity"].pop("curves") if "capacity" in numbers else None
+    return _html(folder, info, groups, numbers, lad, found), numbers
+
+
+def _capacity_html(n: dict[str, Any], found: list[Any]) -> str:
+    """The capacity chart and table: the answer to 'how much can each chute take'."""
+    from ..draw.capacity import capacity_figure
+
+    esc = html.escape
+    unit, target = n["unit"], n["target_loss"]
+    chart = capacity_figure(found, target, unit)
+    parts = [
+        "<h2>Capacity</h2>",
+        f"<p>The throughput each chute takes before its yield loss reaches "
+        f"<b>{100 * target:g}%</b>, interpolated between the feed rates tried, with its 95% "
+        "CI (the rates at which the target lies inside the replicates' confidence band). "
+        "Highest first.</p><table>",
+        _row(["chute", f"capacity ({esc(unit)})", "95% CI"], head=True, left=1),
+    ]
+    for name in n["order"]:
+        c = n["chutes"][name]["capacity"]
+        if c["capacity"] is None:
+            side = "above" if c["censored"] == "above" else "below"
+            cells = [esc(name), f"{side} the rates tried", ""]
+        else:
+            lo, hi = c["ci"]
+            low = _fmt(lo) if lo is not None else f"&lt; {_fmt(c['ladder'][0])}"
+            high = _fmt(hi) if hi is not None else f"&gt; {_fmt(c['ladder'][1])}"
+            cells = [esc(name), _fmt(c["capacity"]), f"{low} to {high}" if c["has_ci"] else "–"]
+        parts.append(_row(cells, left=1))
+    parts.append("</table>")
+    parts.append(_img(_png(chart), "capacity: yield loss and collateral index against throughput"))
+    head = [f"rate ({esc(unit)})", "grains/s"] + [f"{esc(name)}: yield loss (%)" for name in n["order"]]
+    parts += ["<table>", _row(head, head=True)]
+    by_name = {c.chute: c for c in found}
+    for k, rate in enumerate(n["rates"]):
+        cells = [_fmt(rate), _fmt(n["rates_grains_s"][k]) if k < len(n["rates_grains_s"]) else "–"]
+        for name in n["order"]:
+            r = next((r for r in by_name[name].rungs["yield_loss"] if r.rate == rate), None)
+            if r is None:
+                cells.append("–")
+                continue
+            ci = f"<br><small>[{_fmt(max(r.lo, 0.0), 100)}, {_fmt(r.hi, 100)}]</small>"
+            cells.append(_fmt(r.mean, 100) + (ci if math.isfinite(r.lo) else ""))
+        parts.append(_row(cells))
+    parts.append("</table><p class='note'>Replicate means; brackets: 95% CI.</p>")
+    return "\n".join(parts)
 
 
 _CSS = """
@@ -294,6 +340,7 @@ def _html(
     groups: list[Group],
     n: dict[str, Any],
     lad: dict[tuple[Any, str], list[dict[str, Any]]],
+    found: list[Any] | None = None,
 ) -> str:
     esc = html.escape
     missing = ", ".join(f"{i['run']} ({i['status']})" for i in info["incomplete"])
@@ -306,6 +353,7 @@ def _html(
         + (f": {esc(missing)}" if missing else "")
         + ". Means are over seed replicates; 95% confidence intervals are Student-t over "
         "the replicates (none with one replicate).</p>",
+        _capacity_html(n["capacity"], found) if found else "",
         _ranking_html(n),
         _scores_html(groups, n),
         "<h2>Collateral ejection</h2>" + _img(_png(yield_figure(groups)), "yield loss"),

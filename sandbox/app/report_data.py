@@ -25,6 +25,7 @@ from analysis.boxcount import Signal, discriminant
 from ..errors import ResultsError
 from ..store import folder as results
 from . import scoring, sweep
+from .capacity import DEFAULT_TARGET, RATE_KEYS, capacity_numbers, curves
 from .scoring import THROUGHPUT_TOLERANCE
 
 METRICS = (
@@ -275,6 +276,9 @@ def report_numbers(
             entry["metrics"][key] = {"mean": m, "ci": [lo, hi], "values": g.values(key).tolist()}
         entry["ladder"] = lad[(g.setting, g.chute)]
         numbers["groups"].append(entry)
+    cap = capacity_of(folder, info, groups)
+    if cap is not None:
+        numbers["capacity"] = cap
     for s in dict.fromkeys(g.setting for g in groups):
         gs = [g for g in groups if g.setting == s]
         numbers["ranking"].append(_ranking(gs, s))
@@ -362,3 +366,45 @@ def pair_words(d_id: float) -> str:
     if not math.isfinite(d_id):
         return "not known"
     return words + (" (within the noise)" if abs(d_id) < 1 else "")
+
+
+def capacity_of(folder: Path, info: dict[str, Any], groups: list[Group]) -> dict[str, Any] | None:
+    """The capacity curves of a sweep with a feed-rate axis (``RATE_KEYS``), or None: a
+    line per chute (and per other swept setting) over the rates each run was fed at,
+    read at the target of the folder's ``capacity.json`` (``chute capacity``), else 1%."""
+    key = next((k for k in info["keys"] if k in RATE_KEYS), None)
+    if key is None:
+        return None
+    unit = RATE_KEYS[key]
+    fed = "feed_rate_t_h" if unit == "t/h" else "feed_rate_grains_s"
+    rows, grains_s = [], {}
+    for g in groups:
+        rest = tuple((k, v) for k, v in g.setting if k != key)
+        name = g.chute + (f" ({setting_text(rest)})" if rest else "")
+        for r in g.records:
+            rate = r.scores.get(fed)
+            rows.append({"chute": name, "status": "complete", "rate": rate,
+                         **{m: r.scores.get(m) for m in ("yield_loss", "collateral_index")}})  # fmt: skip
+            if isinstance(rate, int | float) and isinstance(r.scores.get("feed_rate_grains_s"), float):
+                grains_s[float(rate)] = float(r.scores["feed_rate_grains_s"])
+    target = _capacity_target(folder)
+    found = curves(rows, "rate", target)
+    if not found:
+        return None
+    numbers = capacity_numbers(found, target, unit, grains_s)
+    numbers["key"] = key
+    numbers["curves"] = found  # for the page; report.json takes the numbers above
+    return numbers
+
+
+def _capacity_target(folder: Path) -> float:
+    """The target of the folder's ``capacity.json`` if it holds a sane one, else 1%."""
+    path = results.regular_file_inside(folder, folder / "capacity.json")
+    if path is None:
+        return DEFAULT_TARGET
+    try:
+        target = results.read_json(path).get("target_loss")
+    except (ResultsError, AttributeError):
+        return DEFAULT_TARGET
+    ok = isinstance(target, float) and 0.0 < target < 1.0
+    return float(target) if ok else DEFAULT_TARGET
