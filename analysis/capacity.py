@@ -41,7 +41,6 @@ CURVE_METRICS = (
 """Per score on the capacity chart: key in the scores, axis title, display scale."""
 
 
-
 @dataclass(frozen=True)
 class Rung:
     """One feed rate of the ladder and the replicates' score there."""
@@ -87,7 +86,9 @@ def rung(rate: float, values: Sequence[float], level: float = 0.95) -> Rung:
     return Rung(rate, tuple(v.tolist()), m, m - half, m + half)
 
 
-def crossing(rates: Sequence[float], ys: Sequence[float], target: float) -> tuple[float | None, str]:
+def crossing(
+    rates: Sequence[float], ys: Sequence[float], target: float
+) -> tuple[float | None, str]:
     """Where the piecewise-linear curve through ``(rates, ys)`` first reaches ``target``
     from below: ``(rate, "")``, or ``(None, "below")`` when the first point is already at
     or above it, ``(None, "above")`` when no point reaches it. Points with a ``nan``

@@ -119,9 +119,7 @@ def ladder(config: ExperimentConfig, rates: Sequence[float], replicates: int) ->
     return sw.from_dict(data)
 
 
-def run_ladder(
-    workers: int | None = None, progress: bool = True, stream: Any = None
-) -> Measure:
+def run_ladder(workers: int | None = None, progress: bool = True, stream: Any = None) -> Measure:
     """The real scoring layer: run the ladder's sweep and read its table."""
 
     def measure(spec: sw.Sweep, out_dir: Path) -> list[dict[str, str]]:
@@ -131,7 +129,7 @@ def run_ladder(
     return measure
 
 
-def curves(rows: Iterable[Mapping[str, str]], key: str, target: float) -> list[Curve]:
+def curves(rows: Iterable[Mapping[str, Any]], key: str, target: float) -> list[Curve]:
     """Per chute (and per other swept setting, named in the chute's label), the rungs of
     each score in ``CURVE_METRICS`` over the rates in column ``key``, from the rows of a
     sweep's ``table.csv`` (complete runs only), and the yield-loss capacity at
@@ -143,7 +141,9 @@ def curves(rows: Iterable[Mapping[str, str]], key: str, target: float) -> list[C
         rate = _number(row.get(key))
         if rate is None:
             continue
-        at = values.setdefault(row["chute"], {}).setdefault(rate, {m: [] for m, *_ in CURVE_METRICS})
+        at = values.setdefault(row["chute"], {}).setdefault(
+            rate, {m: [] for m, *_ in CURVE_METRICS}
+        )
         for m, *_ in CURVE_METRICS:
             v = _number(row.get(m))
             if v is not None:

@@ -232,7 +232,9 @@ def _add_capacity(sub: Any) -> None:
         "CI. The ladder is a sweep in DIR (resumable: the same command continues it); "
         "DIR/capacity.png, capacity.json, capacity.csv and report.html hold the answer.",
     )
-    c.add_argument("config", type=Path, metavar="CONFIG.toml", help="configuration (continuous feed)")
+    c.add_argument(
+        "config", type=Path, metavar="CONFIG.toml", help="configuration (continuous feed)"
+    )
     c.add_argument(
         "--target-loss",
         default="1%",

@@ -20,6 +20,7 @@ from ..store import folder as results
 from .report_data import (
     IGNORED_KEYS,
     LADDER_KEYS,
+    METRIC_RANGE,
     METRICS,
     Group,
     mean_ci,
@@ -40,6 +41,42 @@ def _img(b64: str, alt: str) -> str:
     return f'<img alt="{html.escape(alt)}" style="max-width:100%" src="{src}">'
 
 
+def _replicated(groups: list[Group]) -> bool:
+    """Whether any group has the two replicates a confidence interval needs."""
+    return any(len(g.records) >= 2 for g in groups)
+
+
+def _what(groups: list[Group]) -> str:
+    """What the points and bars of a chart are, for its title."""
+    return "replicate means, 95% CI" if _replicated(groups) else "one run each, so no CI"
+
+
+def _bars(m: np.ndarray, lo: np.ndarray, hi: np.ndarray, floor: float | None) -> np.ndarray:
+    """Error-bar lengths (2, n) of intervals ``[lo, hi]`` about ``m``, the lower end
+    raised to ``floor`` for a quantity that cannot go below it; 0 where unknown."""
+    if floor is not None:
+        lo = np.maximum(lo, floor)
+    return np.nan_to_num(np.vstack([m - lo, hi - m]))
+
+
+def _sane_limits(ax: Any, means: list[float], floor: float | None, ceiling: float | None) -> bool:
+    """Fit the y axis to the means with room around them, not to intervals that a few
+    replicates make wide (a 3-replicate t interval is 2.5 standard deviations either
+    side); True if some interval runs past the axes and is cut."""
+    v = np.array([x for x in means if math.isfinite(x)])
+    if v.size == 0:
+        return False
+    span = max(float(v.max() - v.min()), 0.1 * max(abs(float(v.max())), 1e-12), 1e-12)
+    lo, hi = float(v.min()) - 0.6 * span, float(v.max()) + 0.6 * span
+    if floor is not None:
+        lo = max(lo, floor)
+    if ceiling is not None:
+        hi = min(hi, ceiling)
+    old = ax.get_ylim()
+    ax.set_ylim(lo, hi)
+    return bool(old[0] < lo - 1e-12 * span or old[1] > hi + 1e-12 * span)
+
+
 def yield_figure(groups: list[Group]) -> Figure:
     """Yield loss per setting (groups of bars) and chute (colours): replicate means, 95% CI."""
     settings = list(dict.fromkeys(g.setting for g in groups))
@@ -56,12 +93,13 @@ def yield_figure(groups: list[Group]) -> Figure:
             m, lo, hi = mean_ci(g.values("yield_loss"))
             xs.append(i - 0.4 + (k + 0.5) * width)
             means.append(100 * m)
-            errs.append([100 * (m - lo), 100 * (hi - m)])
-        err = np.nan_to_num(np.array(errs).T) if errs else None
+            errs.append([100 * m, 100 * lo, 100 * hi])
+        e = np.array(errs, dtype=float).reshape(-1, 3).T
+        err = _bars(e[0], e[1], e[2], 0.0) if _replicated(groups) else None
         ax.bar(xs, means, width * 0.95, yerr=err, capsize=3, label=chute)
     ax.set_xticks(range(len(settings)), [setting_text(s) for s in settings], fontsize=8)
     ax.set_ylabel("yield loss (%)")
-    ax.set_title("collateral ejection: replicate mean and 95% CI (lower is better)", fontsize=9)
+    ax.set_title(f"collateral ejection: {_what(groups)} (lower is better)", fontsize=9)
     ax.legend(fontsize=8, ncols=min(4, len(chutes)))
     ax.margins(y=0.15)
     fig.tight_layout()
@@ -93,59 +131,66 @@ def parameter_figures(groups: list[Group], keys: list[str]) -> list[tuple[str, F
             dodge = 0.008 * span * (n_line - 0.5 * (len(lines) - 1))  # error bars apart
             name = chute + (f" ({setting_text(rest)})" if rest else "")
             for ax, metric, scale in ((axes[0], "yield_loss", 100.0), (axes[1], "c_donnelly", 1)):
-                st = [mean_ci(g.values(metric)) for _, g in pts]
-                m = np.array([s[0] for s in st]) * scale
-                e = np.nan_to_num(np.array([[s[0] - s[1], s[2] - s[0]] for s in st]).T * scale)
+                st = np.array([mean_ci(g.values(metric)) for _, g in pts], dtype=float) * scale
+                floor = 0.0 if metric == "yield_loss" else None
+                e = _bars(st[:, 0], st[:, 1], st[:, 2], floor) if _replicated(groups) else None
                 x = [p[0] + dodge for p in pts]
-                ax.errorbar(x, m, yerr=e, marker="o", capsize=3, label=name)
+                ax.errorbar(x, st[:, 0], yerr=e, marker="o", capsize=3, label=name)
         axes[0].set_ylabel("yield loss (%)")
         axes[1].set_ylabel("edge-corrected c (0 random, < 0 clustered)")
         axes[1].axhline(0, color="k", lw=0.8)
         for ax in axes:
             ax.set_xlabel(key)
         axes[0].legend(fontsize=7)
-        fig.suptitle(f"scores against {key} (replicate means, 95% CI)", fontsize=9)
+        axes[0].set_ylim(bottom=0.0)
+        fig.suptitle(f"scores against {key} ({_what(groups)})", fontsize=9)
         fig.tight_layout()
         out.append((key, fig))
     return out
+
+
+LADDER_RANGE = {"dispersion": (0.0, None), "morisita": (0.0, None), "morisita_std": (-1.0, 1.0)}
+"""The values each count statistic can take: the index of dispersion and Morisita's index
+are never negative, the standardised Morisita index lies in [-1, 1]."""
 
 
 def ladder_figures(
     groups: list[Group], lad: dict[tuple[Any, str], list[dict[str, Any]]]
 ) -> list[tuple[str, Figure]]:
     """One figure per setting: the count statistics of ``LADDER_KEYS`` against box size,
-    a line per chute with the replicates' 95% CI."""
+    a line per chute with the replicates' 95% CI (cut to what the statistic can take,
+    and at the axes, which fit the means)."""
     out = []
     for s in dict.fromkeys(g.setting for g in groups):
         fig = Figure(figsize=(12.5, 3.8))
         axes = fig.subplots(1, len(LADDER_KEYS))
         gs = [g for g in groups if g.setting == s]
+        means: dict[str, list[float]] = {key: [] for key, *_ in LADDER_KEYS}
         for n_line, g in enumerate(gs):
             rungs = lad[(g.setting, g.chute)]
             dodge = 1.0 + 0.015 * (n_line - 0.5 * (len(gs) - 1))  # error bars apart (log axis)
             b = 1e3 * np.array([r["box_m"] for r in rungs]) * dodge
             for ax, (key, *_) in zip(axes, LADDER_KEYS, strict=True):
-                m = np.array([r[key]["mean"] for r in rungs])
-                e = np.nan_to_num(
-                    np.array(
-                        [
-                            [r[key]["mean"] - r[key]["lo"], r[key]["hi"] - r[key]["mean"]]
-                            for r in rungs
-                        ]
-                    ).T
-                )
-                ax.errorbar(b, m, yerr=e, marker="o", ms=3, capsize=2, label=g.chute)
+                st = np.array([[r[key][k] for k in ("mean", "lo", "hi")] for r in rungs], float)
+                floor, ceiling = LADDER_RANGE[key]
+                hi = st[:, 2] if ceiling is None else np.minimum(st[:, 2], ceiling)
+                e = _bars(st[:, 0], st[:, 1], hi, floor) if _replicated(gs) else None
+                ax.errorbar(b, st[:, 0], yerr=e, marker="o", ms=3, capsize=2, label=g.chute)
+                means[key].extend(st[:, 0].tolist())
         ticks = sorted({1e3 * r["box_m"] for g in gs for r in lad[(g.setting, g.chute)]})
-        for ax, (_, title, random_value) in zip(axes, LADDER_KEYS, strict=True):
+        cut = False
+        for ax, (key, title, random_value) in zip(axes, LADDER_KEYS, strict=True):
             ax.axhline(random_value, color="k", lw=0.8, ls="--")
             ax.set_xscale("log")
             ax.set_xticks(ticks, [f"{t:g}" for t in ticks])
             ax.minorticks_off()
             ax.set_xlabel("box size (mm)")
             ax.set_ylabel(title)
+            cut |= _sane_limits(ax, [*means[key], random_value], *LADDER_RANGE[key])
         axes[0].legend(fontsize=7)
+        note = "; intervals cut at the axes" if cut else ""
         fig.suptitle(
-            f"{setting_text(s)}: box counts against box size (replicate means, 95% CI); "
+            f"{setting_text(s)}: box counts against box size ({_what(gs)}{note}); "
             "1 random, > 1 clustered",
             fontsize=9,
         )
@@ -193,7 +238,9 @@ def _capacity_html(n: dict[str, Any], found: list[Any]) -> str:
         parts.append(_row(cells, left=1))
     parts.append("</table>")
     parts.append(_img(_png(chart), "capacity: yield loss and collateral index against throughput"))
-    head = [f"rate ({esc(unit)})", "grains/s"] + [f"{esc(name)}: yield loss (%)" for name in n["order"]]
+    head = [f"rate ({esc(unit)})", "grains/s"] + [
+        f"{esc(name)}: yield loss (%)" for name in n["order"]
+    ]
     parts += ["<table>", _row(head, head=True)]
     by_name = {c.chute: c for c in found}
     for k, rate in enumerate(n["rates"]):
@@ -211,13 +258,33 @@ def _capacity_html(n: dict[str, Any], found: list[Any]) -> str:
 
 
 _CSS = """
-body{font-family:system-ui,sans-serif;margin:2em auto;max-width:72em;color:#222}
-table{border-collapse:collapse;margin:1em 0;font-size:90%}
+body{font-family:system-ui,sans-serif;margin:2em auto;max-width:72em;padding:0 1em;color:#222}
+table{border-collapse:collapse;margin:1em 0;font-size:90%;display:block;overflow-x:auto}
+code{overflow-wrap:anywhere}
 th,td{border:1px solid #ccc;padding:.25em .6em;text-align:right}
 th{background:#f2f2f2} td.l,th.l{text-align:left}
-.row{display:flex;flex-wrap:wrap;gap:1em} .row figure{margin:0;flex:1 1 20em}
+.row{display:grid;grid-template-columns:repeat(auto-fill,minmax(min(100%,30em),1fr));gap:1em}
+.row figure{margin:0;min-width:0} img{max-width:100%;height:auto}
 figcaption{font-size:85%;color:#555} .note{color:#555;font-size:90%}
 """
+
+
+def _within(key: str, lo: float, hi: float) -> tuple[float, float]:
+    """An interval cut to the values metric ``key`` can take (``METRIC_RANGE``)."""
+    floor, ceiling = METRIC_RANGE.get(key, (None, None))
+    if floor is not None and math.isfinite(lo):
+        lo = max(lo, floor)
+    if ceiling is not None and math.isfinite(hi):
+        hi = min(hi, ceiling)
+    return lo, hi
+
+
+def _runs_text(runs: int, incomplete: int) -> str:
+    """ "1 run, all complete", "6 runs, 1 not complete and left out"."""
+    text = f"{runs} run" + "s" * (runs != 1)
+    if not incomplete:
+        return text + (", complete" if runs == 1 else ", all complete")
+    return text + f", {incomplete} not complete and left out"
 
 
 def _row(cells: list[str], head: bool = False, left: int = 0) -> str:
@@ -265,14 +332,12 @@ def _scores_html(groups: list[Group], n: dict[str, Any]) -> str:
         cells = [esc(setting_text(g.setting)), esc(g.chute), str(entry["replicates"])]
         for key, _, _, scale, _ in METRICS:
             m = entry["metrics"][key]
-            lo, hi = m["ci"]
+            lo, hi = _within(key, *m["ci"])
             ci = f"<br><small>[{_fmt(lo, scale)}, {_fmt(hi, scale)}]</small>"
             cells.append(_fmt(m["mean"], scale) + (ci if math.isfinite(lo) else ""))
         parts.append(_row(cells, left=2))
-    parts.append(
-        "</table><p class='note'>Replicate means; brackets: 95% CI. Hover a column "
-        "title for its meaning.</p>"
-    )
+    what = "Replicate means; brackets: 95% CI." if _replicated(groups) else "One run each."
+    parts.append(f"</table><p class='note'>{what} Hover a column title for its meaning.</p>")
     return "\n".join(parts)
 
 
@@ -349,10 +414,15 @@ def _html(
         f"<title>chute report: {esc(info['name'])}</title><style>{_CSS}</style></head><body>",
         f"<h1>Chute report: {esc(info['name'])}</h1>",
         f"<p class='note'>{esc(info['kind'])} folder <code>{esc(str(folder))}</code>: "
-        f"{info['runs']} runs, {len(info['incomplete'])} not complete and left out"
+        + _runs_text(info["runs"], len(info["incomplete"]))
         + (f": {esc(missing)}" if missing else "")
-        + ". Means are over seed replicates; 95% confidence intervals are Student-t over "
-        "the replicates (none with one replicate).</p>",
+        + (
+            ". Means are over seed replicates; 95% confidence intervals are Student-t over "
+            "the replicates (none with one replicate).</p>"
+            if _replicated(groups)
+            else ". One run of each setting, so no confidence intervals: add seed "
+            "replicates to the sweep for them.</p>"
+        ),
         _capacity_html(n["capacity"], found) if found else "",
         _ranking_html(n),
         _scores_html(groups, n),

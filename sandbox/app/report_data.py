@@ -42,6 +42,17 @@ METRICS = (
 
 """Per metric: key in the scores, column title, meaning, display scale, unit."""
 
+METRIC_RANGE = {
+    "yield_loss": (0.0, 1.0),
+    "collateral_hits": (0.0, None),
+    "p_no_collateral": (0.0, 1.0),
+    "collateral_index": (0.0, None),
+    "dispersion": (0.0, None),
+    "m": (0.0, None),
+}
+"""The values a metric can take, where bounded: an interval shown is cut to them (a
+Student-t interval over three replicates can reach below 0 for a yield loss)."""
+
 
 IGNORED_KEYS = ("chutes", "seed")
 
@@ -383,9 +394,17 @@ def capacity_of(folder: Path, info: dict[str, Any], groups: list[Group]) -> dict
         name = g.chute + (f" ({setting_text(rest)})" if rest else "")
         for r in g.records:
             rate = r.scores.get(fed)
-            rows.append({"chute": name, "status": "complete", "rate": rate,
-                         **{m: r.scores.get(m) for m in ("yield_loss", "collateral_index")}})  # fmt: skip
-            if isinstance(rate, int | float) and isinstance(r.scores.get("feed_rate_grains_s"), float):
+            rows.append(
+                {
+                    "chute": name,
+                    "status": "complete",
+                    "rate": rate,
+                    **{m: r.scores.get(m) for m in ("yield_loss", "collateral_index")},
+                }
+            )
+            if isinstance(rate, int | float) and isinstance(
+                r.scores.get("feed_rate_grains_s"), float
+            ):
                 grains_s[float(rate)] = float(r.scores["feed_rate_grains_s"])
     target = _capacity_target(folder)
     found = curves(rows, "rate", target)

@@ -39,15 +39,26 @@ def capacity_axes(
             right = (cap.hi if cap.hi is not None else cap.highest) - cap.rate
             err = [[left], [right]] if cap.has_ci else None
             ax.errorbar(
-                [cap.rate], [target * scale], xerr=err, fmt="D", ms=7, color=colour,
-                mec="k", capsize=4, zorder=5,
-            )  # fmt: skip
+                [cap.rate],
+                [target * scale],
+                xerr=err,
+                fmt="D",
+                ms=7,
+                color=colour,
+                mec="k",
+                capsize=4,
+                zorder=5,
+            )
     if target is not None:
         ax.axhline(target * scale, color="k", ls="--", lw=0.9)
         ax.annotate(
-            f"target {target * scale:g}%", (0.01, target * scale), xycoords=("axes fraction", "data"),
-            textcoords="offset points", xytext=(2, 3), fontsize=8,
-        )  # fmt: skip
+            f"target {target * scale:g}%",
+            (0.01, target * scale),
+            xycoords=("axes fraction", "data"),
+            textcoords="offset points",
+            xytext=(2, 3),
+            fontsize=8,
+        )
     if metric == "collateral_index":
         ax.axhline(1.0, color="0.4", lw=0.8, ls=":")
     ax.set_ylim(bottom=0.0)

@@ -17,60 +17,31 @@ keeps its own.
 from __future__ import annotations
 
 import math
-import textwrap
 from collections.abc import Sequence
 from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.collections import EllipseCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Rectangle
 from matplotlib.ticker import LogLocator
 from numpy.typing import NDArray
 
 from ..checks.compare import Comparison
 from ..geometry import Chute
+from .grains import disks, fit_title
+from .linescan import linescan_axes, linescan_figure
 
-
-def _disks(
-    ax: Any,
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    d: float | NDArray[np.float64],
-    color: Any = "tab:brown",
-    min_px: float = 1.6,
-    length: float | NDArray[np.float64] | None = None,
-    angles: NDArray[np.float64] | None = None,
-) -> bool:
-    """Disks of diameter ``d`` in data units (or, with ``length``, ellipses ``length``
-    x ``d`` turned by ``angles`` radians: rice), drawn at least ``min_px`` pixels wide
-    so that grains stay visible on a whole-chute view. ``d``, ``length`` and ``color``
-    may be given per grain (a mixture). Returns True when enlarged."""
-    fig = ax.figure
-    fig.canvas.draw()  # fix the axes' data-to-pixel scale
-    px_per_m = abs(ax.transData.transform((1.0, 0.0))[0] - ax.transData.transform((0.0, 0.0))[0])
-    least = min_px / px_per_m if px_per_m > 0 else 0.0
-    dd = np.broadcast_to(np.asarray(d, dtype=np.float64), x.shape)
-    size = np.maximum(dd, least)
-    long = np.maximum(np.broadcast_to(length, x.shape), least) if length is not None else size
-    turn = np.degrees(angles) if angles is not None and length is not None else np.zeros(x.size)
-    ax.add_collection(
-        EllipseCollection(
-            long,
-            size,
-            turn,
-            units="xy",
-            offsets=np.column_stack([x, y]),
-            offset_transform=ax.transData,
-            facecolors=color,
-            edgecolors="none",
-        )
-    )
-    return bool(np.any(size > dd))
-
-
-_COLOUR_WORDS = {"k": "black", "tab:red": "red", "tab:blue": "blue", "tab:green": "green"}
+__all__ = [
+    "compare_figure",
+    "dispersion_figure",
+    "ladder_axes",
+    "linescan_axes",
+    "linescan_figure",
+    "score_axes",
+    "scores_figure",
+    "snapshot_axes",
+    "snapshot_figure",
+]
 
 
 def snapshot_figure(
@@ -98,8 +69,10 @@ def snapshot_figure(
         1, len(chutes), figsize=(2.6 * len(chutes) + 0.6, 6.8), sharey=True, squeeze=False
     )
     inches = 2.6 * len(chutes) + 0.6
-    fig.suptitle(_fit(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", inches),
-                 fontsize=10)  # fmt: skip
+    fig.suptitle(
+        fit_title(f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line)", inches),
+        fontsize=10,
+    )
     for ax, chute in zip(axes[0], chutes, strict=True):
         _chute_frame(ax, chute, span)
         pos = snaps.get(chute.name, {}).get(t_best)
@@ -111,12 +84,12 @@ def snapshot_figure(
     for ax, chute in zip(axes[0], chutes, strict=True):
         pos = snaps.get(chute.name, {}).get(t_best)
         if pos is not None and len(pos):
-            enlarged |= _disks(
+            enlarged |= disks(
                 ax, pos[:, 0], pos[:, 1], diameter_m, length=length_m, angles=pos[:, 2]
             )
     if enlarged:  # said in the title: a footnote would sit on the last x label
         fig.suptitle(
-            _fit(
+            fit_title(
                 f"Grains on the chutes at t = {t_best:g} s (red dashes: exit line); "
                 "grains drawn enlarged to stay visible",
                 inches,
@@ -125,12 +98,6 @@ def snapshot_figure(
         )
         fig.tight_layout()
     return fig, t_best
-
-
-def _fit(title: str, inches: float) -> str:
-    """A title broken into lines that fit a figure ``inches`` wide at 10 points (about
-    13 characters an inch), so that one or two chutes do not clip it."""
-    return "\n".join(textwrap.wrap(title, width=max(20, int(13 * inches))))
 
 
 def _chute_frame(ax: Any, chute: Chute, span: float) -> None:
@@ -163,151 +130,9 @@ def snapshot_axes(
     ax.set_ylabel("y down the chute (m)")
     ax.set_title(f"{chute.name}: {len(positions)} grains", fontsize=10)
     if len(positions):
-        _disks(ax, positions[:, 0], positions[:, 1], diameter_m, length=length_m,
+        disks(ax, positions[:, 0], positions[:, 1], diameter_m, length=length_m,
                angles=positions[:, 2])  # fmt: skip
     return ax
-
-
-def linescan_axes(
-    ax: Any,
-    chute: str,
-    x: NDArray[np.float64],
-    t: NDArray[np.float64],
-    score: dict[str, Any],
-    diameter_m: float,
-    length_m: float | None = None,
-    angles: NDArray[np.float64] | None = None,
-) -> Any:
-    """The line-scan exit image on ``ax``: ``x`` across against ``v (t - t0)``, with
-    the frame boundaries of ``score`` (a chute's scores, as in ``summary.json``).
-    Returns ``ax``."""
-    v, t0, _, _ = _scan(score)
-    _linescan_axes(ax, chute, score)
-    turn = angles if angles is not None else np.zeros(x.size)
-    _disks(ax, x, v * (t - t0), diameter_m, color="k", length=length_m, angles=turn)
-    return ax
-
-
-def linescan_figure(
-    chute: str,
-    x: NDArray[np.float64],
-    t: NDArray[np.float64],
-    score: dict[str, Any],
-    diameter_m: float,
-    length_m: float | None = None,
-    angles: NDArray[np.float64] | None = None,
-    mixture: tuple[NDArray[np.float64], NDArray[np.float64], list[str]] | None = None,
-) -> Figure:
-    """The line-scan exit image: x across against y = scan speed x (t - t0).
-
-    Left: the whole recorded span with the frame boundaries; right: the middle frame
-    at true scale, where single grains show, across the part of the exit where its
-    grains are densest (marked on the left).
-    ``mixture``: each grain's width and length and its type's name, for grains of
-    several types (each type drawn in its own colour).
-    """
-    v, t0 = score["scan_speed_m_s"], score["t0_s"]
-    y = v * (t - t0)
-    fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, 8.5), width_ratios=(1, 1.6))
-    _linescan_axes(ax, chute, score)
-    sel, (k, x0, zx, y0, y1) = _zoom_axes(az, x, y, score, diameter_m)
-    ax.add_patch(Rectangle((x0, y0), zx, y1 - y0, fill=False, edgecolor="tab:red", lw=1.0, ls="--"))
-    fig.tight_layout()
-    turn = angles if angles is not None else np.zeros(x.size)
-    d: float | NDArray[np.float64] = diameter_m
-    long: float | NDArray[np.float64] | None = length_m
-    colour: Any = "k"
-    if mixture is not None:
-        d, long, types = mixture
-        colour = _type_colours(fig, types)
-    sub = (lambda a: a[sel]) if mixture is not None else (lambda a: a)
-    enlarged = _disks(ax, x, y, d, color=colour, length=long, angles=turn)
-    zoom_enlarged = _disks(
-        az, x[sel], y[sel], sub(d), color=sub(colour), length=sub(long), angles=turn[sel]
-    )
-    az.set_title(
-        f"frame {k + 1} of {score['frames']}, x {x0:.3g} to {x0 + zx:.3g} m (red on the left), "
-        "grains "
-        + ("enlarged" if zoom_enlarged else "to scale")
-        + (
-            f" ({1e3 * diameter_m:g} mm)"
-            if length_m is None
-            else f" ({1e3 * length_m:g} x {1e3 * diameter_m:g} mm)"
-        ),
-        fontsize=9,
-    )
-    if enlarged:
-        fig.text(0.01, 0.005, "left: grains drawn enlarged to stay visible", fontsize=8)
-    return fig
-
-
-def _scan(score: dict[str, Any]) -> tuple[float, float, float, int]:
-    """Scan speed, start time, scan length of the whole span, and frames of a score."""
-    v, t0, t1 = score["scan_speed_m_s"], score["t0_s"], score["t1_s"]
-    return v, t0, v * (t1 - t0), score["frames"]
-
-
-def _linescan_axes(ax: Any, chute: str, score: dict[str, Any]) -> None:
-    """The whole recorded span: frame boundaries, scan length and exit time."""
-    v, t0, length, frames = _scan(score)
-    ax.set_xlim(0, score["exit_width_m"])
-    ax.set_ylim(length, 0)
-    ax.set_aspect("equal")
-    for k in range(1, frames):
-        ax.axhline(k * length / frames, color="tab:blue", lw=0.4, alpha=0.5)
-    ax.set_xlabel("x across the exit, from the left wall (m)")
-    ax.set_ylabel(f"scan length  v (t - t0)  (m),  v = {v:.3g} m/s")
-    sec = ax.secondary_yaxis("right", functions=(lambda s: t0 + s / v, lambda s: (s - t0) * v))
-    sec.set_ylabel("exit time t (s)")
-    ax.set_title(
-        f"{chute}: line-scan exit image\n{score['n']} grains, {frames} frames (blue lines)",
-        fontsize=9,
-    )
-
-
-def _zoom_axes(
-    az: Any,
-    x: NDArray[np.float64],
-    y: NDArray[np.float64],
-    score: dict[str, Any],
-    diameter_m: float,
-) -> tuple[NDArray[np.bool_], tuple[int, float, float, float, float]]:
-    """The zoom on the middle frame, at the across-exit window where its grains are
-    densest (a feed that leaves part of the exit empty is zoomed where it is); returns
-    the grains in it, the frame index, the window's left edge and width, and the
-    frame's top and bottom."""
-    _, _, length, frames = _scan(score)
-    width = score["exit_width_m"]
-    k = frames // 2
-    y0, y1 = k * length / frames, (k + 1) * length / frames
-    zx = min(width, 1.5 * (y1 - y0))
-    in_frame = x[(y >= y0) & (y <= y1)]
-    starts = np.linspace(0.0, width - zx, 61)
-    counts = [np.count_nonzero((in_frame >= a) & (in_frame <= a + zx)) for a in starts]
-    x0 = float(starts[int(np.argmax(counts))])
-    az.set_xlim(x0, x0 + zx)
-    az.set_ylim(y1, y0)
-    az.set_aspect("equal")
-    sel = (y >= y0 - diameter_m) & (y <= y1 + diameter_m)
-    sel &= (x >= x0 - diameter_m) & (x <= x0 + zx + diameter_m)
-    az.set_xlabel("x across the exit (m)")
-    az.set_ylabel("v (t - t0) (m)")
-    return sel, (k, x0, zx, y0, y1)
-
-
-def _type_colours(fig: Figure, types: list[str]) -> NDArray[Any]:
-    """Each grain's colour by its type's name, with the key in the figure's corner."""
-    names = list(dict.fromkeys(types))
-    palette = ["k", "tab:red", "tab:blue", "tab:green", "tab:orange", "tab:purple"]
-    by_name = {n: palette[i % len(palette)] for i, n in enumerate(names)}
-    fig.text(
-        0.99,
-        0.005,
-        "  ".join(f"{n}: {_COLOUR_WORDS.get(by_name[n], by_name[n])}" for n in names),
-        fontsize=8,
-        ha="right",
-    )
-    return np.array([by_name[n] for n in types], dtype=object)
 
 
 def score_axes(
@@ -370,6 +195,7 @@ def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
 P_FLOOR = 1e-20
 """Chi-square p-values below this are drawn on it (they reach 1e-200 and underflow to 0
 for strongly clustered feeds; all of them mean clustered)."""
+
 
 LADDER_PANELS = {
     "dispersion": ("index of dispersion (variance / mean)", 1.0),

@@ -28,8 +28,10 @@ OFFSETS = (-1e-3, 0.0, 1e-3)  # replicate r's shift: sd 1e-3, mean 0
 def continuous():
     c = small_config()
     return dataclasses.replace(
-        c, feed=dataclasses.replace(FeedConfig(), kind="continuous", rate_t_h=0.002, duration_s=0.2,
-                                 v_mean_m_s=0.5)
+        c,
+        feed=dataclasses.replace(
+            FeedConfig(), kind="continuous", rate_t_h=0.002, duration_s=0.2, v_mean_m_s=0.5
+        ),
     )
 
 
@@ -40,9 +42,18 @@ def synthetic(spec: Sweep, out_dir: Path) -> list[dict[str, str]]:
         r = p.config.feed.rate_t_h
         for chute, a in SLOPES.items():
             loss = a * r + OFFSETS[p.replicate]
-            rows.append({"run": p.key, "point": str(p.index), "replicate": str(p.replicate),
-                         "feed.rate_t_h": f"{r:g}", "chute": chute, "status": "complete",
-                         "yield_loss": repr(loss), "collateral_index": repr(1 + 10 * loss)})  # fmt: skip
+            rows.append(
+                {
+                    "run": p.key,
+                    "point": str(p.index),
+                    "replicate": str(p.replicate),
+                    "feed.rate_t_h": f"{r:g}",
+                    "chute": chute,
+                    "status": "complete",
+                    "yield_loss": repr(loss),
+                    "collateral_index": repr(1 + 10 * loss),
+                }
+            )
     return rows
 
 
@@ -111,8 +122,11 @@ def test_a_batch_feed_is_refused_with_the_field_named(tmp_path, capsys):
 def test_a_real_ladder_through_the_command_line(tmp_path, capsys):
     conf = tmp_path / "c.toml"
     c = continuous()
-    c = dataclasses.replace(c, physics=dataclasses.replace(c.physics, t_max_s=0.45),
-                            score=dataclasses.replace(c.score, t_start_s=0.2, frames=4))  # fmt: skip
+    c = dataclasses.replace(
+        c,
+        physics=dataclasses.replace(c.physics, t_max_s=0.45),
+        score=dataclasses.replace(c.score, t_start_s=0.2, frames=4),
+    )
     conf.write_text(cfgmod.to_toml(c))
     out = tmp_path / "lad"
     args = ["capacity", str(conf), "--rates", "0.003,0.006", "--replicates", "2"]
