@@ -2,19 +2,23 @@
 
 The frames are a run's trajectories (every grain on the chute every
 ``trajectory_interval_s``); they are drawn with matplotlib's Agg canvas, so no
-display is needed. GIF goes through Pillow (installed with matplotlib); MP4
-needs ``ffmpeg`` on the PATH.
+display is needed. GIF goes through Pillow (installed with matplotlib); MP4 (H.264)
+through the ffmpeg that the ``imageio-ffmpeg`` package ships, so none is needed on
+the PATH (one on the PATH is used only where that package has no binary for the
+platform).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import matplotlib as mpl
 from matplotlib import animation
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
@@ -51,11 +55,23 @@ def check_options(out: Path, fps: int, every: int) -> None:
         raise ConfigError(f"fps = {fps} is not allowed: a whole number from 1 to 100")
     if every < 1:
         raise ConfigError(f"every = {every} is not allowed: a whole number >= 1")
-    if suffix == ".mp4" and not animation.writers.is_available("ffmpeg"):
+    if suffix == ".mp4" and ffmpeg_exe() is None:
         raise ConfigError(
-            f"animation {out}: MP4 needs ffmpeg, which is not on this machine's PATH; "
-            "install ffmpeg or write a .gif (Pillow, always available)"
+            f"animation {out}: MP4 needs ffmpeg: the imageio-ffmpeg package has no binary "
+            "for this platform and there is none on the PATH; install ffmpeg or write a "
+            ".gif (Pillow, always available)"
         )
+
+
+def ffmpeg_exe() -> str | None:
+    """The ffmpeg to write MP4 with: imageio-ffmpeg's own binary, else one on the PATH,
+    else None."""
+    try:
+        import imageio_ffmpeg
+
+        return str(imageio_ffmpeg.get_ffmpeg_exe())
+    except (ImportError, RuntimeError):  # no wheel binary for this platform
+        return shutil.which("ffmpeg")
 
 
 def animate(
@@ -132,15 +148,23 @@ def _chute_axes(fig: Figure, chutes: Sequence[Chute]) -> tuple[list[Any], list[A
 def _write_movie(anim: animation.FuncAnimation, out: Path, fps: int, dpi: int) -> None:
     """Save through a temporary file and a rename, so that no half-written movie stays."""
     writer: animation.AbstractMovieWriter
+    ffmpeg = {}
     if out.suffix.lower() == ".gif":
         writer = animation.PillowWriter(fps=fps)
     else:
-        writer = animation.FFMpegWriter(fps=fps)
+        ffmpeg = {"animation.ffmpeg_path": ffmpeg_exe() or "ffmpeg"}
+        # H.264 in yuv420p plays everywhere; it needs even sides, hence the scale
+        writer = animation.FFMpegWriter(
+            fps=fps,
+            codec="libx264",
+            extra_args=["-pix_fmt", "yuv420p", "-vf", "scale=trunc(iw/2)*2:trunc(ih/2)*2"],
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
     os.close(fd)
     try:
-        anim.save(tmp, writer=writer, dpi=dpi)
+        with mpl.rc_context(ffmpeg):
+            anim.save(tmp, writer=writer, dpi=dpi)
         os.chmod(tmp, 0o644)
         os.replace(tmp, out)
     except BaseException:

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib import animation
 from PIL import Image
 from scipy import stats
 
@@ -187,12 +186,29 @@ def test_animation_errors(replicated: Path, tmp_path: Path) -> None:
         animate_run(run, tmp_path / "a.gif", fps=0)
     with pytest.raises(ConfigError, match=r"^every = 0 is not allowed"):
         animate_run(run, tmp_path / "a.gif", every=0)
-    if not animation.writers.is_available("ffmpeg"):
-        with pytest.raises(ConfigError, match="MP4 needs ffmpeg"):
-            animate_run(run, tmp_path / "a.mp4")
-    else:
-        assert animate_run(run, tmp_path / "a.mp4").stat().st_size > 0
     assert not list(tmp_path.glob(".a.*"))  # no temporary file left behind
+
+
+def test_animation_mp4_through_the_shipped_ffmpeg(
+    replicated: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import imageio_ffmpeg
+
+    from sandbox.draw.animation import frame_times
+    from sandbox.store import folder as results
+
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no ffmpeg on the PATH
+    run = next((replicated / "runs").iterdir())
+    times = frame_times(results.read_trajectories(run / "trajectories.npz"))
+    out = tmp_path / "a.mp4"
+    assert main(["render", str(run), "--animate", str(out), "--every", "2"]) == 0
+    frames = imageio_ffmpeg.read_frames(str(out))
+    meta = next(frames)
+    frames.close()  # ends the reading ffmpeg and its pipes
+    assert meta["codec"].startswith("h264") and meta["size"] == (500, 560)
+    n_frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert n_frames == len(times[::2])
+    assert not list(tmp_path.glob(".a.*"))
 
 
 def _summary(run: Path, entry: dict[str, object]) -> None:
