@@ -88,7 +88,11 @@ def render_run(
     gr = config.grains
     width, length = (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
     snaps = results.read_snapshots(run_dir / "snapshots.npz")
-    drawn = figures.snapshot_figure(config.chutes, snaps, width, length)
+    kinds = [
+        (t.name, t.width_m if t.rice else t.diameter_m, t.length_m if t.rice else None)
+        for t in config.types
+    ]
+    drawn = figures.snapshot_figure(config.chutes, snaps, width, length, kinds)
     if drawn is not None:
         written.append(_save(drawn[0], run_dir / "snapshot.png", dpi))
     for chute in config.chutes:

@@ -148,7 +148,7 @@ def _chute_axes(fig: Figure, chutes: Sequence[Chute]) -> tuple[list[Any], list[A
 def _write_movie(anim: animation.FuncAnimation, out: Path, fps: int, dpi: int) -> None:
     """Save through a temporary file and a rename, so that no half-written movie stays."""
     writer: animation.AbstractMovieWriter
-    ffmpeg = {}
+    ffmpeg: dict[str, Any] = {}
     if out.suffix.lower() == ".gif":
         writer = animation.PillowWriter(fps=fps)
     else:
@@ -163,7 +163,7 @@ def _write_movie(anim: animation.FuncAnimation, out: Path, fps: int, dpi: int) -
     fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=out.suffix)
     os.close(fd)
     try:
-        with mpl.rc_context(ffmpeg):
+        with mpl.rc_context(ffmpeg):  # type: ignore[arg-type]
             anim.save(tmp, writer=writer, dpi=dpi)
         os.chmod(tmp, 0o644)
         os.replace(tmp, out)

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..checks.compare import Comparison
 from ..geometry import Chute
-from .grains import disks, fit_title
+from .grains import disks, fit_title, type_colours
 from .linescan import linescan_axes, linescan_figure
 
 __all__ = [
@@ -44,14 +44,43 @@ __all__ = [
 ]
 
 
+GrainKind = tuple[str, float, float | None]
+"""A grain type as drawn: its name, width (a disk's diameter) and length (None: a disk)."""
+
+
+def grain_sizes(
+    pos: NDArray[np.float64], kinds: Sequence[GrainKind]
+) -> tuple[NDArray[np.float64], NDArray[np.float64] | None, list[str]]:
+    """Each grain's width, length (None: all disks) and type name from a snapshot's
+    type and size columns (``SNAPSHOT_COLUMNS``; a snapshot without them: type 0, size 1).
+
+    >>> pos = np.array([[0, 0, 0, 1, 1.1], [0, 0, 0, 0, 0.9]])
+    >>> w, l, names = grain_sizes(pos, [("small", 1e-3, None), ("large", 2e-3, None)])
+    >>> w.tolist(), l, names
+    ([0.0022, 0.0009000000000000001], None, ['large', 'small'])
+    """
+    n = len(pos)
+    k = pos[:, 3].astype(np.int64) if pos.shape[1] >= 5 else np.zeros(n, np.int64)
+    scale = pos[:, 4] if pos.shape[1] >= 5 else np.ones(n)
+    if k.size and (k.min() < 0 or k.max() >= len(kinds)):
+        raise ValueError(f"snapshot grain types {sorted(set(k.tolist()))} beyond {len(kinds)}")
+    widths = np.array([w for _, w, _ in kinds])[k] * scale
+    if all(length is None for _, _, length in kinds):
+        return widths, None, [kinds[i][0] for i in k]
+    lengths = np.array([w if length is None else length for _, w, length in kinds])[k] * scale
+    return widths, lengths, [kinds[i][0] for i in k]
+
+
 def snapshot_figure(
     chutes: Sequence[Chute],
     snaps: dict[str, dict[float, NDArray[np.float64]]],
     diameter_m: float,
     length_m: float | None = None,
+    kinds: Sequence[GrainKind] | None = None,
 ) -> tuple[Figure, float] | None:
     """All chutes at the snapshot time when the grains spread furthest, and that time
-    (None without snapshots)."""
+    (None without snapshots). With ``kinds`` (the grain types), each grain is drawn at
+    its own size, and a mixture's types each in a colour of their own."""
     times = sorted({t for s in snaps.values() for t in s})
     if not times:
         return None
@@ -81,12 +110,20 @@ def snapshot_figure(
     axes[0][0].set_ylabel("y down the chute (m)")
     fig.tight_layout()
     enlarged = False
+    kinds = list(kinds) if kinds else [("grain", diameter_m, length_m)]
+    drawn = {c.name: snaps.get(c.name, {}).get(t_best) for c in chutes}
+    every = [p for p in drawn.values() if p is not None and len(p)]
+    names = [n for p in every for n in grain_sizes(p, kinds)[2]]
+    colours = iter(type_colours(fig, names)) if len(kinds) > 1 and names else None
     for ax, chute in zip(axes[0], chutes, strict=True):
-        pos = snaps.get(chute.name, {}).get(t_best)
+        pos = drawn[chute.name]
         if pos is not None and len(pos):
-            enlarged |= disks(
-                ax, pos[:, 0], pos[:, 1], diameter_m, length=length_m, angles=pos[:, 2]
-            )
+            d, long, _ = grain_sizes(pos, kinds)
+            colour: Any = "tab:brown"
+            if colours is not None:
+                colour = np.array([next(colours) for _ in range(len(pos))], dtype=object)
+            enlarged |= disks(ax, pos[:, 0], pos[:, 1], d, color=colour, length=long,
+                              angles=pos[:, 2])  # fmt: skip
     if enlarged:  # said in the title: a footnote would sit on the last x label
         fig.suptitle(
             fit_title(

@@ -14,6 +14,12 @@ EXIT_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle", "omega"
 exit; ``type_index`` the grain type's index among the configuration's types (a result
 holds the type's name instead, as ``type``)."""
 
+SNAPSHOT_COLUMNS = ("x", "y", "angle", "type_index", "scale")
+"""Columns of a snapshot (every grain on a chute at one time): position in the chute's
+frame, angle (rad), the grain type's index and the grain's size as a multiple of its
+type's (``grains.size_spread``). Folders from before mixtures were drawn hold the first
+three only."""
+
 TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
 """Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
 

@@ -297,9 +297,16 @@ def _read(
     if e_now is not None:
         st.prev_ids, st.prev_e = ids[keep], e_now[keep]
     if st.step in plan.snap_steps:
-        st.snapshots[plan.snap_steps[st.step]] = state[keep][:, [0, 1, 4]].copy()
+        st.snapshots[plan.snap_steps[st.step]] = _snapshot(st, ids[keep], state[keep])
     if record:
         _record_trajectories(st, ids[keep], state[keep], config.trajectory_every_grain, t)
+
+
+def _snapshot(st: LoopState, ids: NDArray[Any], state: NDArray[np.float64]) -> Any:
+    """The grains' ``SNAPSHOT_COLUMNS``: position, angle, type index and size."""
+    grains = [st.on_chute[int(b)] for b in ids]
+    kinds = np.array([[world.type_index_of(g[3]), g[4]] for g in grains], dtype=np.float64)
+    return np.column_stack([state[:, [0, 1, 4]], kinds.reshape(-1, 2)])
 
 
 def _check_energy(

@@ -31,7 +31,7 @@ from ..config import ExperimentConfig
 from ..errors import ResultsError
 from ..geometry import Chute
 from . import world
-from .records import EXIT_COLUMNS, TRAJECTORY_COLUMNS
+from .records import EXIT_COLUMNS, SNAPSHOT_COLUMNS, TRAJECTORY_COLUMNS
 
 OnChute = dict[int, tuple[int, int, Any, Any, float]]
 """The grains on the chute: body id -> (grain id, batch, body, shape, size factor)."""
@@ -186,6 +186,16 @@ def _generator(state: Any) -> np.random.Generator:
     return gen
 
 
+def _snapshot_columns(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A checkpoint's snapshot with every ``SNAPSHOT_COLUMNS`` column; one written before
+    snapshots carried the type and size (x, y, angle only) gets type 0 and size 1."""
+    if a.shape[1] == 3:
+        return np.column_stack([a, np.zeros(len(a)), np.ones(len(a))])
+    if a.shape[1] != len(SNAPSHOT_COLUMNS):
+        raise ResultsError(f"checkpoint: a snapshot is damaged (shape {a.shape})")
+    return a
+
+
 def _array(arrays: dict[str, NDArray[Any]], name: str, kind: str, shape: tuple[int, ...]) -> Any:
     """An array of the checkpoint, checked: its kind (``f`` or ``i``), shape (-1: any
     length) and, for floats, finite values."""
@@ -248,5 +258,6 @@ def _restore_records(st: LoopState, arrays: dict[str, NDArray[Any]]) -> None:
     st.traj = [traj] if len(traj) else []
     times = _array(arrays, "snapshot_times", "f", (-1,))
     st.snapshots = {
-        float(t): _array(arrays, f"snapshot_{k}", "f", (-1, 3)) for k, t in enumerate(times)
+        float(t): _snapshot_columns(_array(arrays, f"snapshot_{k}", "f", (-1, -1)))
+        for k, t in enumerate(times)
     }

@@ -316,7 +316,8 @@ def check_version(manifest: Any, where: Path) -> None:
 
 
 def write_snapshots(path: Path, snapshots: dict[str, dict[float, NDArray[np.float64]]]) -> None:
-    """Positions ``x, y, angle`` per chute and snapshot time, as ``.npz``."""
+    """Each chute's grains at each snapshot time (``SNAPSHOT_COLUMNS``: x, y, angle,
+    type index, size), as ``.npz``."""
     arrays = {f"{chute}@{t!r}": a for chute, snaps in snapshots.items() for t, a in snaps.items()}
     write_npz(path, arrays)
 

@@ -236,3 +236,33 @@ def test_a_single_type_writes_the_files_it_wrote_before(tmp_path: Path) -> None:
     assert [set(e["type"]) for e in old.values()] == [{""}] * len(config.chutes)
     scores = score_records(config, old)
     assert set(scores) == {c.name for c in config.chutes}
+
+
+def test_snapshots_carry_each_grains_type_and_size_and_are_drawn_by_them(tmp_path: Path) -> None:
+    from matplotlib.collections import EllipseCollection
+
+    from sandbox.draw.figures import snapshot_figure
+    from sandbox.model.records import SNAPSHOT_COLUMNS
+
+    spread = dataclasses.replace(SMALL, size_spread=0.2)
+    config = dataclasses.replace(_config(snapshot_times_s=(0.15,)), grains=spread)
+    run_experiment(config, tmp_path / "run", show_progress=False)
+    snaps = results.read_snapshots(tmp_path / "run" / "snapshots.npz")
+    pos = np.concatenate([s[0.15] for s in snaps.values()])
+    assert pos.shape[1] == len(SNAPSHOT_COLUMNS) == 5
+    kinds, scale = pos[:, 3], pos[:, 4]
+    assert set(kinds.tolist()) == {0.0, 1.0}  # both types on the chutes
+    assert np.all(scale[kinds == 1] == 1.0)  # "big" has no size spread
+    small = scale[kinds == 0]
+    assert small.min() >= 0.8 and small.max() <= 1.2 and small.std() > 0.05
+    # drawn: each grain at its own size, each type in its own colour
+    types = [(t.name, t.diameter_m, None) for t in config.types]
+    fig, _ = snapshot_figure(config.chutes, snaps, 1e-3, None, types)
+    drawn = [c for ax in fig.axes for c in ax.collections if isinstance(c, EllipseCollection)]
+    colours = {tuple(np.round(c, 3)) for coll in drawn for c in coll.get_facecolor()}
+    assert len(colours) == 2
+    widths = np.concatenate([coll.get_widths() for coll in drawn])
+    expected = np.where(pos[:, 3] == 0, 1e-3, 2e-3) * pos[:, 4]
+    # grains under the figure's least visible size are drawn at it, the rest at their own
+    np.testing.assert_allclose(np.sort(widths), np.maximum(np.sort(expected), widths.min()))
+    assert widths.max() == pytest.approx(expected.max())
