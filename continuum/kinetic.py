@@ -1,0 +1,360 @@
+"""A kinetic model of the across-chute density: inelastic hard rods on a line.
+
+The one-velocity models (the thesis's kinematic wave among them) give each place one
+velocity, so grains meeting there must collide; in a monolayer spread in depth most
+grains that cross in ``x`` pass each other at different depths. Here the state is the
+density ``f(x, u, t)`` of grains at ``x`` moving across at ``u`` (grains per metre per
+velocity class), and
+
+    f_t + u f_x = P(t) Q_e[f, f],
+
+with ``Q_e`` the collision operator of inelastic hard rods (restitution ``e``): two
+grains at ``u`` and ``v`` at one place meet at the rate ``|u - v| f(u) f(v)`` and leave
+at ``u' = u - (1+e)(u-v)/2``, ``v' = v + (1+e)(u-v)/2``; ``P(t)`` is the fraction of
+projected meetings that are real collisions (docs/theory.md §9). Walls at ``x = 0``
+and ``x = W`` send a grain at ``u`` back at ``-e_w u``.
+
+Discretisation (docs/theory.md §9.2):
+
+- **Velocity classes** ``u_j = (j - (M - 1)/2) du``, symmetric about 0.
+- **Transport**: each class is a conservative finite-volume upwind scheme with a
+  minmod-limited (MUSCL) reconstruction and Heun's (SSP-RK2) time stepping,
+  ``|u| dt / dx <= 1/2``. At a wall the number flux going out in each class comes back
+  in through the same face, in the classes either side of ``-e_w u``, split so that
+  the number and the energy of each grain are kept (momentum is the wall's).
+- **Collisions**: a pair of classes ``(j, k)`` leaves symmetric about its centre
+  ``V = (u_j + u_k)/2``, at ``V -+ h``, ``h = e |u_j - u_k| / 2``. The pair is put on
+  the two nearest symmetric pairs of classes about ``V`` with weights that keep its
+  energy exactly: mass and momentum are conserved to round-off, the energy lost is
+  exactly the continuum law's, ``(1 - e^2) (u - v)^2 / 4`` per collision (except two
+  adjacent classes, which cannot come closer on the grid and so exchange nothing),
+  and ``f`` stays non-negative (the step is cut into sub-steps that lose at most
+  half of any class).
+
+Validation (``tests/continuum/test_kinetic.py``): free streaming between elastic
+walls against the mirror-image closed form, and with ``e_w < 1`` against exact free
+flight of particles; a Gaussian packet against its closed form; the energy loss rate
+of two beams; Haff's cooling law; conservation and positivity throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import bad
+
+Array = NDArray[np.float64]
+
+__all__ = ["KineticModel", "VelocityClasses", "collision_table", "wall_table"]
+
+MAX_CLASSES = 256
+MAX_CELLS_KINETIC = 20_000
+
+
+@dataclass(frozen=True)
+class VelocityClasses:
+    """``count`` classes ``u_j = (j - (count - 1)/2) du`` (m/s), symmetric about 0.
+
+    >>> VelocityClasses(4, 0.1).u.round(3).tolist()
+    [-0.15, -0.05, 0.05, 0.15]
+    """
+
+    count: int
+    du: float
+
+    def __post_init__(self) -> None:
+        if isinstance(self.count, bool) or not isinstance(self.count, int):
+            raise bad("classes", self.count, f"a whole number from 2 to {MAX_CLASSES}")
+        if not 2 <= self.count <= MAX_CLASSES:
+            raise bad("classes", self.count, f"a whole number from 2 to {MAX_CLASSES}")
+        if not (math.isfinite(self.du) and self.du > 0):
+            raise bad("du", self.du, "a finite velocity step > 0 (m/s)")
+
+    @cached_property
+    def u(self) -> Array:
+        return np.asarray((np.arange(self.count) - 0.5 * (self.count - 1)) * self.du, dtype=float)
+
+    @classmethod
+    def spanning(cls, count: int, u_max: float) -> VelocityClasses:
+        """``count`` classes whose outermost are at ``-+u_max``."""
+        if not (math.isfinite(u_max) and u_max > 0):
+            raise bad("u_max", u_max, "a finite speed > 0 (m/s)")
+        return cls(count, 2.0 * u_max / max(count - 1, 1))
+
+    def project(self, f_u: Callable[[Array], Array]) -> Array:
+        """Weights of a velocity density ``f_u`` (per m/s) on the classes: ``f_u(u_j) du``
+        (negative values cut to 0)."""
+        w = np.asarray(f_u(self.u), dtype=float) * self.du
+        return np.asarray(np.clip(w, 0.0, None), dtype=float)
+
+
+@dataclass(frozen=True)
+class CollisionTable:
+    """Every unordered pair of classes ``j < k`` with its relative speed, and where it
+    goes: a fraction ``w`` to classes ``(a_lo, b_lo)`` and ``1 - w`` to ``(a_hi, b_hi)``."""
+
+    j: NDArray[np.int64]
+    k: NDArray[np.int64]
+    g: Array
+    gain: Array  # (classes, pairs): net change of each class per collision of the pair
+
+
+def collision_table(classes: VelocityClasses, e: float) -> CollisionTable:
+    """The energy-exact projection of inelastic binary collisions onto the classes.
+
+    A pair ``(j, k)`` has centre ``(j + k)/2`` in class units and leaves at half-width
+    ``n* = e |j - k|`` (in units of ``du/2``); symmetric pairs of classes about the
+    centre have half-widths ``n`` of the parity of ``|j - k|``. The pair goes to the two
+    nearest, ``n_lo <= n* < n_lo + 2``, with weights ``w n_lo^2 + (1 - w) n_hi^2 =
+    n*^2``, so that its energy is the continuum one.
+
+    >>> t = collision_table(VelocityClasses(4, 1.0), 0.0)
+    >>> t.gain[:, (t.j == 0) & (t.k == 2)].ravel().tolist()  # sticks at the centre
+    [-1.0, 2.0, -1.0, 0.0]
+    """
+    if not (math.isfinite(e) and 0.0 <= e <= 1.0):
+        raise bad("e", e, "a restitution coefficient from 0 to 1")
+    m = classes.count
+    j, k = np.triu_indices(m, 1)
+    sep = k - j
+    target = e * sep
+    parity = sep % 2
+    n_lo = parity + 2 * np.floor((target - parity) / 2.0).astype(np.int64)
+    n_lo = np.maximum(n_lo, parity)  # adjacent classes (odd, below 1) cannot close up
+    n_hi = n_lo + 2
+    safe = np.where(n_hi**2 - n_lo**2 > 0, n_hi**2 - n_lo**2, 1)
+    w = np.clip((n_hi**2 - np.maximum(target, n_lo) ** 2) / safe, 0.0, 1.0)
+    w = np.where(n_lo >= sep, 1.0, w)  # elastic: the pair exchanges places exactly
+    centre2 = j + k  # twice the centre, in class units
+    gain = np.zeros((m, j.size))
+    cols = np.arange(j.size)
+    np.add.at(gain, (j, cols), -1.0)
+    np.add.at(gain, (k, cols), -1.0)
+    for n, share in ((n_lo, w), (n_hi, 1.0 - w)):
+        use = share > 0
+        a, b = (centre2 - n) // 2, (centre2 + n) // 2
+        np.add.at(gain, (a[use], cols[use]), share[use])
+        np.add.at(gain, (b[use], cols[use]), share[use])
+    g = sep * classes.du
+    return CollisionTable(j.astype(np.int64), k.astype(np.int64), g.astype(float), gain)
+
+
+def wall_table(classes: VelocityClasses, e_w: float) -> Array:
+    """``R[i, j]``: the fraction of grains leaving through a wall in class ``j`` that
+    come back in class ``i``, at ``-e_w u_j`` split between the two classes either side
+    so that each grain's number and energy are kept (rows for classes moving away
+    from the wall; columns for classes moving into it).
+
+    >>> wall_table(VelocityClasses(4, 1.0), 1.0)[:, 0].tolist()  # -1.5 comes back at 1.5
+    [0.0, 0.0, 0.0, 1.0]
+    """
+    if not (math.isfinite(e_w) and 0.0 <= e_w <= 1.0):
+        raise bad("e_w", e_w, "a restitution coefficient from 0 to 1")
+    u = classes.u
+    m = classes.count
+    out = np.zeros((m, m))
+    for jj in range(m):
+        back = -e_w * u[jj]
+        speed = abs(back)
+        side = np.sign(-u[jj])  # the classes moving away from this wall
+        away = np.flatnonzero(np.sign(u) == side) if side != 0 else np.array([], int)
+        if away.size == 0 or u[jj] == 0:
+            continue
+        speeds = np.abs(u[away])
+        order = np.argsort(speeds)
+        away, speeds = away[order], speeds[order]
+        if speed <= speeds[0]:
+            # slower than the slowest class moving away: it comes back in that class,
+            # losing less than the law says (never gaining: |u_j| >= that speed)
+            out[away[0], jj] = 1.0
+            continue
+        hi = int(np.searchsorted(speeds, speed))
+        hi = min(hi, speeds.size - 1)
+        lo = hi - 1
+        s_lo, s_hi = speeds[lo], speeds[hi]
+        wgt = (s_hi**2 - speed**2) / (s_hi**2 - s_lo**2)
+        out[away[lo], jj] += wgt
+        out[away[hi], jj] += 1.0 - wgt
+    return out
+
+
+def _minmod(a: Array, b: Array) -> Array:
+    return np.where(a * b > 0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
+
+
+@dataclass
+class KineticModel:
+    """The kinetic equation on ``[0, width_m]`` with ``cells`` cells and ``classes``
+    velocity classes; grain-grain restitution ``e``, grain-wall ``e_w``; ``walls``
+    False for an open line (grains leave at the ends); ``p_of_t`` the collision
+    fraction ``P(t)`` (1: every meeting a collision; 0: free flight)."""
+
+    width_m: float
+    cells: int
+    classes: VelocityClasses
+    e: float
+    e_w: float
+    p_of_t: Callable[[float], float] = lambda t: 1.0
+    walls: bool = True
+    cfl: float = 0.45
+    collision_fraction: float = 0.1
+    """The most any class may lose to collisions in one sub-step (accuracy); a stage
+    never loses more than half (positivity)."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.width_m) and self.width_m > 0):
+            raise bad("width_m", self.width_m, "a finite width > 0 (m)")
+        if isinstance(self.cells, bool) or not isinstance(self.cells, int):
+            raise bad("cells", self.cells, f"a whole number from 3 to {MAX_CELLS_KINETIC}")
+        if not 3 <= self.cells <= MAX_CELLS_KINETIC:
+            raise bad("cells", self.cells, f"a whole number from 3 to {MAX_CELLS_KINETIC}")
+        if not (math.isfinite(self.cfl) and 0 < self.cfl <= 0.5):
+            raise bad("cfl", self.cfl, "a Courant number above 0 and at most 0.5")
+        if not (math.isfinite(self.collision_fraction) and 0 < self.collision_fraction <= 0.5):
+            raise bad("collision_fraction", self.collision_fraction, "above 0 and at most 0.5")
+        self.table = collision_table(self.classes, self.e)
+        self.reflect = wall_table(self.classes, self.e_w)
+        u = self.classes.u
+        self.speeds = np.abs(u[:, None] - u[None, :])  # |u_j - u_k|
+
+    @property
+    def dx(self) -> float:
+        return self.width_m / self.cells
+
+    @property
+    def centres(self) -> Array:
+        return np.asarray((np.arange(self.cells) + 0.5) * self.dx, dtype=float)
+
+    def density(self, f: Array) -> Array:
+        """Grains per metre at each cell: the sum over classes."""
+        return np.asarray(f.sum(axis=1), dtype=float)
+
+    def moments(self, f: Array) -> tuple[float, float, float]:
+        """Total number, momentum and kinetic energy (per unit mass) of ``f``."""
+        u = self.classes.u
+        cell = f * self.dx
+        return float(cell.sum()), float((cell @ u).sum()), float(0.5 * (cell @ (u * u)).sum())
+
+    # transport ---------------------------------------------------------------
+    def _fluxes(self, f: Array) -> Array:
+        """Number fluxes through the ``cells + 1`` faces, per class (grains per second)."""
+        u = self.classes.u
+        pos = u > 0
+        ext = np.concatenate([f[:1], f, f[-1:]], axis=0)  # zero-gradient ghosts for slopes
+        slope = _minmod(ext[1:-1] - ext[:-2], ext[2:] - ext[1:-1])
+        left_face = f - 0.5 * slope  # value at each cell's left face
+        right_face = f + 0.5 * slope
+        flux = np.zeros((self.cells + 1, u.size))
+        # interior faces: upwind of the reconstructed values
+        flux[1:-1] = np.where(pos, right_face[:-1], left_face[1:]) * u
+        if self.walls:
+            out_left = np.where(~pos, left_face[0] * u, 0.0)  # <= 0: leaving at x = 0
+            out_right = np.where(pos, right_face[-1] * u, 0.0)  # >= 0: leaving at x = W
+            flux[0] = out_left - self.reflect @ out_left  # what left comes back in
+            flux[-1] = out_right - self.reflect @ out_right
+        else:
+            flux[0] = np.where(~pos, left_face[0] * u, 0.0)
+            flux[-1] = np.where(pos, right_face[-1] * u, 0.0)
+        return flux
+
+    def _transport_rate(self, f: Array) -> Array:
+        flux = self._fluxes(f)
+        return -(flux[1:] - flux[:-1]) / self.dx
+
+    def transport(self, f: Array, dt: float) -> Array:
+        """One Heun (SSP-RK2) step of the free streaming, conservative."""
+        f1 = f + dt * self._transport_rate(f)
+        f2 = f1 + dt * self._transport_rate(f1)
+        return np.asarray(0.5 * (f + f2), dtype=float)
+
+    # collisions --------------------------------------------------------------
+    def collision_rate(self, f: Array) -> Array:
+        """``df/dt`` of the collisions at ``P = 1`` (per cell and class)."""
+        t = self.table
+        pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
+        return np.asarray(pairs @ t.gain.T, dtype=float)
+
+    def collide(self, f: Array, dt: float, p: float) -> Array:
+        """Advance the collisions by ``dt`` at fraction ``p``: Heun (SSP-RK2) sub-steps
+        in which no class loses more than ``collision_fraction`` of its grains. Each
+        stage is an Euler step that loses at most half of any class, so ``f`` stays
+        >= 0; grains and momentum are kept by every stage, and the energy, linear in
+        ``f``, falls in each stage and so in their average."""
+        if p <= 0.0 or dt <= 0.0:
+            return f
+        done = 0.0
+        while done < dt:
+            # each grain of class j meets others at the rate sum_k |u_j - u_k| f_k
+            worst = float((f @ self.speeds).max()) * p
+            left = dt - done
+            step = (
+                left if worst * left <= self.collision_fraction else self.collision_fraction / worst
+            )
+            f1 = f + step * p * self.collision_rate(f)
+            f = 0.5 * (f + f1 + step * p * self.collision_rate(f1))
+            done = dt if step == left else done + step
+        return np.asarray(f, dtype=float)
+
+    # march -------------------------------------------------------------------
+    def step_size(self) -> float:
+        """The transport step at the Courant number ``cfl`` for the fastest class."""
+        return self.cfl * self.dx / float(np.max(np.abs(self.classes.u)))
+
+    def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
+        """``f`` at each of ``times`` (s, increasing, >= ``t0``), from ``f0`` at ``t0``:
+        Strang splitting, half a collision step, a transport step, half a collision
+        step, with the step shortened to land on each output time."""
+        f = np.array(f0, dtype=float)
+        if f.shape != (self.cells, self.classes.count):
+            raise bad("f0", f.shape, f"an array of shape ({self.cells}, {self.classes.count})")
+        if not np.all(np.isfinite(f)) or f.min() < 0:
+            raise bad("f0", "negative or not finite", "a finite density >= 0 everywhere")
+        out: dict[float, Array] = {}
+        t = float(t0)
+        h = self.step_size()
+        for target in (float(x) for x in times):
+            if target < t - 1e-12:
+                raise bad("times", target, f"increasing output times from t0 = {t0}")
+            while target - t > 1e-12:
+                dt = min(h, target - t)
+                f = self.collide(f, 0.5 * dt, self.p_of_t(t + 0.25 * dt))
+                f = self.transport(f, dt)
+                f = self.collide(f, 0.5 * dt, self.p_of_t(t + 0.75 * dt))
+                t += dt
+            out[target] = f.copy()
+        return out
+
+
+def maxwellian(classes: VelocityClasses, n: float, mean: float, temperature: float) -> Array:
+    """Weights of ``n`` grains (per metre) with a Gaussian velocity distribution on the
+    classes, normalised to ``n`` exactly."""
+    w = np.exp(-((classes.u - mean) ** 2) / (2.0 * temperature))
+    return np.asarray(n * w / w.sum(), dtype=float)
+
+
+def temperature(classes: VelocityClasses, weights: Array) -> float:
+    """The velocity variance of class weights."""
+    u = classes.u
+    n = float(weights.sum())
+    m = float(weights @ u) / n
+    return float(weights @ (u - m) ** 2) / n
+
+
+def describe(model: KineticModel) -> dict[str, Any]:
+    """The model's settings, for reports."""
+    return {
+        "width_m": model.width_m,
+        "cells": model.cells,
+        "classes": model.classes.count,
+        "du_m_s": model.classes.du,
+        "e": model.e,
+        "e_w": model.e_w,
+        "walls": model.walls,
+    }

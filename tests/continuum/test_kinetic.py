@@ -1,0 +1,258 @@
+"""The kinetic model of inelastic hard rods against closed forms and exact particles."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from continuum.errors import ContinuumError
+from continuum.kinetic import (
+    KineticModel,
+    VelocityClasses,
+    collision_table,
+    maxwellian,
+    temperature,
+    wall_table,
+)
+
+W = 0.1  # m
+
+
+def bump(x: np.ndarray, centre: float, width: float) -> np.ndarray:
+    """A smooth compact bump (cos^2), zero outside ``centre -+ width``."""
+    z = (x - centre) / width
+    return np.where(np.abs(z) < 1, np.cos(0.5 * math.pi * z) ** 2, 0.0)
+
+
+def cell_average(fn, model: KineticModel, sub: int = 16) -> np.ndarray:
+    """Cell averages of ``fn(x)`` by the midpoint rule on ``sub`` points per cell."""
+    x = (np.arange(model.cells * sub) + 0.5) * model.dx / sub
+    return np.asarray(fn(x)).reshape(model.cells, sub, *np.shape(fn(x))[1:]).mean(axis=1)
+
+
+# 1. collisionless, elastic walls: the mirror-image closed form -------------------------
+def mirrored(f0, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+    """``f(x, u, t) = F(x - u t, u)``, F the initial data reflected (z -> -z, u -> -u)
+    and 2W-periodic: free flight between elastic walls, exactly."""
+    z = np.mod(x[:, None] - u[None, :] * t, 2 * W)
+    back = z > W  # on the mirrored sheet: position 2W - z, velocity -u
+    pos = np.where(back, 2 * W - z, z)
+    out = np.empty_like(pos)
+    for j in range(u.size):
+        mirror = u.size - 1 - j  # the class of -u_j
+        out[:, j] = np.where(back[:, j], f0(pos[:, j], mirror), f0(pos[:, j], j))
+    return out
+
+
+@pytest.mark.parametrize("cells", [100, 200, 400])
+def test_free_streaming_between_elastic_walls_is_the_mirror_closed_form(cells: int) -> None:
+    classes = VelocityClasses.spanning(8, 0.2)
+    weights = np.linspace(1.0, 2.0, 8)  # unequal classes: a net drift, seen by the walls
+
+    def f0(x: np.ndarray, j: int) -> np.ndarray:
+        return 500.0 * weights[j] * bump(x, 0.03, 0.02)
+
+    model = KineticModel(W, cells, classes, e=1.0, e_w=1.0, p_of_t=lambda t: 0.0)
+    start = np.stack([cell_average(lambda x, j=j: f0(x, j), model) for j in range(8)], axis=1)
+    t_end = 0.9  # the fastest class crosses the chute almost twice
+    got = model.run(start, [t_end])[t_end]
+    exact = cell_average(lambda x: mirrored(f0, x, classes.u, t_end), model)
+    err = np.abs(got - exact).sum() * model.dx / (start.sum() * model.dx)
+    TestErrors.free[cells] = err
+    assert model.moments(got)[0] == pytest.approx(model.moments(start)[0], rel=1e-13)
+    assert err < 0.1  # measured 0.083, 0.028, 0.0081: the order is checked below
+
+
+class TestErrors:
+    free: dict[int, float] = {}
+
+
+def test_free_streaming_converges_at_second_order_away_from_kinks() -> None:
+    if len(TestErrors.free) < 3:
+        pytest.skip("needs the three resolutions of the test above (run the module whole)")
+    e = TestErrors.free
+    order = math.log2(e[100] / e[200]), math.log2(e[200] / e[400])
+    assert min(order) > 1.3, (e, order)  # minmod MUSCL: between 1 and 2 on a cos^2 bump
+
+
+def test_inelastic_walls_against_exact_free_flight_of_particles() -> None:
+    """e_w = 0.5: particles moved exactly (u -> -e_w u at each wall, no grid) against
+    the kinetic solution, within the particles' own Monte Carlo noise and the transport
+    error of the case above."""
+    rng = np.random.default_rng(4)
+    classes = VelocityClasses.spanning(64, 0.2)
+    model = KineticModel(W, 200, classes, e=1.0, e_w=0.5, p_of_t=lambda t: 0.0)
+    n = 400_000
+    # initial grains: x from the bump, u uniform on the classes' span (a flat distribution)
+    x = 0.03 + 0.02 * (2 * rng.random(n) - 1)
+    keep = rng.random(n) < bump(x, 0.03, 0.02)
+    x = x[keep]
+    j = rng.integers(0, classes.count, x.size)  # velocities of the classes, then exact flight
+    u = classes.u[j]
+    start = np.zeros((model.cells, classes.count))
+    np.add.at(start, (np.clip((x / model.dx).astype(int), 0, model.cells - 1), j), 1 / model.dx)
+    t_end = 0.6
+    got = model.density(model.run(start, [t_end])[t_end])
+    # exact free flight with the wall law, event by event
+    pos, vel, t_left = x.copy(), u.copy(), np.full(x.size, t_end)
+    for _ in range(100):
+        hit_time = np.where(
+            vel > 0, (W - pos) / np.where(vel > 0, vel, 1), -pos / np.where(vel < 0, vel, -1)
+        )
+        hits = hit_time < t_left
+        if not hits.any():
+            break
+        pos = np.where(hits, np.where(vel > 0, W, 0.0), pos + vel * t_left)
+        t_left = np.where(hits, t_left - hit_time, 0.0)
+        vel = np.where(hits, -0.5 * vel, vel)
+    pos = pos + vel * t_left
+    counts = np.histogram(pos, bins=model.cells, range=(0, W))[0]
+    grains = x.size
+    dist = np.abs(got * model.dx - counts).sum() / grains
+    # a Poisson count c differs from its mean by sqrt(2 c / pi) on average
+    noise = math.sqrt(2 / math.pi) * np.sqrt(counts).sum() / grains
+    assert abs(got.sum() * model.dx - grains) < 1e-9 * grains  # every grain kept
+    # the particles' noise, and the transport error allowed at 200 cells in case 1
+    assert dist < 3 * noise + 0.03, (dist, noise)
+
+
+# 2. a Gaussian packet with Gaussian velocities, no walls ---------------------------------
+def test_gaussian_packet_spreads_as_the_closed_form() -> None:
+    s, temp, n_grains = 0.004, 0.02**2, 100.0
+    classes = VelocityClasses.spanning(96, 6 * math.sqrt(temp))
+    model = KineticModel(0.4, 800, classes, e=1.0, e_w=1.0, p_of_t=lambda t: 0.0, walls=False)
+    x0 = 0.2
+    w = maxwellian(classes, 1.0, 0.0, temp)
+    start = np.outer(
+        cell_average(
+            lambda x: (
+                n_grains * np.exp(-((x - x0) ** 2) / (2 * s * s)) / math.sqrt(2 * math.pi * s * s)
+            ),
+            model,
+        ),
+        w,
+    )
+    for t, snap in model.run(start, [0.5, 1.5]).items():
+        var = s * s + temp * t * t
+        exact = cell_average(
+            lambda x, var=var: (
+                n_grains * np.exp(-((x - x0) ** 2) / (2 * var)) / math.sqrt(2 * math.pi * var)
+            ),
+            model,
+        )
+        err = np.abs(model.density(snap) - exact).sum() * model.dx / n_grains
+        assert err < 4e-3, (t, err)
+
+
+# 3. two beams: the initial rate of energy loss -----------------------------------------
+@pytest.mark.parametrize(("e", "p"), [(0.0, 1.0), (0.5, 0.3), (0.9, 0.05)])
+def test_two_beams_lose_energy_at_the_closed_form_rate(e: float, p: float) -> None:
+    classes = VelocityClasses(9, 0.0225)  # classes 0, -+0.0225, ..., -+0.09: c = 0.09
+    c, n = 0.09, 400.0
+    model = KineticModel(W, 5, classes, e=e, e_w=1.0, p_of_t=lambda t: p)
+    f = np.zeros((5, 9))
+    f[:, 0] = f[:, -1] = n
+    rate = 2 * p * (1 - e * e) * c**3 * n**2 * W  # per metre, times the width
+    u = classes.u
+    de_dt = p * float((0.5 * u * u) @ model.collision_rate(f).sum(axis=0)) * model.dx
+    assert -de_dt == pytest.approx(rate, rel=1e-12)
+    # and one short step loses it at that rate, to first order in (collision rate x dt)
+    dt = 1e-7
+    before = model.moments(f)[2]
+    after = model.moments(model.collide(f, dt, p))[2]
+    nu_dt = p * 2 * c * n * dt  # each grain's chance of a collision in the step
+    assert (before - after) / dt == pytest.approx(rate, rel=2 * nu_dt)
+
+
+# 4. homogeneous cooling: Haff's law -------------------------------------------------
+def test_homogeneous_cooling_follows_haffs_law() -> None:
+    """T = T0 / (1 + t/t_H)^2, t_H = sqrt(pi) / ((1 - e^2) n P sqrt(T0)), derived with a
+    Maxwellian f. The 1-D inelastic gas does not stay Maxwellian: the cooling rate is
+    proportional to <|u - v|^3>, which we measure along the way; the tolerance is the
+    largest departure of that moment from its Maxwellian value (a bound on the relative
+    error of dT/dt), integrated over the run, plus the grid's 1%."""
+    e, n, p, t0 = 0.9, 200.0, 1.0, 0.03**2
+    classes = VelocityClasses.spanning(128, 7 * math.sqrt(t0))
+    model = KineticModel(W, 3, classes, e=e, e_w=1.0, collision_fraction=0.02)
+    w = maxwellian(classes, n, 0.0, t0)
+    f = np.tile(w, (1, 1))
+    t_h = math.sqrt(math.pi) / ((1 - e * e) * n * p * math.sqrt(t0))
+    times = np.linspace(0, 1.0, 11) * t_h
+    worst_departure = 0.0
+    u = classes.u
+    g3 = np.abs(u[:, None] - u[None, :]) ** 3
+    for k in range(1, times.size):
+        f = model.collide(f, times[k] - times[k - 1], p)
+        temp = temperature(classes, f[0])
+        maxwell = 8 * temp**1.5 / math.sqrt(math.pi)  # <|g|^3> n^2 for a Maxwellian
+        actual = float(f[0] @ g3 @ f[0]) / float(f[0].sum()) ** 2
+        worst_departure = max(worst_departure, abs(actual / maxwell - 1))
+        haff = t0 / (1 + times[k] / t_h) ** 2
+        assert temp / haff == pytest.approx(1.0, abs=worst_departure + 0.01), (k, temp / haff)
+    assert worst_departure < 0.1  # the approximation is close, as it should be at e = 0.9
+
+
+# 5. conservation, energy, positivity ---------------------------------------------------
+def test_mass_momentum_to_round_off_energy_never_rises_f_never_negative() -> None:
+    rng = np.random.default_rng(7)
+    classes = VelocityClasses.spanning(24, 0.15)
+    model = KineticModel(W, 60, classes, e=0.3, e_w=1.0, p_of_t=lambda t: 0.5, walls=False)
+    f = rng.random((60, 24)) * 300.0
+    f[:20] = f[-20:] = 0.0  # nothing reaches the open ends in this time
+    mass0, mom0, energy0 = model.moments(f)
+    energies = [energy0]
+    for k in range(30):
+        f = model.run(f, [1e-3 * (k + 1)], t0=1e-3 * k)[1e-3 * (k + 1)]
+        m, mom, en = model.moments(f)
+        energies.append(en)
+        assert f.min() >= 0.0
+    assert m == pytest.approx(mass0, rel=1e-13)
+    assert mom == pytest.approx(mom0, rel=1e-11, abs=1e-12 * mass0 * 0.15)
+    assert all(b <= a * (1 + 1e-13) for a, b in zip(energies, energies[1:], strict=False))
+    assert energies[-1] < 0.95 * energy0  # the collisions did dissipate
+
+
+def test_the_collision_projection_is_energy_exact() -> None:
+    classes = VelocityClasses(20, 0.01)
+    u = classes.u
+    for e in (0.0, 0.25, 0.6, 1.0):
+        t = collision_table(classes, e)
+        assert np.abs(t.gain.sum(axis=0)).max() < 1e-15  # grains
+        assert np.abs(u @ t.gain).max() < 1e-16  # momentum
+        d_energy = 0.5 * (u * u) @ t.gain
+        law = -(1 - e * e) * (u[t.j] - u[t.k]) ** 2 / 4
+        sep = t.k - t.j
+        # an odd pair cannot end closer than one class apart: at V -+ du/2
+        floor = (sep % 2 == 1) & (e * sep < 1)
+        np.testing.assert_allclose(d_energy[~floor], law[~floor], rtol=1e-12, atol=1e-18)
+        g = u[t.k] - u[t.j]
+        np.testing.assert_allclose(
+            d_energy[floor], (classes.du**2 - g[floor] ** 2) / 4, rtol=1e-12, atol=1e-18
+        )
+
+
+def test_the_wall_keeps_every_grain_and_its_energy_law() -> None:
+    classes = VelocityClasses(16, 0.02)
+    u = classes.u
+    for e_w in (0.0, 0.4, 1.0):
+        r = wall_table(classes, e_w)
+        into_left = u < 0
+        assert np.allclose(r[:, into_left].sum(axis=0), 1.0)
+        assert np.all(r[u < 0][:, into_left] == 0)  # they come back moving away
+        energy = (u * u) @ r[:, into_left]
+        law = np.maximum((e_w * u[into_left]) ** 2, (0.5 * classes.du) ** 2)
+        np.testing.assert_allclose(energy, law, rtol=1e-12)
+
+
+def test_bad_settings_are_refused_with_the_field_named() -> None:
+    with pytest.raises(ContinuumError, match="classes = 1 is not allowed"):
+        VelocityClasses(1, 0.1)
+    with pytest.raises(ContinuumError, match="e = 1.5 is not allowed"):
+        collision_table(VelocityClasses(4, 0.1), 1.5)
+    with pytest.raises(ContinuumError, match="cells = 2 is not allowed"):
+        KineticModel(W, 2, VelocityClasses(4, 0.1), e=0.5, e_w=0.5)
+    model = KineticModel(W, 4, VelocityClasses(4, 0.1), e=0.5, e_w=0.5)
+    with pytest.raises(ContinuumError, match="f0"):
+        model.run(-np.ones((4, 4)), [0.1])
