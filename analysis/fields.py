@@ -99,6 +99,18 @@ def coarse_grain(
     if xs.size == 0:
         z = np.zeros(cells)
         return Field(0.5 * (edges[:-1] + edges[1:]), z, z.copy(), dx)
+    w = kernel_weights(xs, edges, width, kernel)
+    density = w.sum(axis=0) / dx
+    flux = (us[:, None] * w).sum(axis=0) / dx
+    return Field(0.5 * (edges[:-1] + edges[1:]), density, flux, dx)
+
+
+def kernel_weights(xs: Array, edges: Array, width: float, kernel: str = "gaussian") -> Array:
+    """The share of each grain (rows) in each cell between ``edges`` (columns): its
+    kernel's mass there, with the images beyond the two walls folded back, so that
+    each row sums to 1 (``coarse_grain`` without the checks; for densities split by
+    another variable, such as the velocity classes of a kinetic model)."""
+    left, right = float(edges[0]), float(edges[-1])
 
     def mass(e: Array) -> Array:  # kernel mass of each grain in each cell [e_j, e_j+1]
         c = _cdf((e[None, :] - xs[:, None]) / width, kernel)
@@ -108,9 +120,7 @@ def coarse_grain(
     w += mass(2 * left - edges)[:, :]  # images beyond the left wall, folded back
     w += mass(2 * right - edges)[:, :]
     w /= w.sum(axis=1, keepdims=True)
-    density = w.sum(axis=0) / dx
-    flux = (us[:, None] * w).sum(axis=0) / dx
-    return Field(0.5 * (edges[:-1] + edges[1:]), density, flux, dx)
+    return np.asarray(w, dtype=float)
 
 
 class MeasuredDiagram(NamedTuple):

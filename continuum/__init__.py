@@ -15,6 +15,9 @@
   thesis's scheme and its polar two-way scheme) and :mod:`continuum.march` (the
   CFL-controlled march and its output times).
 - :mod:`continuum.steady`: steady states computed without marching (oracles).
+- :mod:`continuum.kinetic`: the kinetic model, inelastic hard rods on a line with a
+  distribution of velocities at each place (docs/theory.md §9), and
+  :mod:`continuum.kinetic_frame`, the same between walls that move.
 - :mod:`continuum.api`: :func:`solve_riemann` and :func:`run_case`, for scripts.
 """
 

@@ -28,8 +28,8 @@ Discretisation (docs/theory.md §9.2):
   energy exactly: mass and momentum are conserved to round-off, the energy lost is
   exactly the continuum law's, ``(1 - e^2) (u - v)^2 / 4`` per collision (except two
   adjacent classes, which cannot come closer on the grid and so exchange nothing),
-  and ``f`` stays non-negative (the step is cut into sub-steps that lose at most
-  half of any class).
+  and ``f`` stays non-negative (Heun sub-steps in which no class loses more than a
+  tenth of its grains).
 
 Validation (``tests/continuum/test_kinetic.py``): free streaming between elastic
 walls against the mirror-image closed form, and with ``e_w < 1`` against exact free
@@ -47,12 +47,19 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import sparse
 
 from .errors import bad
 
 Array = NDArray[np.float64]
 
-__all__ = ["KineticModel", "VelocityClasses", "collision_table", "wall_table"]
+__all__ = [
+    "KineticModel",
+    "VelocityClasses",
+    "collision_table",
+    "moving_wall_table",
+    "wall_table",
+]
 
 MAX_CLASSES = 256
 MAX_CELLS_KINETIC = 20_000
@@ -147,12 +154,27 @@ def collision_table(classes: VelocityClasses, e: float) -> CollisionTable:
 
 
 def wall_table(classes: VelocityClasses, e_w: float) -> Array:
-    """``R[i, j]``: the fraction of grains leaving through a wall in class ``j`` that
-    come back in class ``i``, at ``-e_w u_j`` split between the two classes either side
-    so that each grain's number and energy are kept (rows for classes moving away
-    from the wall; columns for classes moving into it).
+    """``R[i, j]``: the fraction of grains leaving through a fixed wall in class ``j``
+    that come back in class ``i``, at ``-e_w u_j`` split between the two classes either
+    side so that each grain's number and energy are kept (columns: classes moving into
+    either wall; rows: classes moving away from it). Both walls in one table.
 
     >>> wall_table(VelocityClasses(4, 1.0), 1.0)[:, 0].tolist()  # -1.5 comes back at 1.5
+    [0.0, 0.0, 0.0, 1.0]
+    """
+    return moving_wall_table(classes, e_w, 0.0, "left") + moving_wall_table(
+        classes, e_w, 0.0, "right"
+    )
+
+
+def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side: str) -> Array:
+    """The wall table of one wall (``side`` ``"left"`` or ``"right"``) moving at
+    ``v_wall``: a grain at ``u`` comes back at ``V - e_w (u - V)``, split between the two
+    classes either side so that its number and its energy in the wall's frame are kept.
+    A rebound slower (in the wall's frame) than the slowest class moving away comes back
+    in that class, one faster than the fastest in that one.
+
+    >>> moving_wall_table(VelocityClasses(4, 1.0), 1.0, 0.5, "left")[:, 1].tolist()
     [0.0, 0.0, 0.0, 1.0]
     """
     if not (math.isfinite(e_w) and 0.0 <= e_w <= 1.0):
@@ -160,28 +182,26 @@ def wall_table(classes: VelocityClasses, e_w: float) -> Array:
     u = classes.u
     m = classes.count
     out = np.zeros((m, m))
-    for jj in range(m):
-        back = -e_w * u[jj]
-        speed = abs(back)
-        side = np.sign(-u[jj])  # the classes moving away from this wall
-        away = np.flatnonzero(np.sign(u) == side) if side != 0 else np.array([], int)
-        if away.size == 0 or u[jj] == 0:
-            continue
-        speeds = np.abs(u[away])
-        order = np.argsort(speeds)
-        away, speeds = away[order], speeds[order]
-        if speed <= speeds[0]:
-            # slower than the slowest class moving away: it comes back in that class,
-            # losing less than the law says (never gaining: |u_j| >= that speed)
-            out[away[0], jj] = 1.0
-            continue
-        hi = int(np.searchsorted(speeds, speed))
-        hi = min(hi, speeds.size - 1)
-        lo = hi - 1
-        s_lo, s_hi = speeds[lo], speeds[hi]
-        wgt = (s_hi**2 - speed**2) / (s_hi**2 - s_lo**2)
-        out[away[lo], jj] += wgt
-        out[away[hi], jj] += 1.0 - wgt
+    sign = 1.0 if side == "left" else -1.0  # away from the left wall: u > V
+    rel = sign * (u - v_wall)  # > 0: moving away from this wall
+    away = np.flatnonzero(rel > 0)
+    into = np.flatnonzero(rel < 0)
+    if away.size == 0 or into.size == 0:
+        return out
+    order = np.argsort(rel[away])
+    away, speeds = away[order], rel[away][order]
+    speed = e_w * -rel[into]
+    if away.size == 1:
+        out[away[0], into] = 1.0
+        return out
+    hi = np.clip(np.searchsorted(speeds, speed), 1, away.size - 1)
+    lo = hi - 1
+    s_lo, s_hi = speeds[lo], speeds[hi]
+    wgt = np.clip((s_hi**2 - speed**2) / (s_hi**2 - s_lo**2), 0.0, 1.0)
+    # slower than the slowest class moving away: all in it; faster than the fastest: all in it
+    wgt = np.where(speed <= speeds[0], 1.0, np.where(speed >= speeds[-1], 0.0, wgt))
+    np.add.at(out, (away[lo], into), wgt)
+    np.add.at(out, (away[hi], into), 1.0 - wgt)
     return out
 
 
@@ -204,6 +224,9 @@ class KineticModel:
     p_of_t: Callable[[float], float] = lambda t: 1.0
     walls: bool = True
     cfl: float = 0.45
+    collision_dt: float = 5e-3
+    """The longest step between collision updates (Strang splitting about several
+    transport steps): collisions are rare next to the transport's Courant steps."""
     collision_fraction: float = 0.1
     """The most any class may lose to collisions in one sub-step (accuracy); a stage
     never loses more than half (positivity)."""
@@ -220,6 +243,7 @@ class KineticModel:
         if not (math.isfinite(self.collision_fraction) and 0 < self.collision_fraction <= 0.5):
             raise bad("collision_fraction", self.collision_fraction, "above 0 and at most 0.5")
         self.table = collision_table(self.classes, self.e)
+        self.gain_t = sparse.csr_matrix(self.table.gain.T)  # (pairs, classes), 6 per row
         self.reflect = wall_table(self.classes, self.e_w)
         u = self.classes.u
         self.speeds = np.abs(u[:, None] - u[None, :])  # |u_j - u_k|
@@ -279,7 +303,7 @@ class KineticModel:
         """``df/dt`` of the collisions at ``P = 1`` (per cell and class)."""
         t = self.table
         pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
-        return np.asarray(pairs @ t.gain.T, dtype=float)
+        return np.asarray((self.gain_t.T @ pairs.T).T, dtype=float)
 
     def collide(self, f: Array, dt: float, p: float) -> Array:
         """Advance the collisions by ``dt`` at fraction ``p``: Heun (SSP-RK2) sub-steps
@@ -323,11 +347,13 @@ class KineticModel:
             if target < t - 1e-12:
                 raise bad("times", target, f"increasing output times from t0 = {t0}")
             while target - t > 1e-12:
-                dt = min(h, target - t)
-                f = self.collide(f, 0.5 * dt, self.p_of_t(t + 0.25 * dt))
-                f = self.transport(f, dt)
-                f = self.collide(f, 0.5 * dt, self.p_of_t(t + 0.75 * dt))
-                t += dt
+                big = min(max(self.collision_dt, h), target - t)
+                f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.25 * big))
+                steps = max(1, math.ceil(big / h - 1e-9))
+                for _ in range(steps):
+                    f = self.transport(f, big / steps)
+                f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.75 * big))
+                t += big
             out[target] = f.copy()
         return out
 

@@ -384,10 +384,17 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from ..checks.compare import CompareSettings, Comparison, compare_run
-    from ..draw.figures import compare_figure
+    import os
+
+    from ..checks.compare import CompareSettings
+    from ..checks.kinetic_compare import ModelsComparison, compare_models
+    from ..draw.compare import models_figure
     from ..store.folder import load_run, read_trajectories, save_figure, write_json
 
+    if not 4 <= args.classes <= 256:
+        raise ConfigError(f"--classes = {args.classes} is not allowed: a whole number 4-256")
+    if not 1 <= args.refine <= 16:
+        raise ConfigError(f"--refine = {args.refine} is not allowed: a whole number 1-16")
     run_dir = Path(args.run_dir)
     config, _ = load_run(run_dir)  # the manifest checks of every command
     traj = read_trajectories(run_dir / "trajectories.npz")
@@ -401,36 +408,48 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         diagram = dg.named(args.diagram)
         if not diagram.closed:
             raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
-    results = compare_run(config, traj, settings, diagram)
+    workers = min(os.cpu_count() or 1, 4)
+    results = compare_models(
+        config, traj, settings, diagram, workers=workers, classes=args.classes, refine=args.refine
+    )
     out = {name: r.as_dict() for name, r in results.items()}
-    summary = {"format_version": 1, "settings": dataclasses.asdict(settings), "chutes": out}
+    summary = {"format_version": 2, "settings": dataclasses.asdict(settings), "chutes": out}
     write_json(run_dir / "compare.json", summary)
     for name, r in results.items():
-        if isinstance(r, Comparison):
-            save_figure(compare_figure(name, r), run_dir / f"compare_{name}.png", 150)
+        if isinstance(r, ModelsComparison):
+            save_figure(models_figure(name, r), run_dir / f"compare_{name}.png", 150)
     if args.json:
         print(json.dumps(out, indent=2, allow_nan=True))
         return 0
-    print(f"{'chute':<10}{'nu m2/s':>10}{'batches':>8}   L1/mass at tau (s): continuum | constant")
-    for name, r in results.items():
-        if not isinstance(r, Comparison):
-            print(f"{name:<10}  skipped: {r.skipped}")
-            continue
-        pts = "  ".join(
-            f"{t:.2f}: {a:.3f}|{b:.3f}"
-            for t, a, b in list(zip(r.times, r.l1, r.l1_baseline, strict=True))[1::3]
-        )
-        print(f"{name:<10}{r.nu_m2_s:>10.2e}{r.batches:>8}   {pts}")
-        c, v = r.clusters, r.voids
-        print(
-            f"{'':<10}clusters: {c.predicted_per_batch:.1f} predicted, "
-            f"{c.observed_per_batch:.1f} observed per batch, "
-            f"{100 * c.matched_fraction:.0f}% of predictions matched; voids: "
-            f"{v.predicted_per_batch:.1f} / {v.observed_per_batch:.1f}, "
-            f"{100 * v.matched_fraction:.0f}%"
-        )
+    print(compare_table(out))
     print(f"\nwritten: {run_dir / 'compare.json'} and compare_<chute>.png")
     return 0
+
+
+def compare_table(out: dict[str, Any]) -> str:
+    """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
+    each model and reference."""
+    cols = [("kinetic", None), ("thesis", "thesis"), ("constant", "l1_baseline"),
+            ("others", "l1_ensemble"), ("free", "l1_ballistic")]  # fmt: skip
+    lines = ["L1 distance / grains (lower is better): kinetic model, thesis model, constant "
+             "density, the other batches' mean, free flight of the batch's grains"]  # fmt: skip
+    head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c, _ in cols) + f"{'corr':>7}"
+    lines += [head, "-" * len(head)]
+    for name, r in out.items():
+        if "skipped" in r:
+            lines.append(f"{name:<10}  skipped: {r['skipped']}")
+            continue
+        thesis = r["models"]["thesis"].get("l1")
+        n = len(r["times"])
+        for k in sorted({n // 3, (2 * n) // 3, n - 1}):
+            vals = [r["l1"][k], thesis[k] if thesis and k < len(thesis) else math.nan,
+                    r["l1_baseline"][k], r["l1_ensemble"][k], r["l1_ballistic"][k]]  # fmt: skip
+            corr = r["models"]["kinetic"]["correlation"][k]
+            cells = "".join(f"{v:>10.3f}" if math.isfinite(v) else f"{'-':>10}" for v in vals)
+            lines.append(f"{name:<10}{r['times'][k]:>7.2f}{cells}{corr:>7.2f}")
+        if "skipped" in r["models"]["thesis"]:
+            lines.append(f"{'':<10}thesis model not run: {r['models']['thesis']['skipped']}")
+    return "\n".join(lines)
 
 
 def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:

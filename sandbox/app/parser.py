@@ -347,15 +347,15 @@ def _add_continuum(sub: Any) -> None:
 def _add_compare(sub: Any) -> None:
     m = sub.add_parser(
         "compare",
-        help="check a run's flow against the continuum model",
-        description="For each chute of constant width in a run folder: coarse-grain every "
-        "batch's across-chute density and flux from trajectories.npz, fit a closed "
-        "fundamental diagram to them, start the continuum model from each batch's profile "
-        "at TAU0 and compare its predictions with the simulation at the later frames (L1 "
-        "distance / mass, against a constant-density baseline), and check the thesis's "
-        "cluster and void positions (App. B). Writes compare.json and compare_<chute>.png "
-        "into the run folder. See sandbox/compare.py for the rules (nu is fitted on the "
-        "first frame after TAU0 only).",
+        help="check a run's flow against the continuum models",
+        description="For each chute of a run folder: start the kinetic model (the default) "
+        "from each batch's grains at TAU0 and the thesis's kinematic-wave model (chutes of "
+        "constant width) from its coarse-grained profile, and compare their predictions "
+        "with the simulation at the later frames (L1 distance / grains, and the correlation "
+        "of the fluctuations), beside three references: a constant density, the other "
+        "batches' mean profile and the batch's grains in free flight. Writes compare.json "
+        "and compare_<chute>.png into the run folder. The rules: docs/theory.md sections 6 "
+        "and 9 (nothing is fitted to the later frames).",
     )
     m.add_argument("run_dir", type=Path, metavar="DIR", help="run folder")
     m.add_argument("--json", action="store_true", help="print the comparison as JSON")
@@ -372,4 +372,18 @@ def _add_compare(sub: Any) -> None:
     )
     m.add_argument(
         "--tau0", type=float, default=0.04, metavar="S", help="start, s after release (0.04)"
+    )
+    m.add_argument(
+        "--classes",
+        type=int,
+        default=32,
+        metavar="M",
+        help="velocity classes of the kinetic model (32; see the README's convergence table)",
+    )
+    m.add_argument(
+        "--refine",
+        type=int,
+        default=2,
+        metavar="K",
+        help="the kinetic model's cells per comparison cell (2)",
     )

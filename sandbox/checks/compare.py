@@ -170,6 +170,17 @@ def continuum_prediction(
     return res.rho
 
 
+def correlation(a: Array, b: Array) -> Array:
+    """Pearson's correlation of each frame's two profiles (rows): how well the
+    fluctuations about the mean agree, which L1 (which rewards smoothing) does not say;
+    nan for a flat profile."""
+    da = a - a.mean(axis=-1, keepdims=True)
+    db = b - b.mean(axis=-1, keepdims=True)
+    den = np.sqrt((da * da).sum(axis=-1) * (db * db).sum(axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(np.where(den > 0, (da * db).sum(axis=-1) / den, np.nan), dtype=float)
+
+
 def l1(a: Array, b: Array, dx: float, mass: float) -> Array:
     """L1 distance per frame, normalised by the mass."""
     return np.sum(np.abs(a - b), axis=-1) * dx / mass
@@ -199,6 +210,8 @@ class Comparison:
     l1_se: list[float]
     l1_baseline: list[float]
     l1_baseline_se: list[float]
+    correlation: list[float]
+    """Pearson's correlation of predicted and simulated fluctuations, mean over batches."""
     nu_m2_s: float
     diagram_used: str
     scale_density: float
@@ -335,6 +348,7 @@ class _BatchOutcome(NamedTuple):
 
     l1: Array
     l1_baseline: Array
+    correlation: Array
     clusters: tuple[int, int, float]  # predicted, observed, matched fraction
     voids: tuple[int, int, float]
 
@@ -357,6 +371,7 @@ def _compare_batch(
     outcome = _BatchOutcome(
         l1(pr, sim, dx, f.count),
         l1(np.full_like(sim, f.count / width), sim, dx, f.count),
+        correlation(pr, sim),
         (pred.clusters.size, obs.clusters.size, match_fraction(pred.clusters, obs.clusters, tol)),
         (pred.voids.size, obs.voids.size, match_fraction(pred.voids, obs.voids, tol)),
     )
@@ -400,6 +415,7 @@ def _compare_batches(
         l1_se=_se(cur),
         l1_baseline=bas.mean(axis=0).tolist(),
         l1_baseline_se=_se(bas),
+        correlation=np.nanmean(np.array([o.correlation for o in outcomes]), axis=0).tolist(),
         nu_m2_s=nu,
         diagram_used=predict.diagram.name,
         scale_density=predict.a,
@@ -437,33 +453,3 @@ class Skipped(NamedTuple):
 
     def as_dict(self) -> dict[str, Any]:
         return {"skipped": self.skipped}
-
-
-def compare_run(
-    config: ExperimentConfig,
-    trajectories: dict[str, dict[str, Array]],
-    settings: CompareSettings,
-    diagram: diagrams.FundamentalDiagram | None = None,
-) -> dict[str, Comparison | Skipped]:
-    """Per chute: the comparison, or why it was skipped."""
-    out: dict[str, Comparison | Skipped] = {}
-    for chute in config.chutes:
-        width = constant_width(chute)
-        if config.feed.kind != "batches":
-            out[chute.name] = Skipped(
-                "the comparison follows batches released together; this run's feed is continuous"
-            )
-            continue
-        if width is None:
-            out[chute.name] = Skipped(
-                "its width varies down the chute; the 1-D model has a fixed width"
-            )
-            continue
-        if chute.name not in trajectories:
-            out[chute.name] = Skipped("no trajectories recorded for this chute")
-            continue
-        fields = batch_fields(trajectories[chute.name], chute, config, settings)
-        out[chute.name] = compare_fields(
-            fields, width, settings, diagram, scale=diagram is not None
-        )
-    return out

@@ -26,13 +26,11 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator
 from numpy.typing import NDArray
 
-from ..checks.compare import Comparison
 from ..geometry import Chute
 from .grains import disks, fit_title, type_colours
 from .linescan import linescan_axes, linescan_figure
 
 __all__ = [
-    "compare_figure",
     "dispersion_figure",
     "ladder_axes",
     "linescan_axes",
@@ -300,54 +298,4 @@ def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
     )
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
-    return fig
-
-
-def compare_figure(name: str, result: Comparison) -> Figure:
-    """Measured diagram, simulated and predicted x-tau images, and the L1 curves."""
-    md = result.measured
-    sim, pred = result.example
-    taus = np.asarray(result.times)
-    fig = Figure(figsize=(15, 4.2), layout="constrained")
-    ax = fig.subplots(1, 4)
-    ok_r, ok_l = md.count_right > 0, md.count_left > 0
-    ax[0].plot(md.rho[ok_r], md.q_right[ok_r], "o", color="tab:blue", ms=4, label="mean q, u > 0")
-    ax[0].plot(md.rho[ok_l], md.q_left[ok_l], "o", color="tab:orange", ms=4, label="mean q, u < 0")
-    ax[0].plot(md.rho_fit, md.q_fit, "-", color="tab:blue", lw=1.5, label="fitted +Q")
-    ax[0].plot(md.rho_fit, -md.q_fit, "-", color="tab:orange", lw=1.5, label="fitted -Q")
-    ax[0].axhline(0, color="k", lw=0.5)
-    ax[0].set_xlabel("density (grains/m)")
-    ax[0].set_ylabel("flux q = rho u (grains/s)")
-    ax[0].set_title("measured fundamental diagram")
-    ax[0].legend(fontsize=7)
-    extent = (0.0, float(result.width_m), float(taus[0]), float(taus[-1]))
-    vmax = float(max(sim.max(), pred.max()))
-    for a, data, title in (
-        (ax[1], sim, "simulation (batch 1)"),
-        (ax[2], pred, "continuum prediction"),
-    ):
-        im = a.imshow(
-            data,
-            origin="lower",
-            aspect="auto",
-            extent=extent,
-            vmin=0,
-            vmax=vmax,
-            cmap="viridis",
-            interpolation="nearest",
-        )
-        a.set_xlabel("x from the left wall (m)")
-        a.set_ylabel("tau: time since release (s)")
-        a.set_title(title)
-    fig.colorbar(im, ax=ax[2], label="grains/m")
-    l1, base = np.asarray(result.l1), np.asarray(result.l1_baseline)
-    ax[3].errorbar(taus, l1, yerr=np.asarray(result.l1_se), label="continuum", color="tab:green")
-    ax[3].errorbar(
-        taus, base, yerr=np.asarray(result.l1_baseline_se), label="constant density", color="0.4"
-    )
-    ax[3].set_xlabel("tau (s)")
-    ax[3].set_ylabel("L1 distance / mass")
-    ax[3].set_title(f"{result.batches} batches, nu = {result.nu_m2_s:.2g} m^2/s")
-    ax[3].legend(fontsize=8)
-    fig.suptitle(f"{name}: simulation against the continuum model")
     return fig

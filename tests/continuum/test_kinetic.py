@@ -256,3 +256,69 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
     model = KineticModel(W, 4, VelocityClasses(4, 0.1), e=0.5, e_w=0.5)
     with pytest.raises(ContinuumError, match="f0"):
         model.run(-np.ones((4, 4)), [0.1])
+
+
+# 7. moving walls: the xi map ------------------------------------------------------------
+def test_a_fixed_frame_is_the_fixed_wall_model() -> None:
+    from continuum.kinetic_frame import FrameKinetic, fixed_frame
+
+    rng = np.random.default_rng(2)
+    classes = VelocityClasses.spanning(12, 0.1)
+    fixed = KineticModel(W, 40, classes, e=0.4, e_w=0.6, p_of_t=lambda t: 0.3)
+    frame = FrameKinetic(W, 40, classes, e=0.4, e_w=0.6, p_of_t=lambda t: 0.3,
+                         frame=fixed_frame(W))  # fmt: skip
+    f = rng.random((40, 12)) * 50
+    a = fixed.run(f, [0.2])[0.2]
+    b = frame.run(f * W, [0.2])[0.2] / W  # R = w f
+    np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-9 * float(f.max()))
+
+
+def diverging_walls_error(cells: int) -> float:
+    """L1/N of the moving-frame solution against exact free streaming in the lab."""
+    from continuum.kinetic_frame import FrameKinetic, lab_density
+
+    classes = VelocityClasses.spanning(6, 0.05)
+    c, w0 = 0.08, 0.1  # the walls run away faster than any grain
+    frame = lambda t: (-c * t, w0 + 2 * c * t, -c, 2 * c)  # noqa: E731
+    model = FrameKinetic(w0, cells, classes, e=1.0, e_w=1.0, p_of_t=lambda t: 0.0, frame=frame)
+    weights = np.linspace(2.0, 1.0, 6)
+    xi = (np.arange(cells) + 0.5) / cells
+    sub = 16
+    xs = ((np.arange(cells * sub) + 0.5) / (cells * sub)).reshape(cells, sub) * w0
+    start = np.stack(
+        [w0 * 300 * weights[j] * bump(xs, 0.05, 0.02).mean(axis=1) for j in range(6)], 1
+    )
+    t = 0.5
+    r = model.run(start, [t])[t]
+    x = np.linspace(-c * t, w0 + c * t, 4001)
+    got = lab_density(r, xi, frame, t, x)
+    exact = sum(300 * weights[j] * bump(x - classes.u[j] * t, 0.05, 0.02) for j in range(6))
+    err = np.abs(got - exact).sum() * (x[1] - x[0]) / (start.sum() / cells)
+    assert abs(r.sum() - start.sum()) < 1e-12 * start.sum()
+    return float(err)
+
+
+def test_diverging_walls_never_touched_are_free_streaming_in_the_lab() -> None:
+    coarse, fine = diverging_walls_error(100), diverging_walls_error(200)
+    # measured 0.011 and 0.0041: the frame terms converge like the fixed-wall scheme
+    assert fine < 0.01 and math.log2(coarse / fine) > 1.2, (coarse, fine)
+
+
+def test_a_moving_wall_sends_grains_back_at_v_minus_e_w_u_minus_v() -> None:
+    from continuum.kinetic import moving_wall_table
+
+    classes = VelocityClasses.spanning(41, 0.2)
+    u = classes.u
+    for v_wall, e_w in ((0.03, 0.5), (-0.05, 0.8), (0.0, 1.0)):
+        table = moving_wall_table(classes, e_w, v_wall, "left")
+        into = np.flatnonzero(u < v_wall)
+        assert np.allclose(table[:, into].sum(axis=0), 1.0)
+        rel2 = ((u - v_wall) ** 2) @ table[:, into]
+        law = (e_w * (u[into] - v_wall)) ** 2
+        fits = (np.sqrt(law) >= (u[u > v_wall] - v_wall).min()) & (
+            np.sqrt(law) <= (u[u > v_wall] - v_wall).max()
+        )
+        np.testing.assert_allclose(rel2[fits], law[fits], rtol=1e-12)
+        back = u @ table[:, into]  # the mean velocity coming back
+        exact = v_wall - e_w * (u[into] - v_wall)
+        assert np.all(np.abs(back[fits] - exact[fits]) <= 0.5 * classes.du)

@@ -160,17 +160,45 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
     assert len(fields) == config.feed.batches
     for f in fields:  # the field of each frame holds the whole batch
         np.testing.assert_allclose(f.density.sum(axis=1) * (0.3 / 150), f.count, rtol=1e-9)
-    assert main(["compare", str(default_run), "--json"]) == 0
+    # a coarse kinetic model keeps this test quick; the full one is the slow test below
+    assert main(["compare", str(default_run), "--json", "--classes", "12", "--refine", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
-    assert set(out) == {"straight", "widening", "tapered", "bent"}
-    assert "skipped" in out["widening"] and "skipped" in out["tapered"]
-    for name in ("straight", "bent"):
-        r = out[name]
-        assert len(r["times"]) == len(r["l1"]) == len(r["l1_baseline"]) >= 5
+    assert set(out) == {"straight", "widening", "tapered", "bent"}  # none skipped
+    for name, r in out.items():
+        n = len(r["times"])
+        assert n >= 5 and r["default_model"] == "kinetic"
+        for key in ("l1", "l1_baseline", "l1_ensemble", "l1_ballistic"):
+            assert len(r[key]) == n, (name, key)
+        assert r["l1"] == r["models"]["kinetic"]["l1"]
+        assert len(r["models"]["kinetic"]["correlation"]) == n
         assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
+        assert r["l1_ballistic"][0] == pytest.approx(0.0, abs=1e-9)
         assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
+    for name in ("straight", "bent"):  # constant width: the thesis model runs too
+        thesis = out[name]["models"]["thesis"]
+        assert len(thesis["l1"]) == len(thesis["correlation"]) == len(out[name]["times"])
+    for name in ("widening", "tapered"):
+        assert "fixed width" in out[name]["models"]["thesis"]["skipped"]
     saved = json.loads((default_run / "compare.json").read_text())
     assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
+
+
+@pytest.mark.slow
+def test_the_kinetic_model_follows_the_default_run(default_run) -> None:  # type: ignore[no-untyped-def]
+    """Issue 18's check on the default run: the kinetic model below a constant density at
+    every compared frame on every chute, and its pattern correlated with the
+    simulation's on the straight chute; the thesis model behind it."""
+    import json
+
+    from sandbox.app.cli import main
+
+    assert main(["compare", str(default_run)]) == 0
+    out = json.loads((default_run / "compare.json").read_text())["chutes"]
+    for name, r in out.items():
+        assert all(a < b for a, b in zip(r["l1"][1:], r["l1_baseline"][1:], strict=True)), name
+    straight = out["straight"]
+    assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
+    assert straight["models"]["thesis"]["l1"][-1] > straight["l1"][-1]
 
 
 def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:

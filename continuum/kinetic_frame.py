@@ -1,0 +1,144 @@
+"""The kinetic model between walls that move and change their distance.
+
+The chute's walls at the batch's depth are at ``x = l(t)`` and ``x = l(t) + w(t)``:
+they move apart on a widening chute, together on a tapered one, sideways on a bent
+one. With ``xi = (x - l) / w`` on ``[0, 1]`` and ``R = w f`` (grains per unit ``xi``
+per velocity class), the kinetic equation ``f_t + u f_x = P Q[f, f]`` becomes
+(docs/theory.md §9.4)
+
+    R_t + d_xi[ (u - l' - xi w') / w  R ] = (P / w) Q[R, R],
+
+conservative in ``xi``. The wall at ``xi = 0`` moves at ``V = l'``, the one at
+``xi = 1`` at ``V = l' + w'``; a grain hitting one comes back at ``V - e_w (u - V)``
+(:func:`continuum.kinetic.moving_wall_table`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import bad
+from .kinetic import KineticModel, VelocityClasses, _minmod, moving_wall_table
+
+Array = NDArray[np.float64]
+
+Frame = Callable[[float], tuple[float, float, float, float]]
+"""``t -> (l, w, l', w')``: the left wall's position and the width (m), and their rates
+(m/s)."""
+
+
+def fixed_frame(width_m: float) -> Frame:
+    """Walls at 0 and ``width_m`` that never move."""
+    return lambda t: (0.0, width_m, 0.0, 0.0)
+
+
+@dataclass
+class FrameKinetic(KineticModel):
+    """:class:`~continuum.kinetic.KineticModel` on ``xi`` in ``[0, 1]`` between the walls
+    of ``frame``; the state is ``R = w f`` per unit ``xi`` (``density`` gives it), and
+    ``width_m`` is unused but for the checks (give the initial width)."""
+
+    frame: Frame = field(default_factory=lambda: fixed_frame(1.0))
+
+    @property
+    def dxi(self) -> float:
+        return 1.0 / self.cells
+
+    @property
+    def dx(self) -> float:  # the moments are per unit xi
+        return self.dxi
+
+    @property
+    def xi_faces(self) -> Array:
+        return np.asarray(np.arange(self.cells + 1) * self.dxi, dtype=float)
+
+    def _fluxes_at(self, r: Array, t: float) -> Array:
+        """Number fluxes (per unit time) through the ``cells + 1`` faces in ``xi``."""
+        left, width, dl, dw = self.frame(t)
+        u = self.classes.u
+        a = (u[None, :] - dl - self.xi_faces[:, None] * dw) / width  # face speeds in xi
+        ext = np.concatenate([r[:1], r, r[-1:]], axis=0)
+        slope = _minmod(ext[1:-1] - ext[:-2], ext[2:] - ext[1:-1])
+        lo_face, hi_face = r - 0.5 * slope, r + 0.5 * slope
+        flux = np.zeros((self.cells + 1, u.size))
+        inner = a[1:-1]
+        flux[1:-1] = np.where(inner > 0, hi_face[:-1], lo_face[1:]) * inner
+        out_left = np.where(a[0] < 0, lo_face[0] * a[0], 0.0)
+        out_right = np.where(a[-1] > 0, hi_face[-1] * a[-1], 0.0)
+        back_left = moving_wall_table(self.classes, self.e_w, dl, "left")
+        back_right = moving_wall_table(self.classes, self.e_w, dl + dw, "right")
+        flux[0] = out_left - back_left @ out_left
+        flux[-1] = out_right - back_right @ out_right
+        return flux
+
+    def _rate_at(self, r: Array, t: float) -> Array:
+        flux = self._fluxes_at(r, t)
+        return -(flux[1:] - flux[:-1]) / self.dxi
+
+    def transport_at(self, r: Array, t: float, dt: float) -> Array:
+        """One Heun step of the streaming in the moving frame, from ``t``."""
+        r1 = r + dt * self._rate_at(r, t)
+        r2 = r1 + dt * self._rate_at(r1, t + dt)
+        return np.asarray(0.5 * (r + r2), dtype=float)
+
+    def step_size_at(self, t: float) -> float:
+        """The Courant-limited step for the fastest face speed at ``t``."""
+        _, width, dl, dw = self.frame(t)
+        u = self.classes.u
+        fastest = max(abs(float(u.max()) - dl) + abs(dw), abs(float(u.min()) - dl) + abs(dw))
+        return self.cfl * self.dxi * width / max(fastest, 1e-300)
+
+    def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
+        """``R`` at each of ``times`` from ``R0 = f0`` at ``t0`` (Strang splitting as in
+        :meth:`KineticModel.run`; collisions at ``P / w``)."""
+        r = np.array(f0, dtype=float)
+        if r.shape != (self.cells, self.classes.count):
+            raise bad("f0", r.shape, f"an array of shape ({self.cells}, {self.classes.count})")
+        if not np.all(np.isfinite(r)) or r.min() < 0:
+            raise bad("f0", "negative or not finite", "a finite density >= 0 everywhere")
+        out: dict[float, Array] = {}
+        t = float(t0)
+        for target in (float(x) for x in times):
+            if target < t - 1e-12:
+                raise bad("times", target, f"increasing output times from t0 = {t0}")
+            while target - t > 1e-12:
+                big = min(max(self.collision_dt, self.step_size_at(t)), target - t)
+                r = self.collide(r, 0.5 * big, self._p(t + 0.25 * big))
+                end = t + big
+                while end - t > 1e-12:
+                    dt = min(self.step_size_at(t), end - t)
+                    r = self.transport_at(r, t, dt)
+                    t += dt
+                t = end
+                r = self.collide(r, 0.5 * big, self._p(end - 0.25 * big))
+            out[target] = r.copy()
+        return out
+
+    def _p(self, t: float) -> float:
+        return self.p_of_t(t) / self.frame(t)[1]
+
+
+def lab_density(r: Array, xi_centres: Array, frame: Frame, t: float, x: Array) -> Array:
+    """The lab-frame density ``f = R / w`` (summed over classes) at points ``x``, by
+    linear interpolation in ``xi``; 0 outside the walls."""
+    left, width, _, _ = frame(t)
+    xi = (np.asarray(x, dtype=float) - left) / width
+    rho = r.sum(axis=1) / width
+    inside = (xi >= 0) & (xi <= 1)
+    return np.where(inside, np.interp(xi, xi_centres, rho), 0.0)
+
+
+def check_frame(frame: Frame, t0: float, t1: float) -> None:
+    """Refuse a frame whose width is not positive and finite on ``[t0, t1]``."""
+    for t in np.linspace(t0, t1, 17):
+        left, width, dl, dw = frame(float(t))
+        if not all(math.isfinite(v) for v in (left, width, dl, dw)) or width <= 0:
+            raise bad("frame", (float(t), left, width), "walls a finite, positive width apart")
+
+
+__all__ = ["Frame", "FrameKinetic", "VelocityClasses", "check_frame", "fixed_frame", "lab_density"]

@@ -1,0 +1,420 @@
+"""The simulation against the kinetic model (``continuum.kinetic``), and against two
+references that bracket what any model of the across-chute profile can do.
+
+Per chute and batch (grains released together), from the frame at ``tau0`` after the
+batch's release, using only what the batch is at ``tau0`` (docs/theory.md §9.5):
+
+- **the walls at the batch's depth**: the batch's mean depth goes down the chute as
+  ``y(t) = y0 + v0 (t - tau0) + g_along (t - tau0)^2 / 2`` (frictionless sliding), and
+  the walls there, ``l(t)`` and ``l(t) + w(t)``, are the model's moving frame; profiles
+  are compared per unit ``xi = (x - l) / w`` at each grain's own depth;
+- **the initial data** ``R0(xi, u)``: each grain's kernel (as the simulated profile's)
+  in its velocity class, split between the two nearest classes so that number and
+  momentum are kept;
+- **the collision fraction** ``P(t) = min(1, d / (sqrt(pi) sd_y(t)))``, the chance that
+  two grains meeting in ``x`` are within a diameter ``d`` in depth, with ``sd_y(t)`` the
+  batch's depth spread carried forward by its own down-chute velocities:
+  ``var(y + (t - tau0) v_y)`` at ``tau0``. Nothing is fitted to the distances.
+
+References, per frame: ``l1_baseline`` (a constant density), ``l1_ensemble`` (the mean
+profile of the other batches at the same frame: what the chute does on average) and
+``l1_ballistic`` (the batch's grains in free flight between the moving walls, which
+send a grain at ``u`` back at ``V - e_w (u - V)``: what a collisionless model could do
+at best). ``correlation``: Pearson's correlation of predicted and simulated
+fluctuations about their means, per frame, mean over batches (L1 rewards smoothing;
+this does not).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from analysis.fields import kernel_weights
+from continuum.kinetic import VelocityClasses
+from continuum.kinetic_frame import Frame, FrameKinetic
+
+from ..config import ExperimentConfig
+from ..geometry import Chute
+from .compare import correlation
+
+Array = NDArray[np.float64]
+
+CLASSES = 32
+"""Velocity classes of the kinetic model (the convergence table in the README)."""
+
+REFINE = 2
+"""The kinetic model's cells per comparison cell: a kernel as wide as a comparison cell
+would otherwise be smeared by the transport scheme within a few steps."""
+
+
+@dataclass(frozen=True)
+class BatchGrains:
+    """The grains of one batch at each frame where all of it is on the chute."""
+
+    batch: int
+    tau: Array
+    frames: tuple[dict[str, Array], ...]  # x, y, vx, vy per frame, grains in id order
+
+    @property
+    def count(self) -> int:
+        return int(self.frames[0]["x"].size)
+
+
+def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[BatchGrains]:
+    """Every batch with at least three whole frames."""
+    batch = traj["batch"].astype(int)
+    out = []
+    for b in np.unique(batch):
+        sel = batch == b
+        n = np.unique(traj["grain_id"][sel]).size
+        frames, taus = [], []
+        for tf in np.unique(traj["t"][sel]):
+            here = sel & (traj["t"] == tf)
+            if np.count_nonzero(here) != n:
+                continue
+            order = np.argsort(traj["grain_id"][here], kind="stable")
+            frames.append({k: traj[k][here][order].astype(float) for k in ("x", "y", "vx", "vy")})
+            taus.append(float(tf) - b * config.feed.delay_s)
+        if len(frames) >= 3:
+            out.append(BatchGrains(int(b), np.array(taus), tuple(frames)))
+    return out
+
+
+def walls_at(chute: Chute, y: Array | float) -> tuple[Array, Array]:
+    """The left wall and the width at depth ``y`` (clipped to the chute)."""
+    yy = np.clip(np.asarray(y, dtype=float), 0.0, chute.length_m)
+    left = np.asarray(chute.left_x(yy), dtype=float)
+    return left, np.asarray(chute.right_x(yy), dtype=float) - left
+
+
+def batch_frame(
+    chute: Chute, y0: float, v0: float, g_along: float, tau0: float, tau1: float
+) -> Frame:
+    """The walls at the batch's predicted mean depth from ``tau0`` to ``tau1``, with
+    their rates of change, tabulated every 0.5 ms and interpolated."""
+    ts = np.linspace(tau0 - 1e-3, tau1 + 1e-3, max(8, int((tau1 - tau0) / 5e-4) + 5))
+    s = ts - tau0
+    left, width = walls_at(chute, y0 + v0 * s + 0.5 * g_along * s * s)
+    dl, dw = np.gradient(left, ts), np.gradient(width, ts)
+
+    def frame(t: float) -> tuple[float, float, float, float]:
+        return (
+            float(np.interp(t, ts, left)),
+            float(np.interp(t, ts, width)),
+            float(np.interp(t, ts, dl)),
+            float(np.interp(t, ts, dw)),
+        )
+
+    return frame
+
+
+def xi_profile(g: dict[str, Array], chute: Chute, cells: int, kernel_m: float) -> Array:
+    """Grains per unit ``xi`` at each cell, ``xi`` at each grain's own depth."""
+    left, width = walls_at(chute, g["y"])
+    xi = np.clip((g["x"] - left) / width, 0.0, 1.0)
+    w_mean = float(np.mean(width))
+    edges = np.linspace(0.0, 1.0, cells + 1)
+    return np.asarray(kernel_weights(xi, edges, kernel_m / w_mean).sum(axis=0) * cells, dtype=float)
+
+
+def initial_classes(
+    g: dict[str, Array], chute: Chute, classes: VelocityClasses, cells: int, kernel_m: float
+) -> Array:
+    """``R0(xi, class)``: each grain's kernel in its two nearest velocity classes."""
+    left, width = walls_at(chute, g["y"])
+    xi = np.clip((g["x"] - left) / width, 0.0, 1.0)
+    edges = np.linspace(0.0, 1.0, cells + 1)
+    k = kernel_weights(xi, edges, kernel_m / float(np.mean(width)))  # (grains, cells)
+    pos = np.clip((g["vx"] - classes.u[0]) / classes.du, 0.0, classes.count - 1 - 1e-12)
+    lo = np.floor(pos).astype(int)
+    share = np.zeros((xi.size, classes.count))
+    share[np.arange(xi.size), lo] = 1.0 - (pos - lo)
+    share[np.arange(xi.size), lo + 1] += pos - lo
+    return np.asarray(k.T @ share * cells, dtype=float)
+
+
+def collision_fraction(g: dict[str, Array], diameter: float, tau0: float) -> Any:
+    """``P(t) = min(1, d / (sqrt(pi) sd_y(t)))`` with ``sd_y`` from the batch at tau0."""
+    var_y, var_v = float(np.var(g["y"])), float(np.var(g["vy"]))
+    cov = float(np.mean((g["y"] - g["y"].mean()) * (g["vy"] - g["vy"].mean())))
+
+    def p(t: float) -> float:
+        s = t - tau0
+        sd = math.sqrt(max(var_y + 2 * s * cov + s * s * var_v, 1e-30))
+        return min(1.0, diameter / (math.sqrt(math.pi) * sd))
+
+    return p
+
+
+def ballistic(g: dict[str, Array], frame: Frame, e_w: float, taus: Array) -> list[Array]:
+    """The batch's grains in free flight from ``taus[0]`` between the moving walls of
+    ``frame`` (steps of at most 0.5 ms; a grain past a wall is mirrored back and sent
+    at ``V - e_w (u - V)``): their ``x`` at each of ``taus``."""
+    x, u = g["x"].copy(), g["vx"].copy()
+    out = [x.copy()]
+    t = float(taus[0])
+    for target in taus[1:]:
+        while target - t > 1e-12:
+            dt = min(5e-4, float(target) - t)
+            t += dt
+            x += u * dt
+            left, width, dl, dw = frame(t)
+            for wall, v_wall in ((left, dl), (left + width, dl + dw)):
+                past = x < wall if wall == left else x > wall
+                x = np.where(past, 2 * wall - x, x)
+                u = np.where(past, v_wall - e_w * (u - v_wall), u)
+        out.append(x.copy())
+    return out
+
+
+def l1_xi(a: Array, b: Array, count: int) -> Array:
+    """L1 distance per frame between profiles per unit xi, over the grains."""
+    cells = a.shape[-1]
+    return np.asarray(np.abs(a - b).sum(axis=-1) / cells / count, dtype=float)
+
+
+@dataclass(frozen=True)
+class KineticOutcome:
+    """One batch against the kinetic model and the references, per frame."""
+
+    simulated: Array  # (frames, cells), per unit xi
+    predicted: Array
+    ballistic: Array
+    taus: Array
+
+
+def predict_batch(
+    bg: BatchGrains, k0: int, n_t: int, chute: Chute, config: ExperimentConfig, cells: int,
+    kernel_m: float, classes_count: int = CLASSES, refine: int = REFINE,
+) -> KineticOutcome:  # fmt: skip
+    """The kinetic prediction and the ballistic reference of one batch, from frame
+    ``k0`` over ``n_t`` frames."""
+    g = bg.frames[k0]
+    taus = bg.tau[k0 : k0 + n_t]
+    frame = batch_frame(chute, float(g["y"].mean()), float(g["vy"].mean()),
+                        config.physics.g_along_m_s2, float(taus[0]), float(taus[-1]))  # fmt: skip
+    spread = float(np.sqrt(np.mean(g["vx"] ** 2)))
+    u_max = max(1.05 * float(np.abs(g["vx"]).max()), 4 * spread, 1e-3)
+    classes = VelocityClasses.spanning(classes_count, u_max)
+    phys = config.physics
+    model = FrameKinetic(
+        float(frame(float(taus[0]))[1]), cells * refine, classes, e=phys.restitution_grain_grain,
+        e_w=phys.restitution_grain_wall,
+        p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), frame=frame,
+    )  # fmt: skip
+    r0 = initial_classes(g, chute, classes, cells * refine, kernel_m)
+    runs = model.run(r0, list(taus), t0=float(taus[0]))
+    predicted = np.array(
+        [runs[float(t)].sum(axis=1).reshape(cells, refine).mean(axis=1) for t in taus]
+    )
+    simulated = np.array(
+        [xi_profile(bg.frames[k0 + m], chute, cells, kernel_m) for m in range(n_t)]
+    )
+    free = ballistic(g, frame, phys.restitution_grain_wall, taus)
+    ball = []
+    for m, x in enumerate(free):
+        left, width, _, _ = frame(float(taus[m]))
+        xi = np.clip((x - left) / width, 0.0, 1.0)
+        edges = np.linspace(0.0, 1.0, cells + 1)
+        ball.append(kernel_weights(xi, edges, kernel_m / width).sum(axis=0) * cells)
+    return KineticOutcome(simulated, predicted, np.array(ball), taus)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """A model's or a reference's distance to the simulation per frame: the mean over
+    batches and its standard error; with the correlation of the fluctuations (models)."""
+
+    l1: list[float]
+    l1_se: list[float]
+    correlation: list[float] | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"l1": self.l1, "l1_se": self.l1_se}
+        if self.correlation is not None:
+            out["correlation"] = self.correlation
+        return out
+
+
+def curve(per_batch: list[Array], corr: list[Array] | None = None) -> Curve:
+    """A :class:`Curve` from per-batch distances (and correlations)."""
+    a = np.array(per_batch)
+    se = (
+        (a.std(axis=0, ddof=1) / math.sqrt(a.shape[0]))
+        if a.shape[0] > 1
+        else np.full(a.shape[1], np.nan)
+    )
+    c = None if corr is None else np.nanmean(np.array(corr), axis=0).tolist()
+    return Curve(a.mean(axis=0).tolist(), se.tolist(), c)
+
+
+@dataclass(frozen=True)
+class KineticCheck:
+    """The kinetic model and the references for one chute, over the frames compared."""
+
+    times: list[float]
+    batches: int
+    kinetic: Curve
+    baseline: Curve
+    ensemble: Curve
+    ballistic: Curve
+    classes: int
+    refine: int
+    example: tuple[Array, Array]  # the first batch: simulated and predicted, per unit xi
+
+
+def check_chute(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, cells: int, kernel_m: float,
+    tau0: float, classes: int = CLASSES, refine: int = REFINE,
+) -> KineticCheck:  # fmt: skip
+    """Every batch with two frames after ``tau0`` predicted by the kinetic model and by
+    the references, over the frames all of them share."""
+    from ..errors import ConfigError
+
+    usable = []
+    for bg in batch_grains(traj, config):
+        k0 = int(np.searchsorted(bg.tau, tau0 - 1e-9))
+        if bg.tau.size - k0 >= 3:
+            usable.append((bg, k0))
+    if not usable:
+        raise ConfigError(f"no batch has two frames after tau0 = {tau0} s")
+    n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+    outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine)
+            for bg, k0 in usable]  # fmt: skip
+    counts = [bg.count for bg, _ in usable]
+    sims = np.array([o.simulated / n for o, n in zip(outs, counts, strict=True)])
+    kin, base, ens, ball, corr = [], [], [], [], []
+    for i, (o, n) in enumerate(zip(outs, counts, strict=True)):
+        kin.append(l1_xi(o.predicted, o.simulated, n))
+        corr.append(correlation(o.predicted, o.simulated))
+        base.append(l1_xi(np.full_like(o.simulated, n), o.simulated, n))
+        ball.append(l1_xi(o.ballistic, o.simulated, n))
+        if len(outs) > 1:
+            others = np.delete(sims, i, axis=0).mean(axis=0) * n
+            ens.append(l1_xi(others, o.simulated, n))
+    return KineticCheck(
+        times=outs[0].taus.tolist(),
+        batches=len(outs),
+        kinetic=curve(kin, corr),
+        baseline=curve(base),
+        ensemble=curve(ens) if ens else Curve([math.nan] * n_t, [math.nan] * n_t),
+        ballistic=curve(ball),
+        classes=classes,
+        refine=refine,
+        example=(outs[0].simulated, outs[0].predicted),
+    )
+
+
+P_RULE = "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0"
+
+
+@dataclass(frozen=True)
+class ModelsComparison:
+    """Every model against one chute's simulation, and the references: the kinetic
+    model (the default, ``l1``), the thesis's (``thesis``, or why it was not run)."""
+
+    kinetic: KineticCheck
+    thesis: Any  # compare.Comparison | None
+    thesis_skipped: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        k = self.kinetic
+        n = len(k.times)
+        out: dict[str, Any] = {
+            "times": k.times,
+            "batches": k.batches,
+            "default_model": "kinetic",
+            "l1": k.kinetic.l1,
+            "l1_se": k.kinetic.l1_se,
+            "l1_baseline": k.baseline.l1,
+            "l1_baseline_se": k.baseline.l1_se,
+            "l1_ensemble": k.ensemble.l1,
+            "l1_ensemble_se": k.ensemble.l1_se,
+            "l1_ballistic": k.ballistic.l1,
+            "l1_ballistic_se": k.ballistic.l1_se,
+            "models": {
+                "kinetic": {
+                    **k.kinetic.as_dict(),
+                    "classes": k.classes,
+                    "refine": k.refine,
+                    "collision_fraction_rule": P_RULE,
+                }
+            },
+        }
+        if self.thesis is None:
+            out["models"]["thesis"] = {"skipped": self.thesis_skipped}
+            return out
+        th = self.thesis.as_dict()
+        m = min(n, len(th["times"]))
+        out["models"]["thesis"] = {
+            "l1": th["l1"][:m],
+            "l1_se": th["l1_se"][:m],
+            "correlation": th["correlation"][:m],
+            "nu_m2_s": th["nu_m2_s"],
+            "diagram_used": th["diagram_used"],
+        }
+        for key in ("nu_m2_s", "diagram_used", "clusters", "voids", "diagram", "rho_max"):
+            out[key] = th[key]  # the thesis model's details, where they have always been
+        out["positions_first_batch"] = th["positions_first_batch"]
+        return out
+
+
+def compare_chute(
+    config: ExperimentConfig, traj: dict[str, Array], chute: Chute, settings: Any,
+    diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
+) -> ModelsComparison:  # fmt: skip
+    """One chute against every model (``settings``: a ``CompareSettings``)."""
+    from .compare import batch_fields, compare_fields, constant_width
+
+    kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
+                      classes, refine)  # fmt: skip
+    width = constant_width(chute)
+    if width is None:
+        why = "the thesis model has a fixed width (its moving-frame form: docs/theory.md §9.4)"
+        return ModelsComparison(kin, None, why)
+    fields = batch_fields(traj, chute, config, settings)
+    thesis = compare_fields(fields, width, settings, diagram, scale=diagram is not None)
+    return ModelsComparison(kin, thesis)
+
+
+def compare_models(
+    config: ExperimentConfig, trajectories: dict[str, dict[str, Array]], settings: Any,
+    diagram: Any = None, workers: int = 1, classes: int = CLASSES, refine: int = REFINE,
+) -> dict[str, Any]:  # fmt: skip
+    """Per chute: :class:`ModelsComparison`, or ``compare.Skipped`` with the reason;
+    chutes in ``workers`` processes (the results do not depend on it)."""
+    from .compare import Skipped
+
+    out: dict[str, Any] = {}
+    todo = []
+    for chute in config.chutes:
+        if config.feed.kind != "batches":
+            out[chute.name] = Skipped(
+                "the comparison follows batches released together; this run's feed is continuous"
+            )
+        elif chute.name not in trajectories:
+            out[chute.name] = Skipped("no trajectories recorded for this chute")
+        else:
+            out[chute.name] = None
+            todo.append(chute)
+    args = [(config, trajectories[c.name], c, settings, diagram, classes, refine) for c in todo]
+    if workers > 1 and len(todo) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(todo)), mp_context=mp.get_context("spawn")) as ex:
+            done = list(ex.map(_compare_one, args))
+    else:
+        done = [_compare_one(a) for a in args]
+    for chute, result in zip(todo, done, strict=True):
+        out[chute.name] = result
+    return out
+
+
+def _compare_one(args: tuple[Any, ...]) -> ModelsComparison:
+    return compare_chute(*args)

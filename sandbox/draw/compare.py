@@ -1,0 +1,68 @@
+"""``compare_<chute>.png``: the simulation against every continuum model, and the
+references (:mod:`sandbox.checks.kinetic_compare`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+__all__ = ["models_figure"]
+
+
+def models_figure(name: str, result: Any) -> Figure:
+    """The first batch simulated and predicted (x-tau images, per unit xi), the L1
+    distance of each model and reference against tau, and the correlation of the
+    models' fluctuations with the simulation's."""
+    d = result.as_dict()
+    taus = np.asarray(d["times"])
+    sim, pred = result.kinetic.example
+    fig = Figure(figsize=(15, 4.2), layout="constrained")
+    ax = fig.subplots(1, 4)
+    extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))
+    vmax = float(max(sim.max(), pred.max()))
+    for a, data, title in (
+        (ax[0], sim, "simulation (first batch)"),
+        (ax[1], pred, "kinetic model"),
+    ):
+        im = a.imshow(data, origin="lower", aspect="auto", extent=extent, vmin=0, vmax=vmax,
+                      cmap="viridis", interpolation="nearest")  # fmt: skip
+        a.set_xlabel("xi = (x - left wall) / width")
+        a.set_ylabel("tau: time since release (s)")
+        a.set_title(title)
+    fig.colorbar(im, ax=ax[1], label="grains per unit xi")
+    curves = [
+        ("kinetic model", d["l1"], d["l1_se"], "tab:green", "-"),
+        ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
+         "tab:red", "-"),
+        ("constant density", d["l1_baseline"], d["l1_baseline_se"], "0.4", "--"),
+        ("other batches' mean", d["l1_ensemble"], d["l1_ensemble_se"], "tab:purple", ":"),
+        ("free flight (no collisions)", d["l1_ballistic"], d["l1_ballistic_se"], "tab:blue", ":"),
+    ]  # fmt: skip
+    for label, l1, se, colour, ls in curves:
+        if l1 is None:
+            continue
+        t = taus[: len(l1)]
+        ax[2].errorbar(t, l1, yerr=np.nan_to_num(np.asarray(se, float)), label=label,
+                       color=colour, ls=ls, capsize=2)  # fmt: skip
+    ax[2].set_xlabel("tau (s)")
+    ax[2].set_ylabel("L1 distance / grains")
+    ax[2].set_ylim(bottom=0)
+    ax[2].set_title(f"{d['batches']} batches (lower is better)")
+    ax[2].legend(fontsize=7)
+    for label, key, colour in (("kinetic model", "kinetic", "tab:green"),
+                               ("thesis model", "thesis", "tab:red")):  # fmt: skip
+        c = d["models"][key].get("correlation")
+        if c is not None:
+            ax[3].plot(taus[: len(c)], c, color=colour, label=label, marker="o", ms=3)
+    ax[3].axhline(0, color="k", lw=0.6)
+    ax[3].set_ylim(-0.5, 1.05)
+    ax[3].set_xlabel("tau (s)")
+    ax[3].set_ylabel("correlation of the fluctuations")
+    ax[3].set_title("pattern: 1 the same, 0 unrelated")
+    ax[3].legend(fontsize=7)
+    thesis = d["models"]["thesis"]
+    note = "" if "skipped" not in thesis else f"; thesis model not run: {thesis['skipped']}"
+    fig.suptitle(f"{name}: simulation against the continuum models{note}", fontsize=10)
+    return fig
