@@ -322,3 +322,38 @@ def test_a_moving_wall_sends_grains_back_at_v_minus_e_w_u_minus_v() -> None:
         back = u @ table[:, into]  # the mean velocity coming back
         exact = v_wall - e_w * (u[into] - v_wall)
         assert np.all(np.abs(back[fits] - exact[fits]) <= 0.5 * classes.du)
+
+
+# 6. App. B: a cosine velocity field, sticky grains ----------------------------------------
+@pytest.mark.parametrize("m", [2, 3, 4])
+def test_sticky_grains_cluster_at_the_falling_roots_app_b(m: int) -> None:
+    """Grains d apart with u = A cos(2 pi x / (m d)), P = 1, e = 0.01: clusters at the
+    roots where u falls, m d apart (thesis App. B: 4, 6, 8 mm for m = 2, 3, 4). Without
+    collisions the grains cross at the roots and part again: no cluster stays."""
+    from scipy.signal import find_peaks
+
+    d, amp = 0.002, 0.05
+    lam, width = m * d, 8 * m * d * 1.0
+    cells = int(round(width / 1e-4))
+    classes = VelocityClasses.spanning(41, amp)
+    peaks_at = {}
+    for p in (1.0, 0.0):
+        model = KineticModel(width, cells, classes, e=0.01, e_w=1.0, p_of_t=lambda t, p=p: p)
+        x = model.centres
+        pos = np.clip((amp * np.cos(2 * math.pi * x / lam) - classes.u[0]) / classes.du,
+                      0, classes.count - 1 - 1e-12)  # fmt: skip
+        lo = np.floor(pos).astype(int)
+        f = np.zeros((cells, classes.count))
+        f[np.arange(cells), lo] = (1 - (pos - lo)) / d
+        f[np.arange(cells), lo + 1] += (pos - lo) / d
+        rho = model.density(model.run(f, [0.05])[0.05])
+        inner = (x > lam) & (x < width - lam)  # away from the walls
+        found, _ = find_peaks(np.where(inner, rho, 0.0), prominence=0.3 * rho[inner].max())
+        peaks_at[p] = x[found]
+    roots = lam / 4 + lam * np.arange(8)
+    roots = roots[(roots > lam) & (roots < width - lam)]
+    np.testing.assert_allclose(peaks_at[1.0], roots, atol=2e-4)  # two cells
+    np.testing.assert_allclose(np.diff(peaks_at[1.0]), m * d, atol=2e-4)
+    # free flight: the grains have crossed at the roots and parted, no peak on a root
+    assert peaks_at[0.0].size > 0
+    assert np.min(np.abs(peaks_at[0.0][:, None] - roots[None, :])) > 5e-4
