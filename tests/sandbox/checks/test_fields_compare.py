@@ -161,7 +161,7 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
     for f in fields:  # the field of each frame holds the whole batch
         np.testing.assert_allclose(f.density.sum(axis=1) * (0.3 / 150), f.count, rtol=1e-9)
     # a coarse kinetic model keeps this test quick; the full one is the slow test below
-    assert main(["compare", str(default_run), "--json", "--classes", "12", "--refine", "1"]) == 0
+    assert main(["compare", str(default_run), "--json", "--classes", "8", "--refine", "1"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"straight", "widening", "tapered", "bent"}  # none skipped
     for name, r in out.items():

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 from scipy import stats
 
 from sandbox.checks.reference import hard_disks
@@ -56,6 +57,7 @@ def _both(seed: int) -> tuple[dict[str, np.ndarray], object]:
     return sandbox, ref
 
 
+@pytest.mark.slow  # a minute of two models side by side: run in CI's validation step
 def test_sandbox_and_reference_agree_statistically() -> None:
     mean_u_sandbox, mean_u_ref, x_sandbox, x_ref = [], [], [], []
     for seed in SEEDS:

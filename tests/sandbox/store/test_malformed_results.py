@@ -94,7 +94,10 @@ def test_a_truncated_npz_is_a_clear_error(default_run, tmp_path, capsys, command
     run = tmp_path / "run"
     shutil.copytree(default_run, run)
     _unrecorded(lambda d: (d / name).write_bytes((d / name).read_bytes()[:1000]))(run)
-    args = [command, str(run), "--vtk"] if command == "export" else [command, str(run)]
+    args = {
+        "export": [command, str(run), "--vtk"],
+        "compare": [command, str(run), "--classes", "4", "--refine", "1"],  # quick: a smoke run
+    }.get(command, [command, str(run)])
     code = main(args)
     err = capsys.readouterr().err
     assert "Traceback" not in err
