@@ -119,6 +119,7 @@ def test_a_batch_feed_is_refused_with_the_field_named(tmp_path, capsys):
     assert "'continuous'" in err
 
 
+@pytest.mark.slow  # eight real runs: CI's validation step runs it
 def test_a_real_ladder_through_the_command_line(tmp_path, capsys):
     conf = tmp_path / "c.toml"
     c = continuous()
