@@ -152,6 +152,7 @@ def _frames(points: np.ndarray, angles: np.ndarray, window: Window, k: int) -> F
     )  # fmt: skip
 
 
+@pytest.mark.slow  # a long validation run: CI's validation step runs it
 def test_random_hard_core_rice_reads_as_its_null_and_not_as_equal_area_disks() -> None:
     """Rice placed at random without overlaps (angles about the chute axis): over 16
     patterns the mean of c_km minus its rounded-rectangle null is 0 within the 99.9%

@@ -11,6 +11,7 @@ from sandbox.app.cli import main
 from sandbox.checks import validation
 
 
+@pytest.mark.slow  # a long validation run: CI's validation step runs it
 def test_quick_validation_passes_and_prints_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["validate", "--quick", "--json"]) == 0
     cases = json.loads(capsys.readouterr().out)
