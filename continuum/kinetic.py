@@ -43,7 +43,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -94,12 +93,6 @@ class VelocityClasses:
         if not (math.isfinite(u_max) and u_max > 0):
             raise bad("u_max", u_max, "a finite speed > 0 (m/s)")
         return cls(count, 2.0 * u_max / max(count - 1, 1))
-
-    def project(self, f_u: Callable[[Array], Array]) -> Array:
-        """Weights of a velocity density ``f_u`` (per m/s) on the classes: ``f_u(u_j) du``
-        (negative values cut to 0)."""
-        w = np.asarray(f_u(self.u), dtype=float) * self.du
-        return np.asarray(np.clip(w, 0.0, None), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -331,15 +324,21 @@ class KineticModel:
         """The transport step at the Courant number ``cfl`` for the fastest class."""
         return self.cfl * self.dx / float(np.max(np.abs(self.classes.u)))
 
-    def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
-        """``f`` at each of ``times`` (s, increasing, >= ``t0``), from ``f0`` at ``t0``:
-        Strang splitting, half a collision step, a transport step, half a collision
-        step, with the step shortened to land on each output time."""
+    def start(self, f0: Array) -> Array:
+        """The initial data as a float array, checked: one value per cell and class,
+        finite and >= 0."""
         f = np.array(f0, dtype=float)
         if f.shape != (self.cells, self.classes.count):
             raise bad("f0", f.shape, f"an array of shape ({self.cells}, {self.classes.count})")
         if not np.all(np.isfinite(f)) or f.min() < 0:
             raise bad("f0", "negative or not finite", "a finite density >= 0 everywhere")
+        return f
+
+    def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
+        """``f`` at each of ``times`` (s, increasing, >= ``t0``), from ``f0`` at ``t0``:
+        Strang splitting, half a collision step, a transport step, half a collision
+        step, with the step shortened to land on each output time."""
+        f = self.start(f0)
         out: dict[float, Array] = {}
         t = float(t0)
         h = self.step_size()
@@ -371,16 +370,3 @@ def temperature(classes: VelocityClasses, weights: Array) -> float:
     n = float(weights.sum())
     m = float(weights @ u) / n
     return float(weights @ (u - m) ** 2) / n
-
-
-def describe(model: KineticModel) -> dict[str, Any]:
-    """The model's settings, for reports."""
-    return {
-        "width_m": model.width_m,
-        "cells": model.cells,
-        "classes": model.classes.count,
-        "du_m_s": model.classes.du,
-        "e": model.e,
-        "e_w": model.e_w,
-        "walls": model.walls,
-    }

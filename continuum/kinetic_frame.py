@@ -15,7 +15,6 @@ conservative in ``xi``. The wall at ``xi = 0`` moves at ``V = l'``, the one at
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -96,11 +95,7 @@ class FrameKinetic(KineticModel):
     def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
         """``R`` at each of ``times`` from ``R0 = f0`` at ``t0`` (Strang splitting as in
         :meth:`KineticModel.run`; collisions at ``P / w``)."""
-        r = np.array(f0, dtype=float)
-        if r.shape != (self.cells, self.classes.count):
-            raise bad("f0", r.shape, f"an array of shape ({self.cells}, {self.classes.count})")
-        if not np.all(np.isfinite(r)) or r.min() < 0:
-            raise bad("f0", "negative or not finite", "a finite density >= 0 everywhere")
+        r = self.start(f0)
         out: dict[float, Array] = {}
         t = float(t0)
         for target in (float(x) for x in times):
@@ -133,12 +128,4 @@ def lab_density(r: Array, xi_centres: Array, frame: Frame, t: float, x: Array) -
     return np.where(inside, np.interp(xi, xi_centres, rho), 0.0)
 
 
-def check_frame(frame: Frame, t0: float, t1: float) -> None:
-    """Refuse a frame whose width is not positive and finite on ``[t0, t1]``."""
-    for t in np.linspace(t0, t1, 17):
-        left, width, dl, dw = frame(float(t))
-        if not all(math.isfinite(v) for v in (left, width, dl, dw)) or width <= 0:
-            raise bad("frame", (float(t), left, width), "walls a finite, positive width apart")
-
-
-__all__ = ["Frame", "FrameKinetic", "VelocityClasses", "check_frame", "fixed_frame", "lab_density"]
+__all__ = ["Frame", "FrameKinetic", "VelocityClasses", "fixed_frame", "lab_density"]
