@@ -36,8 +36,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -302,7 +303,7 @@ def compare_fields(
         settings.bins,
     )
     diag = diagram or diagrams.from_table(md.rho_fit, md.q_fit, name="measured")
-    usable = _usable(fields, settings.tau0_s)
+    usable = usable_batches(fields, settings.tau0_s)
     predict = _Predictor(diag, width)
     if scale:
         a = diag.rho_max / rho_max
@@ -314,8 +315,17 @@ def compare_fields(
     return _compare_batches(predict, usable, nu, settings, md, rho_max)
 
 
-def _usable(fields: list[BatchFields], tau0_s: float) -> list[tuple[BatchFields, int]]:
-    """The batches with at least two frames after tau0, each with tau0's frame index."""
+_B = TypeVar("_B", bound="_HasTau")
+
+
+class _HasTau(Protocol):
+    @property
+    def tau(self) -> Array: ...
+
+
+def usable_batches(fields: Sequence[_B], tau0_s: float) -> list[tuple[_B, int]]:
+    """The batches (anything with frame times ``tau``) with at least two frames after
+    tau0, each with tau0's frame index."""
     usable = []
     for f in fields:
         k0 = int(np.searchsorted(f.tau, tau0_s - 1e-9))

@@ -40,7 +40,7 @@ from continuum.kinetic_frame import Frame, FrameKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
-from .compare import correlation
+from .compare import correlation, usable_batches
 
 Array = NDArray[np.float64]
 
@@ -274,15 +274,8 @@ def check_chute(
 ) -> KineticCheck:  # fmt: skip
     """Every batch with two frames after ``tau0`` predicted by the kinetic model and by
     the references, over the frames all of them share."""
-    from ..errors import ConfigError
 
-    usable = []
-    for bg in batch_grains(traj, config):
-        k0 = int(np.searchsorted(bg.tau, tau0 - 1e-9))
-        if bg.tau.size - k0 >= 3:
-            usable.append((bg, k0))
-    if not usable:
-        raise ConfigError(f"no batch has two frames after tau0 = {tau0} s")
+    usable = usable_batches(batch_grains(traj, config), tau0)
     n_t = min(bg.tau.size - k0 for bg, k0 in usable)
     outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine)
             for bg, k0 in usable]  # fmt: skip
