@@ -55,7 +55,8 @@ def scene(n: int, t_max: float, rice: bool = False) -> ExperimentConfig:
         name="bench",
         snapshot_times_s=(),
         trajectory_interval_s=0.0,
-        physics=dataclasses.replace(PhysicsConfig(), t_max_s=t_max),
+        # a fixed step: the loop's overhead over space.step at the same steps
+        physics=dataclasses.replace(PhysicsConfig(), t_max_s=t_max, dt_s=2e-5),
         grains=grains,
         feed=dataclasses.replace(
             FeedConfig(), batches=BATCHES, delay_s=delay, spacing_m=spacing, spawn_y_m=4e-3

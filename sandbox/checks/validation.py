@@ -245,8 +245,7 @@ def appendix_b_rebound(e: float, t_s: float, spacing_m: float = 0.002) -> Reboun
     e = 0.9 the grains have turned at the voids and met again at the sites by 0.29 s
     (``intact`` reads 1 again), so the criterion holds for the first dissolution."""
     d = GrainConfig().diameter_m
-    dt = PhysicsConfig().dt_s
-    later = t_s + 50 * dt  # 1 ms on: which way each grain is moving
+    later = t_s + 1e-3  # 1 ms on: which way each grain is moving
     rows = _appendix_b_row(2, e, spacing_m, (t_s, later))
     x = rows[t_s]
     moved = rows[later] - x  # the row keeps its order: grains cannot pass in 1-D
@@ -351,8 +350,10 @@ def run_cases(
     )
     if not quick:
         note("oblique impacts at each chute's 99th-percentile approach speed, default step")
-        dt = PhysicsConfig().dt_s
+        ph = PhysicsConfig()
         for chute, speed in p99.items():
+            # the adaptive step a contact forming at this speed gets: f d / w
+            dt = min(ph.dt_max_s, ph.overlap_fraction * GrainConfig().diameter_m / speed)
             out[f"oblique impact error at {chute}'s p99 approach {speed:.2g} m/s"] = _case(
                 oblique_error(speed, dt), 0.0, 0.01, v_rel_dt_over_d=speed * dt / 1e-3
             )

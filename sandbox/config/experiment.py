@@ -65,11 +65,12 @@ class ExperimentConfig:
             unit="seconds (0 records no trajectories)",
         )
         check_int("trajectory_every_grain", self.trajectory_every_grain, lo=1)
-        if 0 < self.trajectory_interval_s < self.physics.dt_s:
+        if 0 < self.trajectory_interval_s < self.physics.dt_least_s:
+            which = "physics.dt_s" if self.physics.dt_s > 0 else "physics.dt_min_s"
             raise bad(
                 "trajectory_interval_s",
                 self.trajectory_interval_s,
-                f"0, or at least one time step (physics.dt_s = {self.physics.dt_s})",
+                f"0, or at least one time step ({which} = {self.physics.dt_least_s})",
             )
         self._check_mixture()
         if self.physics.iterations == 0:  # resolved here, so that config.toml records it

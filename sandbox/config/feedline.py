@@ -193,7 +193,8 @@ def check_feed(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute
     """Refuse a feed that cannot work on ``chute``: grains overlapping each other or a
     wall, a line that does not fit, a lane or a gap narrower than a grain, a continuous
     feed faster than its line takes, batches landing on the previous one, or a step
-    long enough to tunnel. Each check raises a :class:`ConfigError` naming its key."""
+    long enough to tunnel (a fixed step; an adaptive one keeps to the bound as the run
+    goes). Each check raises a :class:`ConfigError` naming its key."""
     where = f"chutes.{chute.name}"
     across = max(across_m(t) for t in mixture.types)
     along = max(along_m(t) for t in mixture.types)
@@ -401,6 +402,8 @@ def _check_step(
 ) -> None:
     """A zero-thickness wall is tunnelled when a step moves a grain more than half its
     thinnest extent; keep a factor 2 margin."""
+    if physics.adaptive:
+        return
     v = max_speed_m_s(feed, physics, chute)
     half_thin = 0.5 * mixture.thin_m
     dt_max = 0.5 * half_thin / v

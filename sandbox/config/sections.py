@@ -15,7 +15,8 @@ from .values import check_choice, check_int, check_number
 MAX_TIME_S = 3600.0
 """The longest a run, a feed, a delay or a scoring start may be: an hour."""
 MAX_STEPS = 1e9
-"""The most time steps a run may take (t_max_s / dt_s)."""
+"""The most time steps a run may take (t_max_s / dt_s; an adaptive step: at
+``dt_max_s``)."""
 MAX_LENGTH_M = 100.0
 """The largest length a configuration may give (metres): a chute is a metre or two."""
 MAX_SPEED_M_S = 100.0
@@ -32,7 +33,16 @@ class PhysicsConfig:
 
     gravity_m_s2: float = 9.81
     incline_deg: float = 60.0
-    dt_s: float = 2e-5
+    dt_s: float = 0.0
+    """The time step (s). 0: the step adapts to what the grains do, between
+    ``dt_min_s`` and ``dt_max_s`` (``docs/theory.md`` §3.5); > 0: this fixed step."""
+    dt_min_s: float = 1e-6
+    """Adaptive step: the smallest step it may take (s)."""
+    dt_max_s: float = 1e-4
+    """Adaptive step: the largest step it may take (s)."""
+    overlap_fraction: float = 0.01
+    """Adaptive step: a contact that forms may overlap by at most this fraction of the
+    grains' thinnest extent in its first step (``v_approach dt <= f d``)."""
     iterations: int = 0
     """Contact-solver iterations per step; 0: 10 for disks, 30 for rice (a flat face
     meeting a flat face has two contact points, and with 10 iterations the sequential
@@ -71,7 +81,25 @@ class PhysicsConfig:
             lo_open=True,
             unit="degrees from the horizontal",
         )
-        check_number("physics.dt_s", self.dt_s, lo=0, hi=1e-3, lo_open=True, unit="seconds")
+        check_number("physics.dt_s", self.dt_s, lo=0, hi=1e-3, unit="seconds; 0 adapts the step")
+        check_number(
+            "physics.dt_min_s", self.dt_min_s, lo=1e-8, hi=1e-3, unit="seconds, at least 1e-8"
+        )
+        check_number(
+            "physics.dt_max_s",
+            self.dt_max_s,
+            lo=self.dt_min_s,
+            hi=1e-3,
+            unit=f"seconds, at least physics.dt_min_s = {self.dt_min_s:g}",
+        )
+        check_number(
+            "physics.overlap_fraction",
+            self.overlap_fraction,
+            lo=0,
+            hi=0.1,
+            lo_open=True,
+            unit="fraction of the grain's thinnest extent",
+        )
         check_int("physics.iterations", self.iterations, lo=0, hi=1000)
         if not isinstance(self.restitution_pairs, dict):
             raise bad("physics.restitution_pairs", self.restitution_pairs, 'a table of "a-b" = e')
@@ -101,12 +129,13 @@ class PhysicsConfig:
         check_number(
             "physics.t_max_s", self.t_max_s, lo=0, hi=MAX_TIME_S, lo_open=True, unit="seconds"
         )
-        if self.t_max_s / self.dt_s > MAX_STEPS:
+        if self.t_max_s / self.dt_most_s > MAX_STEPS:  # adaptive: at its largest step
+            which = "physics.dt_s" if self.dt_s > 0 else "physics.dt_max_s"
             raise bad(
                 "physics.t_max_s",
                 self.t_max_s,
-                f"at most {MAX_STEPS:.0e} steps of physics.dt_s = {self.dt_s:g} s "
-                f"({MAX_STEPS * self.dt_s:g} s)",
+                f"at most {MAX_STEPS:.0e} steps of {which} = {self.dt_most_s:g} s "
+                f"({MAX_STEPS * self.dt_most_s:g} s)",
             )
         for name in ("friction_grain_grain", "friction_grain_wall", "base_friction"):
             check_number(f"physics.{name}", getattr(self, name), lo=0, hi=10)
@@ -116,6 +145,21 @@ class PhysicsConfig:
             lo=0,
             unit="m/s; 0 turns air drag off",
         )
+
+    @property
+    def adaptive(self) -> bool:
+        """The step adapts (``dt_s = 0``), or is the fixed ``dt_s``."""
+        return self.dt_s == 0
+
+    @property
+    def dt_least_s(self) -> float:
+        """The smallest step a run may take: ``dt_s``, or ``dt_min_s`` when it adapts."""
+        return self.dt_s if self.dt_s > 0 else self.dt_min_s
+
+    @property
+    def dt_most_s(self) -> float:
+        """The largest step a run may take: ``dt_s``, or ``dt_max_s`` when it adapts."""
+        return self.dt_s if self.dt_s > 0 else self.dt_max_s
 
     @property
     def drag_per_m(self) -> float:

@@ -4,7 +4,8 @@ The loop order of :func:`simulate_chute`, per time step ``dt``:
 
 1. release the grains that are due: a batch line at ``k * delay`` (thesis ch. 3), or
    a continuous feed's Poisson arrivals;
-2. ``space.step(dt)``, then the base friction and air drag; ``t += dt``;
+2. ``space.step(h)``, then the base friction and air drag; ``t += h``: ``h`` the
+   fixed ``physics.dt_s``, or the adaptive step of :mod:`sandbox.model.step`;
 3. every ``check_every`` steps (chosen so that no grain moves more than half a
    diameter in between), at each snapshot time and each trajectory time: read all
    bodies at once (``pymunk.batch``), then
@@ -23,7 +24,6 @@ checkpoint of it is data (arrays and a JSON text), from which the space is rebui
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -33,9 +33,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import ExperimentConfig, Mixture
-from ..config.feedline import line_x, max_speed_m_s, resolved_duration_s, resolved_rate_grains_s
+from ..config.feedline import line_x, resolved_duration_s, resolved_rate_grains_s
 from ..geometry import Chute
 from . import world
+from .energy import check_energy
 from .feed import batch_velocities, mixture_draws
 from .records import (
     EXIT_COLUMNS,
@@ -44,7 +45,8 @@ from .records import (
     Progress,
     crossing,
 )
-from .state import LoopState, OnChute, dump_state, load_state
+from .state import LoopState, dump_state, load_state
+from .step import AdaptiveSchedule, Schedule, schedule
 from .stop import STOP
 
 ENERGY_EVERY = 4
@@ -57,20 +59,14 @@ REPORT_EVERY_STEPS = 512
 
 @dataclass(frozen=True)
 class _Plan:
-    """What the loop needs that is fixed for the whole run: the step, the step numbers
-    at which things happen, the feed line and the walls."""
+    """What the loop needs that is fixed for the whole run: the step schedule, the feed
+    line and the walls."""
 
-    dt: float
+    steps: Schedule
     xs_line: NDArray[np.float64]
     continuous: bool
     rate: float  # continuous feed: grains per second
-    feed_steps: int  # continuous feed: steps during which grains arrive
     planned: int  # grains the feed will release
-    check_every: int
-    release_steps: list[int]
-    snap_steps: dict[int, float]
-    traj_every: int
-    max_steps: int
     spins: bool  # grains turn in contacts: rotation holds energy too
     wall_left: NDArray[np.float64]
     wall_right: NDArray[np.float64]
@@ -79,32 +75,20 @@ class _Plan:
 
 def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
     ph, gr, fd = config.physics, config.mixture, config.feed
-    dt = ph.dt_s
     xs_line = line_x(chute, fd, config.line_count)
     continuous = fd.kind == "continuous"
-    rate, feed_steps = 0.0, 0
+    rate = resolved_rate_grains_s(fd, gr) if continuous else 0.0
     if continuous:
-        duration = resolved_duration_s(fd, ph)
-        rate = resolved_rate_grains_s(fd, gr)
-        feed_steps = int(round(duration / dt))
-        planned = int(round(rate * duration))
+        planned = int(round(rate * resolved_duration_s(fd, ph)))
     else:
         planned = fd.batches * xs_line.size
     wall_left, wall_right = chute.walls()
     return _Plan(
-        dt=dt,
+        steps=schedule(config, chute),
         xs_line=xs_line,
         continuous=continuous,
         rate=rate,
-        feed_steps=feed_steps,
         planned=planned,
-        check_every=max(1, int(0.5 * gr.thin_m / (max_speed_m_s(fd, ph, chute) * dt))),
-        release_steps=[int(round(k * fd.delay_s / dt)) for k in range(fd.batches)],
-        snap_steps={int(round(ts / dt)): ts for ts in config.snapshot_times_s},
-        traj_every=(
-            int(round(config.trajectory_interval_s / dt)) if config.trajectory_interval_s else 0
-        ),
-        max_steps=int(math.ceil(ph.t_max_s / dt)),
         # rice turns in any contact; disks only under contact friction
         spins=gr.rice or ph.friction_grain_grain > 0 or ph.friction_grain_wall > 0,
         wall_left=wall_left,
@@ -182,23 +166,32 @@ def simulate_chute(
         st = LoopState(space=space, rng=rng)
     reader = world.BodyReader()
     drag = world.resistance(config.physics)
-    while st.step < plan.max_steps:
+    steps, g = plan.steps, config.physics.g_along_m_s2
+    if isinstance(steps, AdaptiveSchedule) and st.step == 0:
+        steps.chose(st, reader.read(st.space)[1], released=False)
+    while not steps.out_of_time(st):
         if STOP.exc is not None:
             raise STOP.exc
-        _release(st, config, plan)
-        st.space.step(plan.dt)
+        released = _release(st, config, plan)
+        if released and isinstance(steps, AdaptiveSchedule):
+            steps.chose(st, reader.read(st.space)[1], released=True)
+        h = steps.step(st)
+        world.set_step(st.space, h)
+        st.space.step(h)
         if drag is not None:
-            drag.apply(st.space, plan.dt)
-        st.step += 1
-        step = st.step
-        record = plan.traj_every > 0 and step % plan.traj_every == 0
-        if step % plan.check_every == 0 or step in plan.snap_steps or record:
-            _read(st, reader, config, chute, plan, record)
+            drag.apply(st.space, h)
+        steps.advance(st, h)
+        st.drift += 0.5 * (g * h) ** 2
+        snap = steps.snapshot_due(st)
+        record = steps.trajectory_due(st)
+        if steps.read_due(st) or snap is not None or record:
+            state = _read(st, reader, config, chute, plan, snap, record)
+            steps.chose(st, state, released=False)
         if not st.on_chute and (
-            st.step >= plan.feed_steps if plan.continuous else st.next_batch == config.feed.batches
+            not steps.feeding(st) if plan.continuous else st.next_batch == config.feed.batches
         ):
             break
-        if step % REPORT_EVERY_STEPS == 0:
+        if st.step % REPORT_EVERY_STEPS == 0:
             clock.tick(st, _progress(st, chute, plan))
     if progress is not None:
         progress(_progress(st, chute, plan))
@@ -206,17 +199,20 @@ def simulate_chute(
 
 
 def _progress(st: LoopState, chute: Chute, plan: _Plan) -> Progress:
-    return Progress(chute.name, st.step * plan.dt, st.entered, st.exited, plan.planned)
+    return Progress(chute.name, st.t, st.entered, st.exited, plan.planned)
 
 
-def _release(st: LoopState, config: ExperimentConfig, plan: _Plan) -> None:
-    """Step 1 of the loop: the grains due now enter the feed line."""
-    fd = config.feed
+def _release(st: LoopState, config: ExperimentConfig, plan: _Plan) -> bool:
+    """Step 1 of the loop: the grains due now enter the feed line; True when a batch
+    line entered."""
+    fd, steps = config.feed, plan.steps
     if plan.continuous:
-        if st.step < plan.feed_steps:
-            _feed_continuously(st, config, plan.xs_line, plan.rate * plan.dt)
-    elif st.next_batch < fd.batches and st.step >= plan.release_steps[st.next_batch]:
+        if steps.feeding(st):
+            _feed_continuously(st, config, plan.xs_line, plan.rate * steps.step(st))
+    elif st.next_batch < fd.batches and steps.release_due(st, st.next_batch):
         _release_batch(st, config, plan.xs_line)
+        return True
+    return False
 
 
 def _add(
@@ -277,15 +273,21 @@ def _read(
     config: ExperimentConfig,
     chute: Chute,
     plan: _Plan,
+    snap: float | None,
     record: bool,
-) -> None:
+) -> NDArray[np.float64]:
     """Step 3 of the loop: read every body, check the energy, take out the grains that
-    left through the exit or escaped, and store the frames due now."""
+    left through the exit or escaped, and store the frames due now (``snap``: the
+    snapshot time, if one is due). Returns the state of the grains still on the chute."""
     ids, state = reader.read(st.space)
     st.reads += 1
-    e_now = _check_energy(st, ids, state, config, plan) if st.reads % ENERGY_EVERY == 0 else None
+    e_now = None
+    if st.reads % ENERGY_EVERY == 0:
+        e_now = check_energy(
+            st, ids, state, config.mixture, config.physics.g_along_m_s2, plan.spins
+        )
     past, out = _classify(st, ids, state, chute, plan)
-    t = st.step * plan.dt
+    t = st.t
     if past.any():
         _record_exits(st, ids[past], state[past], chute, config.physics.g_along_m_s2, t)
     for bid, row in zip(ids[out], state[out], strict=True):
@@ -295,11 +297,26 @@ def _read(
         world.remove(st.space, body, shape)
     keep = ~(past | out)  # the grains still on the chute
     if e_now is not None:
-        st.prev_ids, st.prev_e = ids[keep], e_now[keep]
-    if st.step in plan.snap_steps:
-        st.snapshots[plan.snap_steps[st.step]] = _snapshot(st, ids[keep], state[keep])
+        st.prev_ids, st.prev_e, st.prev_drift = ids[keep], e_now[keep], st.drift
+    if snap is not None:
+        back = _free_flight_back(state[keep], t - snap, config.physics.g_along_m_s2)
+        st.snapshots[snap] = _snapshot(st, ids[keep], back)
     if record:
         _record_trajectories(st, ids[keep], state[keep], config.trajectory_every_grain, t)
+    return state[keep]
+
+
+def _free_flight_back(state: NDArray[np.float64], back: float, g: float) -> NDArray[np.float64]:
+    """The state ``back`` seconds before, along free flight (a snapshot is read at the
+    first step at or past its time: exact for every grain not in a contact then)."""
+    if back == 0:
+        return state
+    out = state.copy()
+    out[:, 0] -= state[:, 2] * back
+    out[:, 1] -= state[:, 3] * back - 0.5 * g * back * back
+    out[:, 3] -= g * back
+    out[:, 4] -= state[:, 5] * back
+    return out
 
 
 def _snapshot(st: LoopState, ids: NDArray[Any], state: NDArray[np.float64]) -> Any:
@@ -307,34 +324,6 @@ def _snapshot(st: LoopState, ids: NDArray[Any], state: NDArray[np.float64]) -> A
     grains = [st.on_chute[int(b)] for b in ids]
     kinds = np.array([[world.type_index_of(g[3]), g[4]] for g in grains], dtype=np.float64)
     return np.column_stack([state[:, [0, 1, 4]], kinds.reshape(-1, 2)])
-
-
-def _check_energy(
-    st: LoopState,
-    ids: NDArray[Any],
-    state: NDArray[np.float64],
-    config: ExperimentConfig,
-    plan: _Plan,
-) -> NDArray[np.float64]:
-    """Keep the largest rise of the summed mechanical energy of the grains present at
-    this read and the last checked one; returns each grain's energy now."""
-    gr, accel = config.mixture, config.physics.g_along_m_s2
-    kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
-    if plan.spins:  # rotation holds energy too: I omega^2 / 2 per unit mass
-        kinetic = kinetic + 0.5 * _moment_per_mass(st.on_chute, ids, gr) * state[:, 5] ** 2
-    e_now = kinetic - accel * state[:, 1]
-    weight = _mass_ratio(st.on_chute, ids, gr)
-    if not isinstance(weight, float):
-        kinetic, e_now = weight * kinetic, weight * e_now
-    common, ia, ib = np.intersect1d(ids, st.prev_ids, assume_unique=True, return_indices=True)
-    if common.size:
-        # exact sums: the read order of bodies varies between runs, and a
-        # rounded sum would make this figure differ in its last digits
-        gain = math.fsum(e_now[ia]) - math.fsum(st.prev_e[ib])
-        if gain > st.energy_gain:
-            st.energy_gain = gain
-            st.energy_scale = math.fsum(kinetic[ia])
-    return e_now
 
 
 def _classify(
@@ -415,27 +404,6 @@ def _crossed_ridge(
     return crossed
 
 
-def _mass_ratio(on_chute: OnChute, ids: NDArray[Any], gr: Mixture) -> NDArray[np.float64] | float:
-    """Each read body's mass over the nominal grain's (1 when every grain has it): the
-    energy invariant weighs each grain's energy per unit mass by it, since a collision
-    conserves the sum of m e, not of e (a heavy grain hitting a light one raises the
-    plain sum of v^2 / 2)."""
-    if gr.uniform:
-        return 1.0
-    m0 = gr.types[0].mass_nominal_kg
-    return np.array([on_chute[int(b)][2].mass / m0 for b in ids])
-
-
-def _moment_per_mass(
-    on_chute: OnChute, ids: NDArray[Any], gr: Mixture
-) -> NDArray[np.float64] | float:
-    """I / m of each read body (one number when every grain has the nominal size)."""
-    if gr.uniform:
-        body = next(iter(on_chute.values()))[2] if on_chute else None
-        return body.moment / body.mass if body is not None else 0.0
-    return np.array([on_chute[int(b)][2].moment / on_chute[int(b)][2].mass for b in ids])
-
-
 def _result(
     st: LoopState, config: ExperimentConfig, chute: Chute, plan: _Plan, wall_s: float
 ) -> ChuteResult:
@@ -459,7 +427,7 @@ def _result(
         remaining=len(st.on_chute),
         escaped=len(st.escapes),
         escape_positions=st.escapes,
-        t_end_s=st.step * plan.dt,
+        t_end_s=st.t,
         steps=st.step,
         wall_s=wall_s,
         snapshots=st.snapshots,
@@ -478,6 +446,12 @@ def _invariants(st: LoopState, gr: Mixture) -> dict[str, float]:
         "energy_gain_max_j_per_kg": st.energy_gain,
         "energy_gain_relative": st.energy_gain / st.energy_scale if st.energy_scale > 0 else 0.0,
     }
+    if st.bound_steps:  # an adaptive step: its sizes, and what set them
+        invariants["dt_mean_s"] = st.t / st.step if st.step else 0.0
+        invariants["dt_smallest_s"] = st.dt_smallest
+        total = sum(st.bound_steps.values())
+        for name in sorted(st.bound_steps):
+            invariants[f"steps_set_by_{name}"] = st.bound_steps[name] / total
     if st.resumed:
         invariants["resumed"] = st.resumed
     return invariants

@@ -36,11 +36,16 @@ from .records import EXIT_COLUMNS, SNAPSHOT_COLUMNS, TRAJECTORY_COLUMNS
 OnChute = dict[int, tuple[int, int, Any, Any, float]]
 """The grains on the chute: body id -> (grain id, batch, body, shape, size factor)."""
 
-CHECKPOINT_FORMAT = 1
-"""Version of the checkpoint layout, in its JSON text."""
+CHECKPOINT_FORMAT = 2
+"""Version of the checkpoint layout, in its JSON text (2: the adaptive step's state;
+a format-1 checkpoint, of a fixed step, still reads)."""
 
 _COUNTERS = ("entered", "exited", "next_batch", "step", "resumed", "reads")
 _FLOATS = ("energy_gain", "energy_scale", "wall_s", "feed_due")
+_STEP_COUNTERS = ("next_read", "traj_k", "choices", "snaps_taken")
+_STEP_FLOATS = ("t", "dt", "target", "dt_smallest", "approach", "drift", "prev_drift")
+BOUNDS = ("tunnel", "overlap", "dt_max", "dt_min", "ramp")
+"""What may set an adaptive step (see :mod:`sandbox.model.step`)."""
 _GRAIN_FLOATS = ("scale", "x", "y", "vx", "vy", "angle", "omega")
 
 
@@ -74,6 +79,24 @@ class LoopState:
     feed_due: float = 0.0  # continuous feed: grains owed to the Poisson stream so far
     lanes: dict[int, int] = field(default_factory=dict)  # grain id -> lane among ridges
     reads: int = 0
+    # the step (sandbox.model.step): the time now, the last step taken, the target set
+    # at the last read and what set it, the step of the next read, the trajectory
+    # frames and snapshots taken, the smallest step taken and the steps each bound set
+    t: float = 0.0
+    dt: float = 0.0
+    target: float = 0.0
+    bound: str = "dt_max"
+    next_read: int = 0
+    traj_k: int = 0
+    snaps_taken: int = 0
+    dt_smallest: float = 0.0
+    choices: int = 0  # adaptive steps chosen so far
+    # the free-flight energy gain of the integrator per unit mass, (g h)^2 / 2 a step,
+    # summed over the steps, now and at the last energy check
+    drift: float = 0.0
+    prev_drift: float = 0.0
+    approach: float = 0.0  # the approach speed of the last choice (m/s)
+    bound_steps: dict[str, int] = field(default_factory=dict)
 
 
 def dump_state(st: LoopState) -> bytes:
@@ -112,6 +135,10 @@ def dump_state(st: LoopState) -> bytes:
         "rng": st.rng.bit_generator.state,
         **{k: int(getattr(st, k)) for k in _COUNTERS},
         **{k: float(getattr(st, k)) for k in _FLOATS},
+        **{k: int(getattr(st, k)) for k in _STEP_COUNTERS},
+        **{k: float(getattr(st, k)) for k in _STEP_FLOATS},
+        "bound": st.bound,
+        "bound_steps": {k: int(v) for k, v in st.bound_steps.items()},
         "contacts": [
             {
                 "pair": list(p),
@@ -138,15 +165,20 @@ def load_state(blob: bytes, config: ExperimentConfig, chute: Chute) -> LoopState
         meta = json.loads(str(arrays.pop("meta")))
     except (OSError, ValueError, KeyError, EOFError) as exc:
         raise ResultsError(f"not a chute checkpoint: {exc}") from None
-    if not isinstance(meta, dict) or meta.get("format") != CHECKPOINT_FORMAT:
-        raise ResultsError(
-            f"a checkpoint of format {_get(meta, 'format')!r}, not {CHECKPOINT_FORMAT}"
-        )
+    fmt = _get(meta, "format")
+    if not isinstance(meta, dict) or fmt not in (1, CHECKPOINT_FORMAT):
+        raise ResultsError(f"a checkpoint of format {fmt!r}, not {CHECKPOINT_FORMAT}")
     st = LoopState(space=None, rng=_generator(meta.get("rng")))
     for k in _COUNTERS:
         setattr(st, k, _whole(meta, k))
     for k in _FLOATS:
         setattr(st, k, _finite(meta, k))
+    if fmt == 1:  # before the step could adapt: a fixed step
+        if config.physics.adaptive:
+            raise ResultsError("a checkpoint of a fixed step, resumed with an adaptive one")
+        st.t = st.step * config.physics.dt_s
+    else:
+        _restore_step(st, meta)
     st.space = world.make_space(config.physics, config.mixture, n_grains_hint=max(1, st.entered))
     world.add_walls(st.space, chute, config.mixture)
     _restore_logs(st.space, meta.get("contacts"), arrays)
@@ -154,6 +186,21 @@ def load_state(blob: bytes, config: ExperimentConfig, chute: Chute) -> LoopState
     _restore_records(st, arrays)
     st.resumed += 1
     return st
+
+
+def _restore_step(st: LoopState, meta: dict[str, Any]) -> None:
+    """The adaptive step's part of the loop state, checked."""
+    for k in _STEP_COUNTERS:
+        setattr(st, k, _whole(meta, k))
+    for k in _STEP_FLOATS:
+        setattr(st, k, _finite(meta, k))
+    if meta.get("bound") not in BOUNDS:
+        raise ResultsError(f"checkpoint: bound = {meta.get('bound')!r} is not one of {BOUNDS}")
+    st.bound = str(meta["bound"])
+    steps = meta.get("bound_steps")
+    if not isinstance(steps, dict) or not set(steps) <= set(BOUNDS):
+        raise ResultsError(f"checkpoint: bound_steps = {steps!r} is not a table of {BOUNDS}")
+    st.bound_steps = {k: _whole(steps, k) for k in steps}
 
 
 def _get(meta: Any, key: str) -> Any:

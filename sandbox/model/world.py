@@ -195,6 +195,15 @@ def make_space(
     return space
 
 
+def set_step(space: pymunk.Space, dt: float) -> None:
+    """The step the next ``space.step`` takes, for the touching-normal correction of the
+    handlers of a space made by :func:`make_space` (a no-op when it is unchanged)."""
+    if getattr(space, "step_dt", None) != dt:
+        space.step_dt = dt  # type: ignore[attr-defined]
+        for log in pair_logs(space).values():
+            log.dt = dt
+
+
 def pair_logs(space: pymunk.Space) -> dict[tuple[str, str], Contacts]:
     """Each handler's log of a space made by :func:`make_space`, keyed by the pair of
     type names (``(a, "wall")`` for walls)."""

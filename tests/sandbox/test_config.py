@@ -34,7 +34,7 @@ def test_integers_are_accepted_for_floats(tmp_path) -> None:
             lambda d: d["physics"].update(restitution_grain_wall=1.5),
             ["physics.restitution_grain_wall", "1.5", "<= 1"],
         ),
-        (lambda d: d["physics"].update(dt_s=-1.0), ["physics.dt_s", "-1.0", "> 0"]),
+        (lambda d: d["physics"].update(dt_s=-1.0), ["physics.dt_s", "-1.0", ">= 0", "adapts"]),
         (lambda d: d["physics"].update(restitution=0.4), ["physics.restitution", "allowed keys"]),
         (lambda d: d.update(sead=3), ["sead", "top-level"]),
         (lambda d: d["grains"].update(diameter_m=0.0), ["grains.diameter_m", "0.0", ">= 1e-05"]),

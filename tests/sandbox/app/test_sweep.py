@@ -171,7 +171,9 @@ def test_a_hash_never_holds_another_config(serial_sweep: Path, tmp_path: Path) -
     shutil.copytree(serial_sweep, out)
     d = sorted((out / "runs").iterdir())[0]
     cfg = d / "config.toml"
-    cfg.write_text(cfg.read_text().replace("dt_s = 2e-05", "dt_s = 1e-05"))
+    text = cfg.read_text()
+    assert "dt_s = 0.0\n" in text  # the tampering below must change something
+    cfg.write_text(text.replace("dt_s = 0.0\n", "dt_s = 1e-05\n"))
     with pytest.raises(ResultsError, match="different configuration"):
         sw.run_sweep(tiny_sweep(), out, workers=1, progress=False)
 

@@ -51,7 +51,7 @@ def _both(seed: int) -> tuple[dict[str, np.ndarray], object]:
         g=CONFIG.physics.g_along_m_s2,
         e=0.4,
         e_wall=0.4,
-        dt=CONFIG.physics.dt_s,
+        dt=2e-5,  # the reference's own fixed step
         t_max=CONFIG.physics.t_max_s,
     )
     return sandbox, ref

@@ -6,17 +6,20 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 
-from sandbox.config import ExperimentConfig, FeedConfig
+from sandbox.config import ExperimentConfig, FeedConfig, PhysicsConfig
 from sandbox.geometry import StraightChute
 from sandbox.model.records import crossing
 from sandbox.model.run import simulate_chute
 
 
-def test_exit_speed_and_time_match_free_fall() -> None:
+@pytest.mark.parametrize("dt_s", [2e-5, 0.0], ids=["fixed", "adaptive"])
+def test_exit_speed_and_time_match_free_fall(dt_s: float) -> None:
     v0, width, length = 0.7, 0.1, 1.0
     cfg = dataclasses.replace(
         ExperimentConfig(),
+        physics=PhysicsConfig(dt_s=dt_s),
         snapshot_times_s=(),
         # spacing = width puts exactly one grain on the feed line, at the centre
         feed=dataclasses.replace(
@@ -36,8 +39,9 @@ def test_exit_speed_and_time_match_free_fall() -> None:
     v_exact = math.sqrt(v0**2 + 2 * g * drop)
     t_exact = (v_exact - v0) / g
     # Symplectic Euler keeps v exact at step times and is O(dt) in position:
-    # the exit speed error is below g dt / v relative, the time error below dt.
-    dt = cfg.physics.dt_s
+    # the exit speed error is below g dt / v relative, the time error below dt
+    # (an adaptive step: its largest).
+    dt = cfg.physics.dt_most_s
     assert abs(res.exits["vy"][0] / v_exact - 1) < g * dt / v_exact
     assert abs(res.exits["vy"][0] / v_exact - 1) < 0.01  # the 1 %
     assert abs(res.exits["t"][0] - t_exact) < dt

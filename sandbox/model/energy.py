@@ -1,0 +1,68 @@
+"""The energy invariant of a run: between two reads the grains present at both may
+only lose mechanical energy (no friction, e <= 1), beyond the integrator's own
+free-flight gain (``docs/theory.md`` §3.5)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import Mixture
+from .state import LoopState, OnChute
+
+
+def check_energy(
+    st: LoopState,
+    ids: NDArray[Any],
+    state: NDArray[np.float64],
+    gr: Mixture,
+    accel: float,
+    spins: bool,
+) -> NDArray[np.float64]:
+    """Keep the largest rise of the summed mechanical energy of the grains present at
+    this read and the last checked one, beyond the integrator's own: Chipmunk moves a
+    body with its velocity before gravity changes it, so free flight gains exactly
+    ``(g h)^2 / 2`` per unit mass in a step ``h`` (``st.drift`` sums it). Returns each
+    grain's energy now."""
+    kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
+    if spins:  # rotation holds energy too: I omega^2 / 2 per unit mass
+        kinetic = kinetic + 0.5 * _moment_per_mass(st.on_chute, ids, gr) * state[:, 5] ** 2
+    e_now = kinetic - accel * state[:, 1]
+    weight = _mass_ratio(st.on_chute, ids, gr)
+    if not isinstance(weight, float):
+        kinetic, e_now = weight * kinetic, weight * e_now
+    common, ia, ib = np.intersect1d(ids, st.prev_ids, assume_unique=True, return_indices=True)
+    if common.size:
+        # exact sums: the read order of bodies varies between runs, and a
+        # rounded sum would make this figure differ in its last digits
+        weights = weight[ia] if not isinstance(weight, float) else np.ones(common.size)
+        drift = math.fsum(weights) * (st.drift - st.prev_drift)
+        gain = math.fsum(e_now[ia]) - math.fsum(st.prev_e[ib]) - drift
+        if gain > st.energy_gain:
+            st.energy_gain = gain
+            st.energy_scale = math.fsum(kinetic[ia])
+    return e_now
+
+
+def _mass_ratio(on_chute: OnChute, ids: NDArray[Any], gr: Mixture) -> NDArray[np.float64] | float:
+    """Each read body's mass over the nominal grain's (1 when every grain has it): the
+    energy invariant weighs each grain's energy per unit mass by it, since a collision
+    conserves the sum of m e, not of e (a heavy grain hitting a light one raises the
+    plain sum of v^2 / 2)."""
+    if gr.uniform:
+        return 1.0
+    m0 = gr.types[0].mass_nominal_kg
+    return np.array([on_chute[int(b)][2].mass / m0 for b in ids])
+
+
+def _moment_per_mass(
+    on_chute: OnChute, ids: NDArray[Any], gr: Mixture
+) -> NDArray[np.float64] | float:
+    """I / m of each read body (one number when every grain has the nominal size)."""
+    if gr.uniform:
+        body = next(iter(on_chute.values()))[2] if on_chute else None
+        return body.moment / body.mass if body is not None else 0.0
+    return np.array([on_chute[int(b)][2].moment / on_chute[int(b)][2].mass for b in ids])

@@ -1,0 +1,357 @@
+"""The adaptive time step: chosen as the run goes from what the grains do
+(``docs/theory.md`` §3.5).
+
+At reads of the bodies a *target* step is set, the smallest of
+
+- the *tunnelling bound*: the fastest grain moves at most half of half the thinnest
+  grain extent in one step (a wall has no thickness; the factor 2 is the margin for
+  collisions that pass speed on, as for a fixed step);
+- the *overlap bound*: a contact that forms overlaps by about ``w dt`` in its first
+  step, ``w`` its normal approach speed, so ``w dt <= f d`` for every pair of grains,
+  every grain and wall, and every new grain of the feed, that will meet within the
+  horizon, at their present speeds;
+
+clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
+most a factor :data:`RAMP` per step, and the horizon is the time that ramp needs. The
+target is a function of the read state (positions and velocities, through maxima that
+do not depend on the order of the bodies) and the step of the step before, so the same
+configuration and seed give the same step sequence.
+
+"Meet within the horizon": the gap between the two outlines (centre distance less the
+two reaches, a disk round each grain) closes within the horizon at the present closing
+speed, with a slack of a tenth of the thinnest extent. Pairs of grains are looked at
+when closer than their reaches plus :data:`PAIR_RADIUS` thinnest extents (a k-d tree
+query); walls and ridges for every grain.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from ..config import ExperimentConfig, FeedConfig
+from ..config.feedline import max_speed_m_s, resolved_duration_s
+from ..geometry import Chute
+from .state import LoopState
+
+TUNNEL_FRACTION = 0.25
+"""The fastest grain moves at most this fraction of the thinnest extent per step
+(half of half: the fixed step's bound)."""
+READ_FRACTION = 0.5
+"""Between two reads no grain moves more than this fraction of the thinnest extent."""
+MAX_READ_STEPS = 64
+"""The most steps between two reads (slow grains would allow more)."""
+RAMP = 1.02
+"""The step changes by at most 2% from one step to the next, up or down. Chipmunk
+warm-starts each contact with its last impulse times the ratio of the steps, and
+sharper changes pump energy into the contacts: on the bent chute a fixed step
+alternating 10 and 20 us gained 11.7 J/kg, 20 us halved for one step in 40 gained
+0.03 and 10% falls 0.04, against 3e-4 at a fixed 20 us and with 2% changes."""
+HORIZON_STEPS = 64
+"""The horizon, in steps of the present size: a ramp down by any factor takes at most
+``RAMP / (RAMP - 1) = 51`` such steps of time."""
+APPROACH_EVERY = 4
+"""The approach speeds of the contacts that will form are found at every 4th read (and
+at each release); the reads between keep them (the k-d tree costs about a pymunk
+step)."""
+PAIR_RADIUS = 4.0
+"""Pairs of grains are looked at up to their reaches plus 4 thinnest extents apart."""
+SLACK_FRACTION = 0.1
+"""A pair counts as meeting when its gap closes within the horizon, give or take this
+fraction of the thinnest extent."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The target step, the steps until the next read, which bound set the target, and
+    the approach speed the overlap bound used."""
+
+    target: float
+    read_every: int
+    bound: str  # "tunnel", "overlap", "dt_max" or "dt_min"
+    approach: float  # m/s
+
+
+@dataclass(frozen=True)
+class StepRule:
+    """The adaptive step of one chute (see the module docstring)."""
+
+    dt_min: float
+    dt_max: float
+    overlap: float  # f
+    thin: float  # the thinnest grain extent d (m)
+    reach: float  # the largest grain half extent (m): the outline is a disk of it
+    spins: bool  # rice: a turning grain's ends approach faster than its centre
+    segments: NDArray[np.float64]  # (k, 4): x0, y0, x1, y1 of every wall and ridge piece
+    inlet_m_s: float  # how fast a new grain of the feed may approach a neighbour
+    rebound: float  # 1 + the largest grain-wall restitution
+    tips: NDArray[np.float64]  # (k, 2): the top end of every ridge
+
+    def choose(
+        self,
+        state: NDArray[np.float64],
+        dt: float,
+        approach: float | None = None,
+        release_in: float = math.inf,
+    ) -> Choice:
+        """The target after a read of ``state`` (n, 6: x, y, vx, vy, angle, omega)
+        with the present step ``dt``; ``approach``: the approach speed found at an
+        earlier read (None: find it now); ``release_in``: how far (s) the nearest
+        release of grains is, ahead or behind (0: a feed is entering)."""
+        speed = np.hypot(state[:, 2], state[:, 3])
+        v_max = float(speed.max()) if len(speed) else 0.0
+        if self.spins and len(state):
+            v_max += float(np.abs(state[:, 5]).max()) * self.reach
+        steps = READ_FRACTION * self.thin / (v_max * dt) if v_max > 0 else math.inf
+        read_every = int(max(1, min(MAX_READ_STEPS, steps)))
+        if approach is None:
+            horizon = self.horizon(dt, read_every)
+            approach = max(self._pairs(state, horizon), self._walls(state, horizon))
+        if release_in <= self.horizon(dt, read_every):
+            approach = max(approach, self.inlet_m_s)
+        bounds = {
+            "dt_max": self.dt_max,
+            "tunnel": TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf,
+            "overlap": self.overlap * self.thin / approach if approach > 0 else math.inf,
+        }
+        bound = min(bounds, key=lambda k: bounds[k])
+        target = bounds[bound]
+        if target < self.dt_min:
+            target, bound = self.dt_min, "dt_min"
+        return Choice(target, read_every, bound, approach)
+
+    def horizon(self, dt: float, read_every: int) -> float:
+        """How far ahead (s) the overlap bound looks from a step ``dt`` with reads every
+        ``read_every`` steps: the ramp's time and the steps until the approach speeds
+        are found again."""
+        return (HORIZON_STEPS + APPROACH_EVERY * read_every) * dt
+
+    def _spin(self, state: NDArray[np.float64], i: NDArray[np.intp]) -> NDArray[np.float64]:
+        return np.abs(state[i, 5]) * self.reach if self.spins else np.zeros(len(i))
+
+    def _pairs(self, state: NDArray[np.float64], horizon: float) -> float:
+        """The fastest normal approach of two grains that meet within ``horizon``."""
+        if len(state) < 2:
+            return 0.0
+        pos = state[:, :2]
+        tree = cKDTree(pos, leafsize=32, balanced_tree=False, compact_nodes=False)
+        pairs = tree.query_pairs(2.0 * self.reach + PAIR_RADIUS * self.thin, output_type="ndarray")
+        if not len(pairs):
+            return 0.0
+        a, b = pairs[:, 0], pairs[:, 1]
+        r = pos[b] - pos[a]
+        dist = np.hypot(r[:, 0], r[:, 1])
+        dv = state[b, 2:4] - state[a, 2:4]
+        w = -(r[:, 0] * dv[:, 0] + r[:, 1] * dv[:, 1]) / np.maximum(dist, 1e-300)
+        w = w + self._spin(state, a) + self._spin(state, b)
+        gap = dist - 2.0 * self.reach
+        return _fastest_meeting(w, gap, horizon, self.thin)
+
+    def _walls(self, state: NDArray[np.float64], horizon: float) -> float:
+        """The fastest normal approach of a grain to a wall or ridge piece it meets
+        within ``horizon``, times ``rebound``: a grain that strikes a wall at
+        ``w`` leaves at up to ``e w`` and may meet its neighbours at ``(1 + e) w``.
+
+        A piece is met where the grain's path at its normal speed to the piece's line
+        reaches that line within the piece (a grain sliding along a wall towards a
+        bend meets the next piece, which its distance to the corner would not show);
+        a ridge's tip is met along the line from it."""
+        if not len(state) or not len(self.segments):
+            return 0.0
+        p, v = state[:, None, :2], state[:, None, 2:4]
+        a, b = self.segments[None, :, :2], self.segments[None, :, 2:]
+        ab = b - a
+        length = np.maximum(np.hypot(ab[..., 0], ab[..., 1]), 1e-300)
+        tang = ab / length[..., None]
+        normal = np.stack([-tang[..., 1], tang[..., 0]], axis=-1)
+        side = ((p - a) * normal).sum(-1)
+        towards = -np.sign(side) * (v * normal).sum(-1)  # normal speed towards the line
+        gap = np.abs(side) - self.reach
+        when = np.clip(gap, 0.0, None) / np.maximum(towards, 1e-300)
+        along = ((p - a) * tang).sum(-1) + (v * tang).sum(-1) * when
+        within = (along >= -self.reach) & (along <= length + self.reach)
+        w_line = np.where(within, towards, 0.0)
+        # the ridges' tips: along the line from the tip to the centre (the walls' ends
+        # are the chute's top and exit, which no grain meets)
+        w_end, gap_end = [], []
+        for end in self.tips[None, :, :]:
+            r = p - end
+            dist = np.maximum(np.hypot(r[..., 0], r[..., 1]), 1e-300)
+            w_end.append(-(r * v).sum(-1) / dist)
+            gap_end.append(dist - self.reach)
+        w = np.concatenate([w_line.ravel(), *(x.ravel() for x in w_end)])
+        gaps = np.concatenate([gap.ravel(), *(x.ravel() for x in gap_end)])
+        if self.spins:
+            w = w + np.abs(state[:, 5]).max() * self.reach
+        return self.rebound * _fastest_meeting(w, gaps, horizon, self.thin)
+
+
+def _fastest_meeting(
+    w: NDArray[np.float64], gap: NDArray[np.float64], horizon: float, thin: float
+) -> float:
+    """The largest approach speed ``w`` among pairs whose ``gap`` closes within
+    ``horizon`` (with the slack)."""
+    meet = (w > 0) & (gap <= w * horizon + SLACK_FRACTION * thin)
+    return float(w[meet].max()) if meet.any() else 0.0
+
+
+def step_rule(config: ExperimentConfig, chute: Chute) -> StepRule | None:
+    """The adaptive step of ``config`` on ``chute``; None for a fixed step."""
+    ph, mix, fd = config.physics, config.mixture, config.feed
+    if not ph.adaptive:
+        return None
+    pieces = [np.column_stack([line[:-1], line[1:]]) for line in (*chute.walls(), *chute.ridges())]
+    return StepRule(
+        dt_min=ph.dt_min_s,
+        dt_max=ph.dt_max_s,
+        overlap=ph.overlap_fraction,
+        thin=mix.thin_m,
+        reach=mix.reach_m,
+        spins=mix.rice,
+        segments=np.concatenate(pieces) if pieces else np.zeros((0, 4)),
+        inlet_m_s=_inlet_approach(fd),
+        tips=np.array([r[0] for r in chute.ridges()]).reshape(-1, 2),
+        rebound=1.0 + max(mix.restitution(name, "wall") for name in mix.names),
+    )
+
+
+def _inlet_approach(feed: FeedConfig) -> float:
+    """The fastest a new grain may approach a neighbour that entered with it or before
+    it: the full spread of the inlet speeds, across (6 standard deviations of a normal
+    draw) and down."""
+    a = feed.u_fluctuation_m_s
+    across = 6.0 * a if feed.u_distribution == "normal" else 2.0 * a
+    return math.hypot(across, feed.v_fluctuation_m_s)
+
+
+class FixedSchedule:
+    """A fixed step ``dt``: events on whole step numbers, as a configuration's times
+    rounded to the step (the loop of a fixed step before the step could adapt)."""
+
+    def __init__(self, config: ExperimentConfig, chute: Chute, dt: float) -> None:
+        fd, ph = config.feed, config.physics
+        self.dt = dt
+        self.feed_steps = (
+            int(round(resolved_duration_s(fd, ph) / dt)) if fd.kind == "continuous" else 0
+        )
+        self.check_every = max(
+            1, int(READ_FRACTION * config.mixture.thin_m / (max_speed_m_s(fd, ph, chute) * dt))
+        )
+        self.release_steps = [int(round(k * fd.delay_s / dt)) for k in range(fd.batches)]
+        self.snap_steps = {int(round(ts / dt)): ts for ts in config.snapshot_times_s}
+        ti = config.trajectory_interval_s
+        self.traj_every = int(round(ti / dt)) if ti else 0
+        self.max_steps = int(math.ceil(ph.t_max_s / dt))
+
+    def step(self, st: LoopState) -> float:
+        return self.dt
+
+    def advance(self, st: LoopState, h: float) -> None:
+        st.step += 1
+        st.t = st.step * self.dt
+
+    def release_due(self, st: LoopState, batch: int) -> bool:
+        return st.step >= self.release_steps[batch]
+
+    def feeding(self, st: LoopState) -> bool:
+        return st.step < self.feed_steps
+
+    def snapshot_due(self, st: LoopState) -> float | None:
+        return self.snap_steps.get(st.step)
+
+    def trajectory_due(self, st: LoopState) -> bool:
+        return self.traj_every > 0 and st.step % self.traj_every == 0
+
+    def read_due(self, st: LoopState) -> bool:
+        return st.step % self.check_every == 0
+
+    def chose(self, st: LoopState, state: NDArray[np.float64], released: bool) -> None:
+        """A fixed step has nothing to choose."""
+
+    def out_of_time(self, st: LoopState) -> bool:
+        return st.step >= self.max_steps
+
+
+class AdaptiveSchedule:
+    """The adaptive step of :class:`StepRule`: each step moves towards the target by at
+    most :data:`RAMP`; an event (a release, a snapshot, a trajectory frame, the feed's
+    end) happens at the first step that reaches its time, as with a fixed step; reads
+    every ``Choice.read_every`` steps, each setting the target."""
+
+    def __init__(self, config: ExperimentConfig, chute: Chute, rule: StepRule) -> None:
+        fd, ph = config.feed, config.physics
+        self.rule = rule
+        self.continuous = fd.kind == "continuous"
+        self.feed_end = resolved_duration_s(fd, ph) if self.continuous else 0.0
+        self.release_times = [k * fd.delay_s for k in range(fd.batches)]
+        self.snap_times = sorted(float(ts) for ts in config.snapshot_times_s)
+        self.traj_interval = config.trajectory_interval_s
+        self.t_max = ph.t_max_s
+
+    def step(self, st: LoopState) -> float:
+        """The step to take now: the last one moved towards the target."""
+        if st.dt == 0:  # the first step: the target itself
+            return st.target
+        return min(max(st.target, st.dt / RAMP), st.dt * RAMP)
+
+    def advance(self, st: LoopState, h: float) -> None:
+        st.step += 1
+        st.t += h
+        label = st.bound if h == st.target else "ramp"
+        st.bound_steps[label] = st.bound_steps.get(label, 0) + 1
+        st.dt = h
+        st.dt_smallest = min(st.dt_smallest, h) if st.dt_smallest > 0 else h
+
+    def release_due(self, st: LoopState, batch: int) -> bool:
+        return st.t >= self.release_times[batch]
+
+    def feeding(self, st: LoopState) -> bool:
+        return st.t < self.feed_end
+
+    def snapshot_due(self, st: LoopState) -> float | None:
+        if st.snaps_taken < len(self.snap_times) and st.t >= self.snap_times[st.snaps_taken]:
+            st.snaps_taken += 1
+            return self.snap_times[st.snaps_taken - 1]
+        return None
+
+    def trajectory_due(self, st: LoopState) -> bool:
+        if self.traj_interval > 0 and st.t >= (st.traj_k + 1) * self.traj_interval:
+            st.traj_k = int(st.t / self.traj_interval)
+            return True
+        return False
+
+    def read_due(self, st: LoopState) -> bool:
+        return st.step >= st.next_read
+
+    def _release_in(self, st: LoopState) -> float:
+        """How far (s) the nearest release is, ahead or behind (0: feeding now)."""
+        if self.continuous:
+            return 0.0 if self.feeding(st) else math.inf
+        return min((abs(t - st.t) for t in self.release_times), default=math.inf)
+
+    def chose(self, st: LoopState, state: NDArray[np.float64], released: bool) -> None:
+        """Set the target from a read ``state`` (also right after a release)."""
+        fresh = released or st.choices % APPROACH_EVERY == 0
+        dt = st.dt if st.dt > 0 else self.rule.dt_max
+        c = self.rule.choose(state, dt, None if fresh else st.approach, self._release_in(st))
+        st.choices += 1
+        st.target, st.bound, st.approach = c.target, c.bound, c.approach
+        st.next_read = st.step + c.read_every
+
+    def out_of_time(self, st: LoopState) -> bool:
+        return st.t >= self.t_max
+
+
+Schedule = FixedSchedule | AdaptiveSchedule
+
+
+def schedule(config: ExperimentConfig, chute: Chute) -> Schedule:
+    """The step schedule of ``config`` on ``chute``: fixed or adaptive."""
+    rule = step_rule(config, chute)
+    if rule is None:
+        return FixedSchedule(config, chute, config.physics.dt_s)
+    return AdaptiveSchedule(config, chute, rule)
