@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import jit
 from .errors import ContinuumError, bad
 from .grid import Dirichlet, Flux, State, Wall
 from .problem import CUSP_TOL, DIFFUSION, LIMITERS, TIME_STEPPING, Array, Problem, diffuse, ghost
@@ -38,6 +39,11 @@ class GodunovScheme:
     positivity : bool
         Scale face fluxes so no cell empties below 0 or fills above rho_max in
         a step (only ever active where |Q'| is unbounded, as for the circle).
+    jit : bool
+        Compute the fluxes of one branch in a loop compiled by numba (optional:
+        :mod:`continuum.jit`), where numba is installed and the diagram's curve
+        compiles; otherwise, and by default, numpy. Compiling takes about a second
+        per diagram, which a long march on a fine grid pays back.
     """
 
     order: int = 2
@@ -46,6 +52,7 @@ class GodunovScheme:
     cfl: float = 0.5
     positivity: bool = True
     time: str = "hancock"
+    jit: bool = False
     name: str = "godunov"
     explicit = True
 
@@ -169,11 +176,15 @@ class GodunovScheme:
     def fluxes(self, problem: Problem, st: State, dt: float | None = None) -> Array:
         """Advective flux at the n+1 faces (positive to the right)."""
         d = problem.diagram
-        rl, rr = self._face_states(problem, st, dt)
         one = self._one_branch(problem, st)
-        if one:  # the common case: one branch everywhere
+        fast = self._compiled_fluxes(problem, st, dt, one) if (one and self.jit) else None
+        if fast is not None:
+            f = fast
+        elif one:  # the common case: one branch everywhere
+            rl, rr = self._face_states(problem, st, dt)
             f = d.godunov(rl, rr, one)
         else:
+            rl, rr = self._face_states(problem, st, dt)
             bl, br = self._face_branches(problem, st, rl, rr)
             up = d.godunov(rl, rr, 1)
             down = d.godunov(rl, rr, -1)
@@ -187,6 +198,18 @@ class GodunovScheme:
         elif isinstance(problem.right, Flux):
             f[-1] = problem.right.q
         return f
+
+    def _compiled_fluxes(
+        self, problem: Problem, st: State, dt: float | None, one: int
+    ) -> Array | None:
+        """The fluxes of one branch ``one`` through :mod:`continuum.jit` (None: numba
+        is not there, or the diagram's curve does not compile)."""
+        rho = st.rho
+        left = ghost(problem.left, float(rho[0]), 1)[0]
+        right = ghost(problem.right, float(rho[-1]), 1)[0]
+        k = 0.5 * dt / problem.grid.dx if (dt is not None and self.order == 2) else 0.0
+        mc = self.limiter == "mc"
+        return jit.fluxes(problem.diagram, rho, left, right, self.order, mc, k, one)
 
     def _limit(self, problem: Problem, rho: Array, f: Array, dt: float) -> Array:
         """Scale fluxes only where a forward-Euler step would leave [0, rho_max].
