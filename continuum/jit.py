@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 try:  # optional
     import numba
 except ImportError:  # pragma: no cover - the numpy path is the fallback
-    numba = None
+    numba = None  # type: ignore[assignment]
 
 Array = NDArray[np.float64]
 
