@@ -12,7 +12,8 @@ At reads of the bodies a *target* step is set, the smallest of
   horizon, at their present speeds;
 
 clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
-most a factor :data:`RAMP` per step, and the horizon is the time that ramp needs. The
+most 2% per step up and 10% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
+is the time the fall needs. The
 target is a function of the read state (positions and velocities, through maxima that
 do not depend on the order of the bodies) and the step of the step before, so the same
 configuration and seed give the same step sequence.
@@ -46,14 +47,20 @@ READ_FRACTION = 0.5
 MAX_READ_STEPS = 64
 """The most steps between two reads (slow grains would allow more)."""
 RAMP = 1.02
-"""The step changes by at most 2% from one step to the next, up or down. Chipmunk
-warm-starts each contact with its last impulse times the ratio of the steps, and
-sharper changes pump energy into the contacts: on the bent chute a fixed step
-alternating 10 and 20 us gained 11.7 J/kg, 20 us halved for one step in 40 gained
-0.03 and 10% falls 0.04, against 3e-4 at a fixed 20 us and with 2% changes."""
+"""The step grows by at most 2% from one step to the next. Chipmunk warm-starts each
+contact with its last impulse times the ratio of the steps, and sharp changes pump
+energy into the contacts: on the bent chute a fixed step alternating 10 and 20 us
+gained 11.7 J/kg, 20 us halved for one step in 40 gained 0.03 and a sawtooth of 10%
+falls and 2% rises every 44 steps 0.04, against 3e-4 at a fixed 20 us and with 2%
+changes both ways."""
+RAMP_DOWN = 1.1
+"""The step falls by at most 10% from one step to the next: a ramp down by any factor
+then takes at most ``RAMP_DOWN / (RAMP_DOWN - 1) = 11`` steps of time, so that an
+approach first seen a few millimetres away is met with the step it needs; falls are
+rare, and each costs little (see :data:`RAMP`)."""
 HORIZON_STEPS = 64
-"""The horizon, in steps of the present size: a ramp down by any factor takes at most
-``RAMP / (RAMP - 1) = 51`` such steps of time."""
+"""The horizon, in steps of the present size: a rise back after a fall takes about 51
+such steps, so an approach seen within it is not met on the way up."""
 APPROACH_EVERY = 4
 """The approach speeds of the contacts that will form are found at every 4th read (and
 at each release); the reads between keep them (the k-d tree costs about a pymunk
@@ -278,7 +285,7 @@ class FixedSchedule:
 
 class AdaptiveSchedule:
     """The adaptive step of :class:`StepRule`: each step moves towards the target by at
-    most :data:`RAMP`; an event (a release, a snapshot, a trajectory frame, the feed's
+    most :data:`RAMP` up and :data:`RAMP_DOWN` down; an event (a release, a snapshot, a trajectory frame, the feed's
     end) happens at the first step that reaches its time, as with a fixed step; reads
     every ``Choice.read_every`` steps, each setting the target."""
 
@@ -296,7 +303,7 @@ class AdaptiveSchedule:
         """The step to take now: the last one moved towards the target."""
         if st.dt == 0:  # the first step: the target itself
             return st.target
-        return min(max(st.target, st.dt / RAMP), st.dt * RAMP)
+        return min(max(st.target, st.dt / RAMP_DOWN), st.dt * RAMP)
 
     def advance(self, st: LoopState, h: float) -> None:
         st.step += 1

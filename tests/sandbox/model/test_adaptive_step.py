@@ -104,22 +104,25 @@ def test_new_grains_of_the_feed_bound_the_step_near_a_release() -> None:
     assert near.approach == pytest.approx(math.hypot(0.2, 0.1), rel=1e-12)
 
 
-def test_the_step_ramps_by_at_most_two_percent_a_step() -> None:
+def test_the_step_falls_by_at_most_ten_and_rises_by_at_most_two_percent_a_step() -> None:
     cfg = ExperimentConfig()
     sched = stepmod.schedule(cfg, cfg.chutes[0])
     st = LoopState(space=None, rng=np.random.default_rng(0))
     st.dt, st.target = 5e-5, 5e-6
     steps = []
-    for _ in range(200):
+    for k in range(300):
+        if k == 100:
+            st.target = 1e-4
         h = sched.step(st)
         sched.advance(st, h)
         steps.append(h)
     ratios = np.array(steps[1:]) / np.array(steps[:-1])
-    assert ratios.min() >= 1 / stepmod.RAMP * (1 - 1e-12) and ratios.max() <= 1 + 1e-12
-    assert steps[-1] == 5e-6  # reached, then held
-    st.target = 1e-4
-    h0 = st.dt
-    assert sched.step(st) == pytest.approx(h0 * stepmod.RAMP, rel=1e-12)
+    assert ratios.min() == pytest.approx(1 / stepmod.RAMP_DOWN, rel=1e-12)
+    assert ratios.max() == pytest.approx(stepmod.RAMP, rel=1e-12)
+    assert steps[99] == 5e-6  # reached, then held
+    # the fall took log(10) / log(1.1) = 24.2 steps: 25 steps
+    assert int(np.argmax(np.array(steps) == 5e-6)) == 24
+    assert steps[-1] == 1e-4 and st.t == pytest.approx(sum(steps), rel=1e-12)
 
 
 def _adaptive_small() -> ExperimentConfig:
