@@ -286,8 +286,9 @@ class FixedSchedule:
 class AdaptiveSchedule:
     """The adaptive step of :class:`StepRule`: each step moves towards the target by at
     most :data:`RAMP` up and :data:`RAMP_DOWN` down; an event (a release, a snapshot, a
-    trajectory frame, the feed's end) happens at the first step that reaches its time, as with a fixed step; reads
-    every ``Choice.read_every`` steps, each setting the target."""
+    trajectory frame, the feed's end) happens at the first step that reaches its time,
+    as with a fixed step; reads every ``Choice.read_every`` steps, each setting the
+    target."""
 
     def __init__(self, config: ExperimentConfig, chute: Chute, rule: StepRule) -> None:
         fd, ph = config.feed, config.physics
