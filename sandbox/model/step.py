@@ -12,7 +12,7 @@ At reads of the bodies a *target* step is set, the smallest of
   horizon, at their present speeds;
 
 clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
-most 2% per step up and 10% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
+most 2% per step up and 5% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
 is the time the fall needs. The
 target is a function of the read state (positions and velocities, through maxima that
 do not depend on the order of the bodies) and the step of the step before, so the same
@@ -53,11 +53,12 @@ energy into the contacts: on the bent chute a fixed step alternating 10 and 20 u
 gained 11.7 J/kg, 20 us halved for one step in 40 gained 0.03 and a sawtooth of 10%
 falls and 2% rises every 44 steps 0.04, against 3e-4 at a fixed 20 us and with 2%
 changes both ways."""
-RAMP_DOWN = 1.1
-"""The step falls by at most 10% from one step to the next: a ramp down by any factor
-then takes at most ``RAMP_DOWN / (RAMP_DOWN - 1) = 11`` steps of time, so that an
+RAMP_DOWN = 1.05
+"""The step falls by at most 5% from one step to the next: a ramp down by any factor
+then takes at most ``RAMP_DOWN / (RAMP_DOWN - 1) = 21`` steps of time, so that an
 approach first seen a few millimetres away is met with the step it needs; falls are
-rare, and each costs little (see :data:`RAMP`)."""
+rare, and each costs little (see :data:`RAMP`). Falls of 10% left one bent-chute run
+in five at an energy gain of 1.2e-4 relative (5%: 7e-5 on the same run)."""
 HORIZON_STEPS = 64
 """The horizon, in steps of the present size: a rise back after a fall takes about 51
 such steps, so an approach seen within it is not met on the way up."""

@@ -104,7 +104,7 @@ def test_new_grains_of_the_feed_bound_the_step_near_a_release() -> None:
     assert near.approach == pytest.approx(math.hypot(0.2, 0.1), rel=1e-12)
 
 
-def test_the_step_falls_by_at_most_ten_and_rises_by_at_most_two_percent_a_step() -> None:
+def test_the_step_falls_by_at_most_five_and_rises_by_at_most_two_percent_a_step() -> None:
     cfg = ExperimentConfig()
     sched = stepmod.schedule(cfg, cfg.chutes[0])
     st = LoopState(space=None, rng=np.random.default_rng(0))
@@ -120,8 +120,8 @@ def test_the_step_falls_by_at_most_ten_and_rises_by_at_most_two_percent_a_step()
     assert ratios.min() == pytest.approx(1 / stepmod.RAMP_DOWN, rel=1e-12)
     assert ratios.max() == pytest.approx(stepmod.RAMP, rel=1e-12)
     assert steps[99] == 5e-6  # reached, then held
-    # the fall took log(10) / log(1.1) = 24.2 steps: 25 steps
-    assert int(np.argmax(np.array(steps) == 5e-6)) == 24
+    # the fall took log(10) / log(1.05) = 47.2 steps: 48 steps
+    assert int(np.argmax(np.array(steps) == 5e-6)) == 47
     assert steps[-1] == 1e-4 and st.t == pytest.approx(sum(steps), rel=1e-12)
 
 
