@@ -116,10 +116,14 @@ class StepRule:
             v_max += float(np.abs(state[:, 5]).max()) * self.reach
         steps = READ_FRACTION * self.thin / (v_max * dt) if v_max > 0 else math.inf
         read_every = int(max(1, min(MAX_READ_STEPS, steps)))
+        # the horizon runs in steps of the size the run would rise to without any
+        # approach (not of the present one, which an approach has made small: its
+        # horizon would shrink until the approach fell out of it and the step rose)
+        free = min(self.dt_max, TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf)
+        horizon = self.horizon(free, read_every * dt / free)
         if approach is None:
-            horizon = self.horizon(dt, read_every)
             approach = max(self._pairs(state, horizon), self._walls(state, horizon))
-        if release_in <= self.horizon(dt, read_every):
+        if release_in <= horizon:
             approach = max(approach, self.inlet_m_s)
         bounds = {
             "dt_max": self.dt_max,
@@ -132,10 +136,10 @@ class StepRule:
             target, bound = self.dt_min, "dt_min"
         return Choice(target, read_every, bound, approach)
 
-    def horizon(self, dt: float, read_every: int) -> float:
-        """How far ahead (s) the overlap bound looks from a step ``dt`` with reads every
-        ``read_every`` steps: the ramp's time and the steps until the approach speeds
-        are found again."""
+    def horizon(self, dt: float, read_every: float) -> float:
+        """How far ahead (s) the overlap bound looks for steps ``dt`` with reads every
+        ``read_every`` such steps: the ramp's time and the steps until the approach
+        speeds are found again."""
         return (HORIZON_STEPS + APPROACH_EVERY * read_every) * dt
 
     def _spin(self, state: NDArray[np.float64], i: NDArray[np.intp]) -> NDArray[np.float64]:
