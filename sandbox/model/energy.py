@@ -38,8 +38,8 @@ def check_energy(
     if common.size:
         # exact sums: the read order of bodies varies between runs, and a
         # rounded sum would make this figure differ in its last digits
-        weights = weight[ia] if not isinstance(weight, float) else np.ones(common.size)
-        drift = math.fsum(weights) * (st.drift - st.prev_drift)
+        mass = float(common.size) if isinstance(weight, float) else math.fsum(weight[ia])
+        drift = mass * (st.drift - st.prev_drift)
         gain = math.fsum(e_now[ia]) - math.fsum(st.prev_e[ib]) - drift
         if gain > st.energy_gain:
             st.energy_gain = gain

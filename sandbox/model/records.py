@@ -101,7 +101,7 @@ def crossing(
     >>> crossing(row, 1.0, 0.0, 2.0)[0, :3].round(12).tolist()
     [1.95, 0.0, 1.0]
     """
-    x, y, vx, vy, ang, om = state.T
+    y, vy = state[:, 1], state[:, 3]
     dy = y - line_y
     if accel > 0:
         # y(t - tau) = y - vy tau + accel tau^2 / 2 = line_y, smaller root;
@@ -110,6 +110,19 @@ def crossing(
         tau = 2.0 * dy / (vy + disc)
     else:
         tau = dy / vy
+    back = free_flight_back(state, tau, accel)
+    back[:, 1] = line_y  # exactly, rather than through the rounding of the flight
+    return np.column_stack([t - tau, back])
+
+
+def free_flight_back(
+    state: NDArray[np.float64], tau: float | NDArray[np.float64], accel: float
+) -> NDArray[np.float64]:
+    """Rows ``x, y, vx, vy, angle, omega`` carried back ``tau`` seconds (a number, or
+    one per row) along free flight under ``accel`` along ``y``: exact for a grain in
+    no contact over that time. A new array; ``tau = 0`` gives a copy."""
+    x, y, vx, vy, ang, om = state.T
     return np.column_stack(
-        [t - tau, x - vx * tau, np.full_like(y, line_y), vx, vy - accel * tau, ang - om * tau, om]
-    )
+        [x - vx * tau, y - (vy * tau - 0.5 * accel * tau * tau), vx, vy - accel * tau,
+         ang - om * tau, om]
+    )  # fmt: skip

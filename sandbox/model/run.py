@@ -44,6 +44,7 @@ from .records import (
     ChuteResult,
     Progress,
     crossing,
+    free_flight_back,
 )
 from .state import LoopState, dump_state, load_state
 from .step import AdaptiveSchedule, Schedule, schedule
@@ -299,24 +300,12 @@ def _read(
     if e_now is not None:
         st.prev_ids, st.prev_e, st.prev_drift = ids[keep], e_now[keep], st.drift
     if snap is not None:
-        back = _free_flight_back(state[keep], t - snap, config.physics.g_along_m_s2)
+        # read at the first step at or past its time: carried back to it
+        back = free_flight_back(state[keep], t - snap, config.physics.g_along_m_s2)
         st.snapshots[snap] = _snapshot(st, ids[keep], back)
     if record:
         _record_trajectories(st, ids[keep], state[keep], config.trajectory_every_grain, t)
     return state[keep]
-
-
-def _free_flight_back(state: NDArray[np.float64], back: float, g: float) -> NDArray[np.float64]:
-    """The state ``back`` seconds before, along free flight (a snapshot is read at the
-    first step at or past its time: exact for every grain not in a contact then)."""
-    if back == 0:
-        return state
-    out = state.copy()
-    out[:, 0] -= state[:, 2] * back
-    out[:, 1] -= state[:, 3] * back - 0.5 * g * back * back
-    out[:, 3] -= g * back
-    out[:, 4] -= state[:, 5] * back
-    return out
 
 
 def _snapshot(st: LoopState, ids: NDArray[Any], state: NDArray[np.float64]) -> Any:

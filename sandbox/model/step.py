@@ -13,7 +13,8 @@ At reads of the bodies a *target* step is set, the smallest of
 
 clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
 most 2% per step up and 5% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
-is the time the fall needs. The
+(:data:`HORIZON_STEPS`) is the time the fall needs, counted in steps of the size the run
+would take without any approach. The
 target is a function of the read state (positions and velocities, through maxima that
 do not depend on the order of the bodies) and the step of the step before, so the same
 configuration and seed give the same step sequence.
@@ -57,11 +58,14 @@ RAMP_DOWN = 1.05
 """The step falls by at most 5% from one step to the next: a ramp down by any factor
 then takes at most ``RAMP_DOWN / (RAMP_DOWN - 1) = 21`` steps of time, so that an
 approach first seen a few millimetres away is met with the step it needs; falls are
-rare, and each costs little (see :data:`RAMP`). Falls of 10% left one bent-chute run
-in five at an energy gain of 1.2e-4 relative (5%: 7e-5 on the same run)."""
+rare, and each costs little (see :data:`RAMP`). With a horizon in present steps (see
+:data:`HORIZON_STEPS`), falls of 10% left one bent-chute run in five at an energy
+gain of 1.2e-4 relative, and 5% at 7e-5; with the horizon as it is, 1e-14."""
 HORIZON_STEPS = 64
-"""The horizon, in steps of the present size: a rise back after a fall takes about 51
-such steps, so an approach seen within it is not met on the way up."""
+"""The horizon, in steps of the size the run would take without any approach (the
+tunnelling bound or ``dt_max``): a fall from that size takes at most 21 such steps of
+time and the rise back about 51, so an approach seen within it is not met on the way
+up."""
 APPROACH_EVERY = 4
 """The approach speeds of the contacts that will form are found at every 4th read (and
 at each release); the reads between keep them (the k-d tree costs about a pymunk
@@ -116,10 +120,11 @@ class StepRule:
             v_max += float(np.abs(state[:, 5]).max()) * self.reach
         steps = READ_FRACTION * self.thin / (v_max * dt) if v_max > 0 else math.inf
         read_every = int(max(1, min(MAX_READ_STEPS, steps)))
+        tunnel = TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf
         # the horizon runs in steps of the size the run would rise to without any
         # approach (not of the present one, which an approach has made small: its
         # horizon would shrink until the approach fell out of it and the step rose)
-        free = min(self.dt_max, TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf)
+        free = min(self.dt_max, tunnel)
         horizon = self.horizon(free, read_every * dt / free)
         if approach is None:
             approach = max(self._pairs(state, horizon), self._walls(state, horizon))
@@ -127,7 +132,7 @@ class StepRule:
             approach = max(approach, self.inlet_m_s)
         bounds = {
             "dt_max": self.dt_max,
-            "tunnel": TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf,
+            "tunnel": tunnel,
             "overlap": self.overlap * self.thin / approach if approach > 0 else math.inf,
         }
         bound = min(bounds, key=lambda k: bounds[k])
@@ -189,14 +194,11 @@ class StepRule:
         w_line = np.where(within, towards, 0.0)
         # the ridges' tips: along the line from the tip to the centre (the walls' ends
         # are the chute's top and exit, which no grain meets)
-        w_end, gap_end = [], []
-        for end in self.tips[None, :, :]:
-            r = p - end
-            dist = np.maximum(np.hypot(r[..., 0], r[..., 1]), 1e-300)
-            w_end.append(-(r * v).sum(-1) / dist)
-            gap_end.append(dist - self.reach)
-        w = np.concatenate([w_line.ravel(), *(x.ravel() for x in w_end)])
-        gaps = np.concatenate([gap.ravel(), *(x.ravel() for x in gap_end)])
+        r = p - self.tips[None, :, :]
+        dist = np.maximum(np.hypot(r[..., 0], r[..., 1]), 1e-300)
+        w_tip = -(r * v).sum(-1) / dist
+        w = np.concatenate([w_line.ravel(), w_tip.ravel()])
+        gaps = np.concatenate([gap.ravel(), (dist - self.reach).ravel()])
         if self.spins:
             w = w + np.abs(state[:, 5]).max() * self.reach
         return self.rebound * _fastest_meeting(w, gaps, horizon, self.thin)
