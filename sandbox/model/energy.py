@@ -34,17 +34,35 @@ def check_energy(
     weight = _mass_ratio(st.on_chute, ids, gr)
     if not isinstance(weight, float):
         kinetic, e_now = weight * kinetic, weight * e_now
-    common, ia, ib = np.intersect1d(ids, st.prev_ids, assume_unique=True, return_indices=True)
-    if common.size:
+    ia, ib = _common(ids, st.prev_ids)
+    if ia.size:
         # exact sums: the read order of bodies varies between runs, and a
         # rounded sum would make this figure differ in its last digits
-        mass = float(common.size) if isinstance(weight, float) else math.fsum(weight[ia])
+        mass = float(ia.size) if isinstance(weight, float) else _exact_sum(weight[ia])
         drift = mass * (st.drift - st.prev_drift)
-        gain = math.fsum(e_now[ia]) - math.fsum(st.prev_e[ib]) - drift
+        gain = _exact_sum(e_now[ia]) - _exact_sum(st.prev_e[ib]) - drift
         if gain > st.energy_gain:
             st.energy_gain = gain
-            st.energy_scale = math.fsum(kinetic[ia])
+            st.energy_scale = _exact_sum(kinetic[ia])
     return e_now
+
+
+def _common(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Where the bodies of ``ids`` present in ``prev`` (both without repeats) sit in
+    each: the indices into ``ids`` in its order, and the matching ones into ``prev``."""
+    if not prev.size or not ids.size:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    order = np.argsort(prev, kind="stable")
+    at = np.minimum(np.searchsorted(prev, ids, sorter=order), prev.size - 1)
+    ib = order[at]
+    ia = np.flatnonzero(prev[ib] == ids)
+    return ia, ib[ia]
+
+
+def _exact_sum(x: NDArray[np.float64]) -> float:
+    """The correctly rounded sum (whatever the order of ``x``)."""
+    return math.fsum(x.tolist())
 
 
 def _mass_ratio(on_chute: OnChute, ids: NDArray[Any], gr: Mixture) -> NDArray[np.float64] | float:

@@ -24,6 +24,7 @@ checkpoint of it is data (arrays and a JSON text), from which the space is rebui
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -68,6 +69,7 @@ class _Plan:
     continuous: bool
     rate: float  # continuous feed: grains per second
     planned: int  # grains the feed will release
+    at_once: int  # about the most grains on the chute at once (sizes the spatial hash)
     spins: bool  # grains turn in contacts: rotation holds energy too
     wall_left: NDArray[np.float64]
     wall_right: NDArray[np.float64]
@@ -90,12 +92,21 @@ def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
         continuous=continuous,
         rate=rate,
         planned=planned,
+        at_once=int(min(planned, rate * _transit_s(config, chute))) if continuous else planned,
         # rice turns in any contact; disks only under contact friction
         spins=gr.rice or ph.friction_grain_grain > 0 or ph.friction_grain_wall > 0,
         wall_left=wall_left,
         wall_right=wall_right,
         ridges=chute.ridges(),
     )
+
+
+def _transit_s(config: ExperimentConfig, chute: Chute) -> float:
+    """About how long a grain of the feed takes down ``chute``: free fall from the mean
+    inlet speed over its length (inf when nothing moves it)."""
+    v0, g = config.feed.v_mean_m_s, config.physics.g_along_m_s2
+    v1 = math.sqrt(max(0.0, v0 * v0 + 2.0 * g * chute.length_m))
+    return 2.0 * chute.length_m / (v0 + v1) if v0 + v1 > 0 else math.inf
 
 
 def planned_grains(config: ExperimentConfig, chute: Chute) -> int:
@@ -162,7 +173,7 @@ def simulate_chute(
     if resume is not None:
         st = load_state(resume, config, chute)
     else:
-        space = world.make_space(config.physics, config.mixture, n_grains_hint=plan.planned)
+        space = world.make_space(config.physics, config.mixture, n_grains_hint=plan.at_once)
         world.add_walls(space, chute, config.mixture)
         st = LoopState(space=space, rng=rng)
     reader = world.BodyReader()
@@ -289,23 +300,25 @@ def _read(
         )
     past, out = _classify(st, ids, state, chute, plan)
     t = st.t
-    if past.any():
-        _record_exits(st, ids[past], state[past], chute, config.physics.g_along_m_s2, t)
-    for bid, row in zip(ids[out], state[out], strict=True):
+    at, escaped = np.flatnonzero(past), np.flatnonzero(out)
+    if at.size:
+        _record_exits(st, ids[at], state[at], chute, config.physics.g_along_m_s2, t)
+    for bid, row in zip(ids[escaped], state[escaped], strict=True):
         st.lanes.pop(int(bid), None)
         _, _, body, shape, _ = st.on_chute.pop(int(bid))
         st.escapes.append((float(row[0]), float(row[1])))
         world.remove(st.space, body, shape)
-    keep = ~(past | out)  # the grains still on the chute
+    gone = np.flatnonzero(past | out)  # np.delete: a row mask costs four times as much
+    ids, state = np.delete(ids, gone), np.delete(state, gone, axis=0)  # still on the chute
     if e_now is not None:
-        st.prev_ids, st.prev_e, st.prev_drift = ids[keep], e_now[keep], st.drift
+        st.prev_ids, st.prev_e, st.prev_drift = ids, np.delete(e_now, gone), st.drift
     if snap is not None:
         # read at the first step at or past its time: carried back to it
-        back = free_flight_back(state[keep], t - snap, config.physics.g_along_m_s2)
-        st.snapshots[snap] = _snapshot(st, ids[keep], back)
+        back = free_flight_back(state, t - snap, config.physics.g_along_m_s2)
+        st.snapshots[snap] = _snapshot(st, ids, back)
     if record:
-        _record_trajectories(st, ids[keep], state[keep], config.trajectory_every_grain, t)
-    return state[keep]
+        _record_trajectories(st, ids, state, config.trajectory_every_grain, t)
+    return state
 
 
 def _snapshot(st: LoopState, ids: NDArray[Any], state: NDArray[np.float64]) -> Any:

@@ -176,31 +176,43 @@ class StepRule:
         A piece is met where the grain's path at its normal speed to the piece's line
         reaches that line within the piece (a grain sliding along a wall towards a
         bend meets the next piece, which its distance to the corner would not show);
-        a ridge's tip is met along the line from it."""
+        a ridge's tip is met along the line from it.
+
+        Only the (grain, piece) pairs whose gap the grain's whole speed could close
+        within the horizon are looked at further: a normal speed is at most the
+        speed, so the others cannot meet (the figure is the same as over all pairs)."""
         if not len(state) or not len(self.segments):
             return 0.0
-        p, v = state[:, None, :2], state[:, None, 2:4]
-        a, b = self.segments[None, :, :2], self.segments[None, :, 2:]
-        ab = b - a
-        length = np.maximum(np.hypot(ab[..., 0], ab[..., 1]), 1e-300)
-        tang = ab / length[..., None]
-        normal = np.stack([-tang[..., 1], tang[..., 0]], axis=-1)
-        side = ((p - a) * normal).sum(-1)
-        towards = -np.sign(side) * (v * normal).sum(-1)  # normal speed towards the line
-        gap = np.abs(side) - self.reach
+        spin = float(np.abs(state[:, 5]).max()) * self.reach if self.spins else 0.0
+        reach_out = (np.hypot(state[:, 2], state[:, 3]) + spin) * horizon * (1.0 + 1e-9)
+        reach_out += SLACK_FRACTION * self.thin
+        seg = self.segments
+        ab_x, ab_y = seg[:, 2] - seg[:, 0], seg[:, 3] - seg[:, 1]
+        length = np.maximum(np.hypot(ab_x, ab_y), 1e-300)
+        tx, ty = ab_x / length, ab_y / length
+        nx, ny = -ty, tx
+        dx = state[:, 0, None] - seg[None, :, 0]
+        dy = state[:, 1, None] - seg[None, :, 1]
+        side = dx * nx + dy * ny  # (grains, pieces)
+        gap_all = np.abs(side) - self.reach
+        i, j = np.nonzero(gap_all <= reach_out[:, None])
+        vx, vy = state[i, 2], state[i, 3]
+        s, gap = side[i, j], gap_all[i, j]
+        towards = -np.sign(s) * (vx * nx[j] + vy * ny[j])  # normal speed towards the line
         when = np.clip(gap, 0.0, None) / np.maximum(towards, 1e-300)
-        along = ((p - a) * tang).sum(-1) + (v * tang).sum(-1) * when
-        within = (along >= -self.reach) & (along <= length + self.reach)
+        along = (dx[i, j] * tx[j] + dy[i, j] * ty[j]) + (vx * tx[j] + vy * ty[j]) * when
+        within = (along >= -self.reach) & (along <= length[j] + self.reach)
         w_line = np.where(within, towards, 0.0)
         # the ridges' tips: along the line from the tip to the centre (the walls' ends
         # are the chute's top and exit, which no grain meets)
+        p, v = state[:, None, :2], state[:, None, 2:4]
         r = p - self.tips[None, :, :]
         dist = np.maximum(np.hypot(r[..., 0], r[..., 1]), 1e-300)
         w_tip = -(r * v).sum(-1) / dist
-        w = np.concatenate([w_line.ravel(), w_tip.ravel()])
-        gaps = np.concatenate([gap.ravel(), (dist - self.reach).ravel()])
+        w = np.concatenate([w_line, w_tip.ravel()])
+        gaps = np.concatenate([gap, (dist - self.reach).ravel()])
         if self.spins:
-            w = w + np.abs(state[:, 5]).max() * self.reach
+            w = w + spin
         return self.rebound * _fastest_meeting(w, gaps, horizon, self.thin)
 
 

@@ -149,6 +149,20 @@ def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts
             log.max_depth_m = -p.distance
 
 
+HASH_CELL_SIZES = 4.0
+"""The spatial hash's cell, in grain sizes. Chipmunk clears every cell of its table and
+inserts each shape into every cell its box touches, each step: with one-size cells a
+disk touches about 4 cells, with 4-size cells about 1.6, and a monolayer this dilute
+(about 1% of the chute covered) has few shapes per cell to test either way. On a
+continuous feed of 10^4 disks/s (4300 on the chute) a step cost 1.05 ms with one-size
+cells and ten cells per grain planned, 0.6 ms with this and
+:data:`HASH_CELLS_PER_GRAIN`; the four default chutes ran 25-40% faster, their records
+unchanged (``benchmarks/sandbox_scale.py``)."""
+HASH_CELLS_PER_GRAIN = 2
+"""Cells of the spatial hash's table per grain in the space at once (the clearing of
+every cell each step made pymunk's advice of ten per grain the larger cost)."""
+
+
 def make_space(
     physics: PhysicsConfig,
     grains: GrainConfig | Mixture,
@@ -162,9 +176,11 @@ def make_space(
     the walls) gets its own handler with its own restitution, so exactly one
     handler writes any contact.
 
-    The hash cell is one grain size (diameter, or rice length) and the table holds about ten cells
-    per grain (pymunk's advice); the default bounding-box tree is orders of
-    magnitude slower for thousands of equal grains at m/s speeds.
+    ``n_grains_hint``: about the most grains in the space at once. The hash cell is
+    :data:`HASH_CELL_SIZES` grain sizes (diameter, or rice length) and the table has
+    :data:`HASH_CELLS_PER_GRAIN` cells per grain (at least 1000); the default
+    bounding-box tree is orders of magnitude slower for thousands of equal grains at
+    m/s speeds.
     ``collision_slop`` is a small fraction of the grain size: pymunk's default
     0.1 would be 10 cm in SI units.
     """
@@ -173,7 +189,9 @@ def make_space(
     mix = grains if isinstance(grains, Mixture) else Mixture((grains,), physics)
     space.iterations = physics.iterations or (30 if mix.rice else 10)  # 0: by shape
     space.collision_slop = physics.collision_slop_fraction * mix.thin_m
-    space.use_spatial_hash(mix.size_m, max(1000, 10 * n_grains_hint))
+    space.use_spatial_hash(
+        HASH_CELL_SIZES * mix.size_m, max(1000, HASH_CELLS_PER_GRAIN * n_grains_hint)
+    )
     names = mix.names
     logs: dict[tuple[str, str], Contacts] = {}
     for i, a in enumerate(names):
@@ -414,6 +432,7 @@ class BodyReader:
         ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
         ids = ids.reshape(-1, _LAYOUT.int_stride)[:, _LAYOUT[pymunk.batch.BodyFields.BODY_ID][0]]
         states = floats.reshape(-1, _LAYOUT.float_stride)[:, _COLUMNS]
-        # get_space_bodies also lists the static body the walls hang on.
-        dynamic = ids != space.static_body.id
-        return ids[dynamic], states[dynamic]
+        # get_space_bodies also lists the static body the walls hang on: cut out by
+        # position (a boolean mask over the rows costs four times as much)
+        static = np.flatnonzero(ids == space.static_body.id)
+        return np.delete(ids, static), np.delete(states, static, axis=0)

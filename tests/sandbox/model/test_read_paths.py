@@ -1,0 +1,127 @@
+"""The quick paths of a read against plain ones written out here: the wall approach of
+the adaptive step, found only for the (grain, piece) pairs a grain's speed could close,
+against every pair; the matching of two reads' bodies against ``np.intersect1d``; the
+body reader against pymunk's bodies one by one."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sandbox.config import ExperimentConfig
+from sandbox.geometry import BentChute, ChannelledChute, Chute, StraightChute, TaperedChute
+from sandbox.model import energy, world
+from sandbox.model import step as stepmod
+
+
+def _every_pair(rule: stepmod.StepRule, state: np.ndarray, horizon: float) -> float:
+    """The wall approach over every (grain, piece) pair and every tip, by the rule's
+    definition (``StepRule._walls``), with no pair left out."""
+    best = 0.0
+    spin = float(np.abs(state[:, 5]).max()) * rule.reach if rule.spins else 0.0
+    for x, y, vx, vy, _, _ in state:
+        for x0, y0, x1, y1 in rule.segments:
+            length = max(math.hypot(x1 - x0, y1 - y0), 1e-300)
+            tx, ty = (x1 - x0) / length, (y1 - y0) / length
+            nx, ny = -ty, tx
+            side = (x - x0) * nx + (y - y0) * ny
+            towards = -math.copysign(1.0, side) * (vx * nx + vy * ny) if side else 0.0
+            gap = abs(side) - rule.reach
+            when = max(gap, 0.0) / max(towards, 1e-300)
+            along = ((x - x0) * tx + (y - y0) * ty) + (vx * tx + vy * ty) * when
+            w = (towards if -rule.reach <= along <= length + rule.reach else 0.0) + spin
+            if w > 0 and gap <= w * horizon + stepmod.SLACK_FRACTION * rule.thin:
+                best = max(best, w)
+        for tx_, ty_ in rule.tips:
+            dist = max(math.hypot(x - tx_, y - ty_), 1e-300)
+            w = -((x - tx_) * vx + (y - ty_) * vy) / dist + spin
+            if w > 0 and dist - rule.reach <= w * horizon + stepmod.SLACK_FRACTION * rule.thin:
+                best = max(best, w)
+    return rule.rebound * best
+
+
+CHUTES: list[Chute] = [
+    StraightChute(name="s", width_m=0.1, length_m=0.5),
+    TaperedChute(name="t", length_m=1.0),
+    BentChute(name="b", length_m=0.5, width_m=0.1, shift_m=0.05, bend_start_m=0.2, bend_end_m=0.3),
+    ChannelledChute(name="c", length_m=0.5, width_m=0.1, channels=4, ridge_start_m=0.2),
+]
+
+
+@pytest.mark.parametrize("chute", CHUTES, ids=[c.name for c in CHUTES])
+@pytest.mark.parametrize("spins", [False, True])
+def test_the_wall_approach_is_that_of_every_pair(chute: Chute, spins: bool) -> None:
+    cfg = dataclasses.replace(ExperimentConfig(), chutes=(chute,))
+    rule = stepmod.step_rule(cfg, chute)
+    assert rule is not None
+    rule = dataclasses.replace(rule, spins=spins)
+    rng = np.random.default_rng(7)
+    left, right = chute.walls()
+    met = 0
+    for _ in range(40):
+        n = int(rng.integers(1, 60))
+        y = rng.uniform(0.0, chute.length_m, n)
+        xl = np.interp(y, left[:, 1], left[:, 0])
+        xr = np.interp(y, right[:, 1], right[:, 0])
+        x = xl + (xr - xl) * rng.beta(0.3, 0.3, n)  # many near the walls
+        speed = float(rng.choice([0.05, 0.5, 2.0]))
+        state = np.column_stack(
+            [x, y, rng.normal(0, speed, n), rng.normal(2, 1, n), np.zeros(n), rng.normal(0, 50, n)]
+        )
+        horizon = float(rng.choice([1e-4, 4e-3, 2e-2]))
+        expected = _every_pair(rule, state, horizon)
+        assert rule._walls(state, horizon) == pytest.approx(expected, rel=1e-12, abs=0)
+        met += expected > 0
+    assert met >= 10  # the cases meet walls, so the comparison is not of zeros
+
+
+def test_two_reads_are_matched_as_intersect1d_matches_them() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        ids = (rng.permutation(200)[: rng.integers(0, 80)] * 16 + 4096).astype(np.uintp)
+        prev = (rng.permutation(200)[: rng.integers(0, 80)] * 16 + 4096).astype(np.uintp)
+        _, ia0, ib0 = np.intersect1d(ids, prev, assume_unique=True, return_indices=True)
+        ia, ib = energy._common(ids, prev)
+        assert sorted(zip(ia.tolist(), ib.tolist(), strict=True)) == sorted(
+            zip(ia0.tolist(), ib0.tolist(), strict=True)
+        )
+        assert np.array_equal(ids[ia], prev[ib])
+
+
+def test_the_exact_sum_is_the_correctly_rounded_one() -> None:
+    x = np.array([1e16, 1.0, -1e16, 1e-3] * 50)
+    assert energy._exact_sum(x) == math.fsum(x.tolist()) == pytest.approx(50.05, rel=1e-15)
+    assert energy._exact_sum(x[::-1]) == energy._exact_sum(x)
+
+
+def test_the_reader_gives_every_dynamic_body_and_not_the_static_one() -> None:
+    cfg = ExperimentConfig()
+    space = world.make_space(cfg.physics, cfg.mixture, 50)
+    world.add_walls(space, cfg.chutes[0], cfg.mixture)
+    bodies = []
+    for k in range(50):
+        body, _ = world.add_grain(
+            space,
+            cfg.mixture.types[0],
+            0.01 + 0.002 * k,
+            0.1 + 1e-4 * k,
+            0.1 * k,
+            1.0 - 0.01 * k,
+            1.0,
+            0.0,
+            0,
+        )
+        body.angle, body.angular_velocity = 0.1 * k, -0.2 * k
+        bodies.append(body)
+    space.remove(bodies[17], *bodies[17].shapes)  # a hole in pymunk's list of bodies
+    del bodies[17]
+    ids, state = world.BodyReader().read(space)
+    assert space.static_body.id not in ids.tolist()
+    by_id = {int(i): row for i, row in zip(ids, state, strict=True)}
+    assert sorted(by_id) == sorted(b.id for b in bodies)
+    for b in bodies:
+        want = [b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity]
+        assert by_id[b.id].tolist() == want
