@@ -153,11 +153,11 @@ HASH_CELL_SIZES = 4.0
 """The spatial hash's cell, in grain sizes. Chipmunk clears every cell of its table and
 inserts each shape into every cell its box touches, each step: with one-size cells a
 disk touches about 4 cells, with 4-size cells about 1.6, and a monolayer this dilute
-(about 1% of the chute covered) has few shapes per cell to test either way. On a
-continuous feed of 10^4 disks/s (4300 on the chute) a step cost 1.05 ms with one-size
-cells and ten cells per grain planned, 0.6 ms with this and
-:data:`HASH_CELLS_PER_GRAIN`; the four default chutes ran 25-40% faster, their records
-unchanged (``benchmarks/sandbox_scale.py``)."""
+(about 1% of the chute covered) has few shapes per cell to test either way. On the
+continuous feed of 10^4 disks/s of ``benchmarks/sandbox_scale.py`` (4300 on the chute)
+the mean pymunk step was 1.06 ms with one-size cells and ten cells per planned grain,
+about 0.55 ms with this and :data:`HASH_CELLS_PER_GRAIN` (2-8 sizes measured alike);
+the four default chutes ran 20-40% faster with the same exit records."""
 HASH_CELLS_PER_GRAIN = 2
 """Cells of the spatial hash's table per grain in the space at once (the clearing of
 every cell each step made pymunk's advice of ten per grain the larger cost)."""
