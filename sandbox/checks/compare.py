@@ -1,6 +1,6 @@
 """Check a simulated chute flow against the continuum model, as numbers.
 
-What ``chute compare RUN_DIR`` does, per chute of constant width:
+What ``chute compare RUN_DIR`` does for the thesis model, per chute:
 
 1. Coarse-grain every batch (grains released together on the feed line) at
    each recorded frame: the across-chute density rho(x, tau) and flux
@@ -28,8 +28,11 @@ What ``chute compare RUN_DIR`` does, per chute of constant width:
    maxima / minima of the simulation at the last frame; the fraction of
    predictions with an observation within two kernel widths.
 
-Chutes whose width varies (widening, tapered) are skipped with the reason:
-the 1-D model has a fixed width.
+On a chute whose width varies (widening, tapered) the fields are drawn per unit
+``xi * W_ref`` (``xi`` a grain's place between the walls at its own depth, ``W_ref`` the
+exit's width), the diagram is fitted to the lab density and flux, and the model is
+marched between the walls at each batch's depth (``continuum.thesis_frame``,
+docs/theory.md §9.5).
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ from continuum import diagrams
 from continuum.grid import Grid, Wall
 from continuum.march import initial_state, march
 from continuum.schemes import GodunovScheme, Problem
+from continuum.thesis_frame import Walls, march_frame
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError
@@ -101,6 +105,15 @@ class BatchFields:
     tau: Array
     density: Array
     flux: Array
+    walls: Walls | None = None  # varying width: the walls at the batch's depth, in tau
+    stretch: Array | None = None  # varying width: w(tau) / the reference width, per frame
+
+    def lab(self) -> tuple[Array, Array]:
+        """Density and flux in the lab (per metre across): the fields are per unit
+        ``xi * W_ref`` where the width varies."""
+        if self.stretch is None:
+            return self.density, self.flux
+        return self.density / self.stretch[:, None], self.flux / self.stretch[:, None]
 
 
 def constant_width(chute: Chute) -> float | None:
@@ -149,6 +162,60 @@ def batch_fields(
         if len(taus) >= 3:
             out.append(BatchFields(int(b), n, np.array(taus), np.array(dens), np.array(flux)))
     return out
+
+
+def reference_width(chute: Chute) -> float:
+    """The width the fields of a chute of varying width are drawn on: its exit's."""
+    return float(chute.right_x(chute.exit_y) - chute.left_x(chute.exit_y))
+
+
+def frame_fields(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
+) -> list[BatchFields]:
+    """Fields of every batch of a chute whose width varies, per unit ``xi * W_ref``
+    (``xi`` each grain's place between the walls at its own depth, ``W_ref`` the exit's
+    width: :func:`reference_width`), at every frame with the whole batch on the chute;
+    each batch with the walls at its depth predicted from its mean depth and speed at
+    tau0 (free fall, the kinetic comparison's rule), which the thesis model follows."""
+    from .kinetic_compare import batch_frame, batch_grains, walls_at
+
+    w_ref = reference_width(chute)
+    g = config.physics.g_along_m_s2
+    out = []
+    for bg in batch_grains(traj, config):
+        k0 = min(int(np.searchsorted(bg.tau, settings.tau0_s - 1e-9)), bg.tau.size - 1)
+        g0 = bg.frames[k0]
+        frame = batch_frame(chute, float(g0["y"].mean()), float(g0["vy"].mean()), g,
+                            float(bg.tau[k0]), float(bg.tau[-1]))  # fmt: skip
+        dens, flux = [], []
+        for fr in bg.frames:
+            left, width = walls_at(chute, fr["y"])
+            xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
+            f = coarse_grain(
+                xi * w_ref,
+                fr["vx"],
+                window=(0.0, w_ref),
+                cells=settings.cells,
+                width=settings.width_m,
+                kernel=settings.kernel,
+            )
+            dens.append(f.density)
+            flux.append(f.flux)
+        stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
+        fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
+                             walls=_walls_of(frame), stretch=stretch)  # fmt: skip
+        out.append(fields)
+    return out
+
+
+def _walls_of(frame: Any) -> Walls:
+    """The walls ``(l, w)`` of a kinetic-comparison frame ``t -> (l, w, l', w')``."""
+
+    def walls(t: float) -> tuple[float, float]:
+        left, width, _, _ = frame(t)
+        return left, width
+
+    return walls
 
 
 def continuum_prediction(
@@ -261,8 +328,12 @@ class _Predictor:
     a: float = 1.0
     b: float = 1.0
 
-    def __call__(self, f: BatchFields, k0: int, nu: float) -> Array:
-        taus = f.tau[k0:] * (self.a / self.b)
+    def __call__(self, f: BatchFields, k0: int, nu: float, frames: int | None = None) -> Array:
+        """The prediction from frame ``k0`` to the last (or to ``frames`` frames)."""
+        end = f.tau.size if frames is None else k0 + frames
+        taus = f.tau[k0:end] * (self.a / self.b)
+        if f.walls is not None:
+            return self._in_frame(f, k0, nu, taus)
         rho = continuum_prediction(
             self.diagram,
             self.width,
@@ -272,6 +343,19 @@ class _Predictor:
             taus,
         )
         return rho / self.a
+
+    def _in_frame(self, f: BatchFields, k0: int, nu: float, taus: Array) -> Array:
+        """The march between the batch's walls (``continuum.thesis_frame``), in the
+        diagram's units (time ``t' = (a / b) t``), back per unit ``xi * W_ref``."""
+        walls, back = f.walls, self.b / self.a
+        assert walls is not None
+        r0 = self.a * self.width * f.density[k0]  # R = W_ref rho' grains per unit xi
+        branch = np.where(f.flux[k0] < 0, -1, 1).astype(np.int8)
+        res = march_frame(
+            self.diagram, nu * self.b / self.a, lambda t: walls(t * back), r0, branch,
+            list(taus), GodunovScheme(order=2),
+        )  # fmt: skip
+        return np.asarray(res.R / (self.a * self.width), dtype=float)
 
 
 def compare_fields(
@@ -295,10 +379,11 @@ def compare_fields(
     """
     if not fields:
         raise ConfigError("no batch has enough frames on the chute to compare")
-    rho_max = 1.05 * max(float(f.density.max()) for f in fields)
+    labs = [f.lab() for f in fields]
+    rho_max = 1.05 * max(float(d.max()) for d, _ in labs)
     md = measured_diagram(
-        np.concatenate([f.density.ravel() for f in fields]),
-        np.concatenate([f.flux.ravel() for f in fields]),
+        np.concatenate([d.ravel() for d, _ in labs]),
+        np.concatenate([q.ravel() for _, q in labs]),
         rho_max,
         settings.bins,
     )
@@ -343,7 +428,7 @@ def _fit_nu(predict: _Predictor, batches: list[tuple[BatchFields, int]], dx: flo
     def objective(log_nu: float) -> float:
         errs = []
         for f, k0 in batches:
-            pr = predict(f, k0, 10.0**log_nu)
+            pr = predict(f, k0, 10.0**log_nu, frames=2)
             errs.append(float(l1(pr[1], f.density[k0 + 1], dx, f.count)))
         return float(np.mean(errs))
 

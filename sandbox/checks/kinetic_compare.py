@@ -2,7 +2,7 @@
 references that bracket what any model of the across-chute profile can do.
 
 Per chute and batch (grains released together), from the frame at ``tau0`` after the
-batch's release, using only what the batch is at ``tau0`` (docs/theory.md §9.5):
+batch's release, using only what the batch is at ``tau0`` (docs/theory.md §9.6):
 
 - **the walls at the batch's depth**: the batch's mean depth goes down the chute as
   ``y(t) = y0 + v0 (t - tau0) + g_along (t - tau0)^2 / 2`` (frictionless sliding), and
@@ -362,15 +362,22 @@ def compare_chute(
     diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
 ) -> ModelsComparison:  # fmt: skip
     """One chute against every model (``settings``: a ``CompareSettings``)."""
-    from .compare import batch_fields, compare_fields, constant_width
+    from .compare import (
+        batch_fields,
+        compare_fields,
+        constant_width,
+        frame_fields,
+        reference_width,
+    )
 
     kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
                       classes, refine)  # fmt: skip
     width = constant_width(chute)
-    if width is None:
-        why = "the thesis model has a fixed width (its moving-frame form: docs/theory.md §9.4)"
-        return ModelsComparison(kin, None, why)
-    fields = batch_fields(traj, chute, config, settings)
+    if width is None:  # the thesis model between the walls at the batch's depth
+        fields = frame_fields(traj, chute, config, settings)
+        width = reference_width(chute)
+    else:
+        fields = batch_fields(traj, chute, config, settings)
     thesis = compare_fields(fields, width, settings, diagram, scale=diagram is not None)
     return ModelsComparison(kin, thesis)
 

@@ -175,11 +175,11 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
         assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
         assert r["l1_ballistic"][0] == pytest.approx(0.0, abs=1e-9)
         assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
-    for name in ("straight", "bent"):  # constant width: the thesis model runs too
-        thesis = out[name]["models"]["thesis"]
-        assert len(thesis["l1"]) == len(thesis["correlation"]) == len(out[name]["times"])
-    for name in ("widening", "tapered"):
-        assert "fixed width" in out[name]["models"]["thesis"]["skipped"]
+    for r in out.values():  # the thesis model too, between moving walls where need be
+        thesis = r["models"]["thesis"]
+        assert len(thesis["l1"]) == len(thesis["correlation"]) == len(r["times"])
+        assert thesis["l1"][0] == pytest.approx(0.0, abs=1e-9)  # its initial condition
+        assert all(math.isfinite(v) for v in thesis["l1"])
     saved = json.loads((default_run / "compare.json").read_text())
     assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
 
@@ -205,7 +205,7 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
     """Issue 18's check on the default experiment (at its former fixed step, see the
     fixture): the kinetic model below a constant density at every compared frame on
     every chute, and its pattern correlated with the simulation's on the straight
-    chute; the thesis model behind it."""
+    chute; the thesis model behind it at the last frame on every chute."""
     import json
 
     from sandbox.app.cli import main
@@ -217,7 +217,8 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
         assert all(a < b for a, b in zip(r["l1"][1:], r["l1_baseline"][1:], strict=True)), name
     straight = out["straight"]
     assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
-    assert straight["models"]["thesis"]["l1"][-1] > straight["l1"][-1]
+    for name, r in out.items():  # the thesis model, between moving walls where need be
+        assert r["models"]["thesis"]["l1"][-1] > r["l1"][-1], name
 
 
 def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
