@@ -164,60 +164,6 @@ def batch_fields(
     return out
 
 
-def reference_width(chute: Chute) -> float:
-    """The width the fields of a chute of varying width are drawn on: its exit's."""
-    return float(chute.right_x(chute.exit_y) - chute.left_x(chute.exit_y))
-
-
-def frame_fields(
-    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
-) -> list[BatchFields]:
-    """Fields of every batch of a chute whose width varies, per unit ``xi * W_ref``
-    (``xi`` each grain's place between the walls at its own depth, ``W_ref`` the exit's
-    width: :func:`reference_width`), at every frame with the whole batch on the chute;
-    each batch with the walls at its depth predicted from its mean depth and speed at
-    tau0 (free fall, the kinetic comparison's rule), which the thesis model follows."""
-    from .kinetic_compare import batch_frame, batch_grains, walls_at
-
-    w_ref = reference_width(chute)
-    g = config.physics.g_along_m_s2
-    out = []
-    for bg in batch_grains(traj, config):
-        k0 = min(int(np.searchsorted(bg.tau, settings.tau0_s - 1e-9)), bg.tau.size - 1)
-        g0 = bg.frames[k0]
-        frame = batch_frame(chute, float(g0["y"].mean()), float(g0["vy"].mean()), g,
-                            float(bg.tau[k0]), float(bg.tau[-1]))  # fmt: skip
-        dens, flux = [], []
-        for fr in bg.frames:
-            left, width = walls_at(chute, fr["y"])
-            xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
-            f = coarse_grain(
-                xi * w_ref,
-                fr["vx"],
-                window=(0.0, w_ref),
-                cells=settings.cells,
-                width=settings.width_m,
-                kernel=settings.kernel,
-            )
-            dens.append(f.density)
-            flux.append(f.flux)
-        stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
-        fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
-                             walls=_walls_of(frame), stretch=stretch)  # fmt: skip
-        out.append(fields)
-    return out
-
-
-def _walls_of(frame: Any) -> Walls:
-    """The walls ``(l, w)`` of a kinetic-comparison frame ``t -> (l, w, l', w')``."""
-
-    def walls(t: float) -> tuple[float, float]:
-        left, width, _, _ = frame(t)
-        return left, width
-
-    return walls
-
-
 def continuum_prediction(
     diagram: diagrams.FundamentalDiagram,
     width: float,

@@ -40,6 +40,7 @@ from continuum.kinetic_frame import Frame, FrameKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
+from .batches import BatchGrains, batch_frame, batch_grains, walls_at
 from .compare import correlation, usable_batches
 
 Array = NDArray[np.float64]
@@ -50,67 +51,6 @@ CLASSES = 32
 REFINE = 2
 """The kinetic model's cells per comparison cell: a kernel as wide as a comparison cell
 would otherwise be smeared by the transport scheme within a few steps."""
-
-
-@dataclass(frozen=True)
-class BatchGrains:
-    """The grains of one batch at each frame where all of it is on the chute."""
-
-    batch: int
-    tau: Array
-    frames: tuple[dict[str, Array], ...]  # x, y, vx, vy per frame, grains in id order
-
-    @property
-    def count(self) -> int:
-        return int(self.frames[0]["x"].size)
-
-
-def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[BatchGrains]:
-    """Every batch with at least three whole frames."""
-    batch = traj["batch"].astype(int)
-    out = []
-    for b in np.unique(batch):
-        sel = batch == b
-        n = np.unique(traj["grain_id"][sel]).size
-        frames, taus = [], []
-        for tf in np.unique(traj["t"][sel]):
-            here = sel & (traj["t"] == tf)
-            if np.count_nonzero(here) != n:
-                continue
-            order = np.argsort(traj["grain_id"][here], kind="stable")
-            frames.append({k: traj[k][here][order].astype(float) for k in ("x", "y", "vx", "vy")})
-            taus.append(float(tf) - b * config.feed.delay_s)
-        if len(frames) >= 3:
-            out.append(BatchGrains(int(b), np.array(taus), tuple(frames)))
-    return out
-
-
-def walls_at(chute: Chute, y: Array | float) -> tuple[Array, Array]:
-    """The left wall and the width at depth ``y`` (clipped to the chute)."""
-    yy = np.clip(np.asarray(y, dtype=float), 0.0, chute.length_m)
-    left = np.asarray(chute.left_x(yy), dtype=float)
-    return left, np.asarray(chute.right_x(yy), dtype=float) - left
-
-
-def batch_frame(
-    chute: Chute, y0: float, v0: float, g_along: float, tau0: float, tau1: float
-) -> Frame:
-    """The walls at the batch's predicted mean depth from ``tau0`` to ``tau1``, with
-    their rates of change, tabulated every 0.5 ms and interpolated."""
-    ts = np.linspace(tau0 - 1e-3, tau1 + 1e-3, max(8, int((tau1 - tau0) / 5e-4) + 5))
-    s = ts - tau0
-    left, width = walls_at(chute, y0 + v0 * s + 0.5 * g_along * s * s)
-    dl, dw = np.gradient(left, ts), np.gradient(width, ts)
-
-    def frame(t: float) -> tuple[float, float, float, float]:
-        return (
-            float(np.interp(t, ts, left)),
-            float(np.interp(t, ts, width)),
-            float(np.interp(t, ts, dl)),
-            float(np.interp(t, ts, dw)),
-        )
-
-    return frame
 
 
 def xi_profile(g: dict[str, Array], chute: Chute, cells: int, kernel_m: float) -> Array:
@@ -362,13 +302,8 @@ def compare_chute(
     diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
 ) -> ModelsComparison:  # fmt: skip
     """One chute against every model (``settings``: a ``CompareSettings``)."""
-    from .compare import (
-        batch_fields,
-        compare_fields,
-        constant_width,
-        frame_fields,
-        reference_width,
-    )
+    from .batches import frame_fields, reference_width
+    from .compare import batch_fields, compare_fields, constant_width
 
     kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
                       classes, refine)  # fmt: skip

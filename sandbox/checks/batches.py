@@ -1,0 +1,135 @@
+"""The grains of each batch, frame by frame, and the walls at the batch's depth: what
+both comparisons of a run with the continuum models start from (the kinetic model's,
+``kinetic_compare``, and the thesis model's, ``compare``, whose fields on a chute of
+varying width are drawn here in the batch's frame, docs/theory.md §9.5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from analysis.fields import coarse_grain
+from continuum.kinetic_frame import Frame
+from continuum.thesis_frame import Walls
+
+from ..config import ExperimentConfig
+from ..geometry import Chute
+from .compare import BatchFields, CompareSettings
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class BatchGrains:
+    """The grains of one batch at each frame where all of it is on the chute."""
+
+    batch: int
+    tau: Array
+    frames: tuple[dict[str, Array], ...]  # x, y, vx, vy per frame, grains in id order
+
+    @property
+    def count(self) -> int:
+        return int(self.frames[0]["x"].size)
+
+
+def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[BatchGrains]:
+    """Every batch with at least three whole frames."""
+    batch = traj["batch"].astype(int)
+    out = []
+    for b in np.unique(batch):
+        sel = batch == b
+        n = np.unique(traj["grain_id"][sel]).size
+        frames, taus = [], []
+        for tf in np.unique(traj["t"][sel]):
+            here = sel & (traj["t"] == tf)
+            if np.count_nonzero(here) != n:
+                continue
+            order = np.argsort(traj["grain_id"][here], kind="stable")
+            frames.append({k: traj[k][here][order].astype(float) for k in ("x", "y", "vx", "vy")})
+            taus.append(float(tf) - b * config.feed.delay_s)
+        if len(frames) >= 3:
+            out.append(BatchGrains(int(b), np.array(taus), tuple(frames)))
+    return out
+
+
+def walls_at(chute: Chute, y: Array | float) -> tuple[Array, Array]:
+    """The left wall and the width at depth ``y`` (clipped to the chute)."""
+    yy = np.clip(np.asarray(y, dtype=float), 0.0, chute.length_m)
+    left = np.asarray(chute.left_x(yy), dtype=float)
+    return left, np.asarray(chute.right_x(yy), dtype=float) - left
+
+
+def batch_frame(
+    chute: Chute, y0: float, v0: float, g_along: float, tau0: float, tau1: float
+) -> Frame:
+    """The walls at the batch's predicted mean depth from ``tau0`` to ``tau1``, with
+    their rates of change, tabulated every 0.5 ms and interpolated."""
+    ts = np.linspace(tau0 - 1e-3, tau1 + 1e-3, max(8, int((tau1 - tau0) / 5e-4) + 5))
+    s = ts - tau0
+    left, width = walls_at(chute, y0 + v0 * s + 0.5 * g_along * s * s)
+    dl, dw = np.gradient(left, ts), np.gradient(width, ts)
+
+    def frame(t: float) -> tuple[float, float, float, float]:
+        return (
+            float(np.interp(t, ts, left)),
+            float(np.interp(t, ts, width)),
+            float(np.interp(t, ts, dl)),
+            float(np.interp(t, ts, dw)),
+        )
+
+    return frame
+
+
+def reference_width(chute: Chute) -> float:
+    """The width the fields of a chute of varying width are drawn on: its exit's."""
+    return float(chute.right_x(chute.exit_y) - chute.left_x(chute.exit_y))
+
+
+def frame_fields(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
+) -> list[BatchFields]:
+    """Fields of every batch of a chute whose width varies, per unit ``xi * W_ref``
+    (``xi`` each grain's place between the walls at its own depth, ``W_ref`` the exit's
+    width: :func:`reference_width`), at every frame with the whole batch on the chute;
+    each batch with the walls at its depth predicted from its mean depth and speed at
+    tau0 (free fall, the kinetic comparison's rule), which the thesis model follows."""
+    w_ref = reference_width(chute)
+    g = config.physics.g_along_m_s2
+    out = []
+    for bg in batch_grains(traj, config):
+        k0 = min(int(np.searchsorted(bg.tau, settings.tau0_s - 1e-9)), bg.tau.size - 1)
+        g0 = bg.frames[k0]
+        frame = batch_frame(chute, float(g0["y"].mean()), float(g0["vy"].mean()), g,
+                            float(bg.tau[k0]), float(bg.tau[-1]))  # fmt: skip
+        dens, flux = [], []
+        for fr in bg.frames:
+            left, width = walls_at(chute, fr["y"])
+            xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
+            f = coarse_grain(
+                xi * w_ref,
+                fr["vx"],
+                window=(0.0, w_ref),
+                cells=settings.cells,
+                width=settings.width_m,
+                kernel=settings.kernel,
+            )
+            dens.append(f.density)
+            flux.append(f.flux)
+        stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
+        fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
+                             walls=_walls_of(frame), stretch=stretch)  # fmt: skip
+        out.append(fields)
+    return out
+
+
+def _walls_of(frame: Any) -> Walls:
+    """The walls ``(l, w)`` of a kinetic-comparison frame ``t -> (l, w, l', w')``."""
+
+    def walls(t: float) -> tuple[float, float]:
+        left, width, _, _ = frame(t)
+        return left, width
+
+    return walls
