@@ -157,7 +157,10 @@ disk touches about 4 cells, with 4-size cells about 1.6, and a monolayer this di
 continuous feed of 10^4 disks/s of ``benchmarks/sandbox_scale.py`` (4300 on the chute)
 the mean pymunk step was 1.06 ms with one-size cells and ten cells per planned grain,
 about 0.55 ms with this and :data:`HASH_CELLS_PER_GRAIN` (2-8 sizes measured alike);
-the four default chutes ran 25-45% faster with the same exit records."""
+the four default chutes ran 25-45% faster with the same exit records at seeds 1-5
+but one (the bent chute at seed 5). Where many contacts are solved at once Chipmunk's
+order follows the hash's cells, so a jam (the narrowing of ``examples/two_chutes.toml``)
+or a cluster can come out as a different, equally valid realisation."""
 HASH_CELLS_PER_GRAIN = 2
 """Cells of the spatial hash's table per grain in the space at once (the clearing of
 every cell each step made pymunk's advice of ten per grain the larger cost)."""
