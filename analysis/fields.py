@@ -15,6 +15,9 @@ Kernels: ``"gaussian"`` (``width`` = standard deviation) and ``"lucy"``
 ``K(s) = 5/(4c) (1 + 3|s|/c)(1 - |s|/c)^3``).
 
 Units: density in grains per metre of width, flux in grains per second.
+
+Two measures of how far apart two sets of profiles are (rows: frames): the L1
+distance normalised by the mass, and Pearson's correlation of their fluctuations.
 """
 
 from __future__ import annotations
@@ -238,3 +241,19 @@ def match_fraction(predicted: Array, observed: Array, tolerance: float) -> float
         return 0.0
     d = np.min(np.abs(predicted[:, None] - observed[None, :]), axis=1)
     return float(np.mean(d <= tolerance))
+
+
+def correlation(a: Array, b: Array) -> Array:
+    """Pearson's correlation of each frame's two profiles (rows): how well the
+    fluctuations about the mean agree, which L1 (which rewards smoothing) does not say;
+    nan for a flat profile."""
+    da = a - a.mean(axis=-1, keepdims=True)
+    db = b - b.mean(axis=-1, keepdims=True)
+    den = np.sqrt((da * da).sum(axis=-1) * (db * db).sum(axis=-1))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.asarray(np.where(den > 0, (da * db).sum(axis=-1) / den, np.nan), dtype=float)
+
+
+def l1(a: Array, b: Array, dx: float, mass: float) -> Array:
+    """L1 distance per frame, normalised by the mass."""
+    return np.sum(np.abs(a - b), axis=-1) * dx / mass

@@ -22,8 +22,7 @@ and positivity are kept to round-off, and the remap needs no CFL limit.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,13 +31,11 @@ from numpy.typing import NDArray
 from .diagrams import FundamentalDiagram
 from .errors import bad
 from .grid import Grid, State, Wall
+from .kinetic_frame import Frame
 from .march import march
 from .schemes import Problem, Scheme
 
 Array = NDArray[np.float64]
-
-Walls = Callable[[float], tuple[float, float]]
-"""``t -> (l, w)``: the left wall's position and the distance between the walls (m)."""
 
 MAX_SUBSTEP_S = 5e-3
 """The longest step between two remaps (the walls move little in it)."""
@@ -98,7 +95,7 @@ class FrameMarch:
 def march_frame(
     diagram: FundamentalDiagram,
     nu: float,
-    walls: Walls,
+    frame: Frame,
     R0: Array,
     branch0: NDArray[np.int8] | Array,
     times: Sequence[float],
@@ -106,9 +103,10 @@ def march_frame(
     max_substep_s: float = MAX_SUBSTEP_S,
 ) -> FrameMarch:
     """March ``R0`` (per unit xi at ``times[0]``) to every time of ``times`` between the
-    walls of ``walls`` (see the module docstring). A lab density above the diagram's
-    ``rho_max`` (walls closing on a dense batch) is capped there; the grains taken out
-    are counted in ``clipped``."""
+    walls of ``frame`` (the kinetic model's frame: the remap needs only the walls'
+    places ``l`` and ``w``, not their rates; see the module docstring). A lab density
+    above the diagram's ``rho_max`` (walls closing on a dense batch) is capped there; the
+    grains taken out are counted in ``clipped``."""
     ts = np.asarray(times, dtype=float)
     if ts.ndim != 1 or ts.size == 0 or np.any(np.diff(ts) < 0):
         raise bad("times", list(ts), "an increasing list of times")
@@ -123,6 +121,11 @@ def march_frame(
     total = float(np.sum(r)) / n
     lost = 0.0
     steps = 0
+
+    def walls(t: float) -> tuple[float, float]:
+        left, width, _, _ = frame(t)
+        return left, width
+
     out, out_walls = [r.copy()], [walls(float(ts[0]))]
     t = float(ts[0])
     for target in ts[1:]:
@@ -152,10 +155,3 @@ def march_frame(
         clipped=lost / total if total > 0 else 0.0,
         steps=steps,
     )
-
-
-def fixed_walls(width_m: float) -> Walls:
-    """Walls at 0 and ``width_m`` that never move."""
-    if not (math.isfinite(width_m) and width_m > 0):
-        raise bad("width_m", width_m, "a positive width (m)")
-    return lambda t: (0.0, width_m)

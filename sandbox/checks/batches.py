@@ -6,14 +6,11 @@ varying width are drawn here in the batch's frame, docs/theory.md §9.5)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.fields import coarse_grain
 from continuum.kinetic_frame import Frame
-from continuum.thesis_frame import Walls
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
@@ -108,28 +105,11 @@ def frame_fields(
         for fr in bg.frames:
             left, width = walls_at(chute, fr["y"])
             xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
-            f = coarse_grain(
-                xi * w_ref,
-                fr["vx"],
-                window=(0.0, w_ref),
-                cells=settings.cells,
-                width=settings.width_m,
-                kernel=settings.kernel,
-            )
+            f = settings.coarse_grain(xi * w_ref, fr["vx"], w_ref)
             dens.append(f.density)
             flux.append(f.flux)
         stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
         fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
-                             walls=_walls_of(frame), stretch=stretch)  # fmt: skip
+                             frame=frame, stretch=stretch)  # fmt: skip
         out.append(fields)
     return out
-
-
-def _walls_of(frame: Any) -> Walls:
-    """The walls ``(l, w)`` of a kinetic-comparison frame ``t -> (l, w, l', w')``."""
-
-    def walls(t: float) -> tuple[float, float]:
-        left, width, _, _ = frame(t)
-        return left, width
-
-    return walls

@@ -50,16 +50,19 @@ from scipy import optimize
 from analysis.fields import (
     MeasuredDiagram,
     coarse_grain,
+    correlation,
     density_extrema,
+    l1,
     match_fraction,
     measured_diagram,
     velocity_roots,
 )
 from continuum import diagrams
 from continuum.grid import Grid, Wall
+from continuum.kinetic_frame import Frame
 from continuum.march import initial_state, march
 from continuum.schemes import GodunovScheme, Problem
-from continuum.thesis_frame import Walls, march_frame
+from continuum.thesis_frame import march_frame
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError
@@ -78,6 +81,13 @@ class CompareSettings:
     tau0_s: float = 0.04
     bins: int = 24
     fit_batches: int = 3
+
+    def coarse_grain(self, x: Array, vx: Array, width: float) -> Any:
+        """The density and flux fields of grains at ``x`` in ``[0, width]`` moving at
+        ``vx`` across (``analysis.fields.coarse_grain`` with these settings)."""
+        return coarse_grain(
+            x, vx, window=(0.0, width), cells=self.cells, width=self.width_m, kernel=self.kernel
+        )
 
     def __post_init__(self) -> None:
         if (
@@ -105,7 +115,7 @@ class BatchFields:
     tau: Array
     density: Array
     flux: Array
-    walls: Walls | None = None  # varying width: the walls at the batch's depth, in tau
+    frame: Frame | None = None  # varying width: the walls at the batch's depth, in tau
     stretch: Array | None = None  # varying width: w(tau) / the reference width, per frame
 
     def lab(self) -> tuple[Array, Array]:
@@ -148,14 +158,7 @@ def batch_fields(
             here = sel & (t == tf)
             if np.count_nonzero(here) != n:
                 continue  # part of the batch has left (or not all of it is recorded)
-            f = coarse_grain(
-                xi[here],
-                traj["vx"][here],
-                window=(0.0, width),
-                cells=settings.cells,
-                width=settings.width_m,
-                kernel=settings.kernel,
-            )
+            f = settings.coarse_grain(xi[here], traj["vx"][here], width)
             taus.append(tf - tb)
             dens.append(f.density)
             flux.append(f.flux)
@@ -184,22 +187,6 @@ def continuum_prediction(
     return res.rho
 
 
-def correlation(a: Array, b: Array) -> Array:
-    """Pearson's correlation of each frame's two profiles (rows): how well the
-    fluctuations about the mean agree, which L1 (which rewards smoothing) does not say;
-    nan for a flat profile."""
-    da = a - a.mean(axis=-1, keepdims=True)
-    db = b - b.mean(axis=-1, keepdims=True)
-    den = np.sqrt((da * da).sum(axis=-1) * (db * db).sum(axis=-1))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.asarray(np.where(den > 0, (da * db).sum(axis=-1) / den, np.nan), dtype=float)
-
-
-def l1(a: Array, b: Array, dx: float, mass: float) -> Array:
-    """L1 distance per frame, normalised by the mass."""
-    return np.sum(np.abs(a - b), axis=-1) * dx / mass
-
-
 @dataclass(frozen=True)
 class FeatureMatch:
     """Clusters and voids of one comparison (thesis App. B), means per batch: predicted
@@ -226,6 +213,10 @@ class Comparison:
     l1_baseline_se: list[float]
     correlation: list[float]
     """Pearson's correlation of predicted and simulated fluctuations, mean over batches."""
+    mass_lost: list[float]
+    """The fraction of a batch's grains missing from the prediction, mean over batches:
+    round-off between fixed walls; where walls close on a batch, the grains the model's
+    density cap took out (``continuum.thesis_frame``)."""
     nu_m2_s: float
     diagram_used: str
     scale_density: float
@@ -278,8 +269,8 @@ class _Predictor:
         """The prediction from frame ``k0`` to the last (or to ``frames`` frames)."""
         end = f.tau.size if frames is None else k0 + frames
         taus = f.tau[k0:end] * (self.a / self.b)
-        if f.walls is not None:
-            return self._in_frame(f, k0, nu, taus)
+        if f.frame is not None:
+            return self._in_frame(f.frame, f, k0, nu, taus)
         rho = continuum_prediction(
             self.diagram,
             self.width,
@@ -290,17 +281,19 @@ class _Predictor:
         )
         return rho / self.a
 
-    def _in_frame(self, f: BatchFields, k0: int, nu: float, taus: Array) -> Array:
+    def _in_frame(self, frame: Frame, f: BatchFields, k0: int, nu: float, taus: Array) -> Array:
         """The march between the batch's walls (``continuum.thesis_frame``), in the
         diagram's units (time ``t' = (a / b) t``), back per unit ``xi * W_ref``."""
-        walls, back = f.walls, self.b / self.a
-        assert walls is not None
+        back = self.b / self.a
+
+        def scaled(t: float) -> tuple[float, float, float, float]:  # the frame in t'
+            left, width, dl, dw = frame(t * back)
+            return left, width, dl * back, dw * back
+
         r0 = self.a * self.width * f.density[k0]  # R = W_ref rho' grains per unit xi
         branch = np.where(f.flux[k0] < 0, -1, 1).astype(np.int8)
-        res = march_frame(
-            self.diagram, nu * self.b / self.a, lambda t: walls(t * back), r0, branch,
-            list(taus), GodunovScheme(order=2),
-        )  # fmt: skip
+        res = march_frame(self.diagram, nu * self.b / self.a, scaled, r0, branch,
+                          list(taus), GodunovScheme(order=2))  # fmt: skip
         return np.asarray(res.R / (self.a * self.width), dtype=float)
 
 
@@ -390,6 +383,7 @@ class _BatchOutcome(NamedTuple):
     l1: Array
     l1_baseline: Array
     correlation: Array
+    mass_lost: Array  # the batch's grains missing from the prediction (fraction)
     clusters: tuple[int, int, float]  # predicted, observed, matched fraction
     voids: tuple[int, int, float]
 
@@ -413,6 +407,7 @@ def _compare_batch(
         l1(pr, sim, dx, f.count),
         l1(np.full_like(sim, f.count / width), sim, dx, f.count),
         correlation(pr, sim),
+        1.0 - pr.sum(axis=-1) * dx / f.count,
         (pred.clusters.size, obs.clusters.size, match_fraction(pred.clusters, obs.clusters, tol)),
         (pred.voids.size, obs.voids.size, match_fraction(pred.voids, obs.voids, tol)),
     )
@@ -457,6 +452,7 @@ def _compare_batches(
         l1_baseline=bas.mean(axis=0).tolist(),
         l1_baseline_se=_se(bas),
         correlation=np.nanmean(np.array([o.correlation for o in outcomes]), axis=0).tolist(),
+        mass_lost=np.mean([o.mass_lost for o in outcomes], axis=0).tolist(),
         nu_m2_s=nu,
         diagram_used=predict.diagram.name,
         scale_density=predict.a,

@@ -34,14 +34,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.fields import kernel_weights
+from analysis.fields import correlation, kernel_weights
 from continuum.kinetic import VelocityClasses
 from continuum.kinetic_frame import Frame, FrameKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
 from .batches import BatchGrains, batch_frame, batch_grains, walls_at
-from .compare import correlation, usable_batches
+from .compare import usable_batches
 
 Array = NDArray[np.float64]
 
@@ -288,6 +288,7 @@ class ModelsComparison:
             "l1": th["l1"][:m],
             "l1_se": th["l1_se"][:m],
             "correlation": th["correlation"][:m],
+            "mass_lost": th["mass_lost"][:m],
             "nu_m2_s": th["nu_m2_s"],
             "diagram_used": th["diagram_used"],
         }

@@ -12,9 +12,10 @@ from scipy.special import erf
 
 from continuum import diagrams
 from continuum.grid import Grid, State, Wall
+from continuum.kinetic_frame import fixed_frame
 from continuum.march import march
 from continuum.schemes import GodunovScheme, Problem
-from continuum.thesis_frame import cumulative, fixed_walls, march_frame, remap
+from continuum.thesis_frame import cumulative, march_frame, remap
 
 _TOP, _K = 1e6, 1e-15
 STILL = diagrams.from_formula(
@@ -47,7 +48,7 @@ def test_fixed_walls_give_the_fixed_width_march() -> None:
     x = (np.arange(n) + 0.5) * w / n
     rho0 = 5.0 + 4.0 * np.sin(20.0 * x)
     times = [0.0, 0.004, 0.01]
-    got = march_frame(d, nu, fixed_walls(w), w * rho0, 1, times, GodunovScheme(order=2))
+    got = march_frame(d, nu, fixed_frame(w), w * rho0, 1, times, GodunovScheme(order=2))
     # the same steps: the frame march lands on every 5 ms
     p = Problem(d, Grid(x_left=0.0, x_right=w, cells=n), nu, Wall(), Wall())
     grid_t = [0.0, 0.004, 0.009, 0.01]
@@ -69,10 +70,10 @@ def test_walls_moving_apart_keep_the_lab_density(n: int) -> None:
     """No flux, no viscosity, walls from [-0.1, 0.1] to [-0.2, 0.2] (never touching the
     bump): the lab density stays, so R(xi, t) = w(t) rho0(l + xi w) (closed form)."""
     s = 0.02
-    walls = lambda t: (-0.1 - 0.5 * t, 0.2 + 1.0 * t)  # noqa: E731
-    r0 = _bump_cells(*walls(0.0), n, s)
+    walls = lambda t: (-0.1 - 0.5 * t, 0.2 + 1.0 * t, -0.5, 1.0)  # noqa: E731
+    r0 = _bump_cells(*walls(0.0)[:2], n, s)
     got = march_frame(STILL, 0.0, walls, r0, 1, [0.0, 0.1, 0.2], GodunovScheme(order=2))
-    exact = _bump_cells(*walls(0.2), n, s)
+    exact = _bump_cells(*walls(0.2)[:2], n, s)
     err = float(np.sum(np.abs(got.R[-1] - exact)) / np.sum(exact))
     assert math.isclose(float(np.sum(got.R[-1])), float(np.sum(r0)), rel_tol=1e-13)
     assert got.R.min() >= 0.0
@@ -81,12 +82,12 @@ def test_walls_moving_apart_keep_the_lab_density(n: int) -> None:
 
 def test_the_error_of_the_remap_falls_with_the_cells() -> None:
     s = 0.02
-    walls = lambda t: (-0.1 - 0.5 * t, 0.2 + 1.0 * t)  # noqa: E731
+    walls = lambda t: (-0.1 - 0.5 * t, 0.2 + 1.0 * t, -0.5, 1.0)  # noqa: E731
     errs = []
     for n in (100, 200, 400):
-        r0 = _bump_cells(*walls(0.0), n, s)
+        r0 = _bump_cells(*walls(0.0)[:2], n, s)
         got = march_frame(STILL, 0.0, walls, r0, 1, [0.0, 0.2], GodunovScheme(order=2))
-        exact = _bump_cells(*walls(0.2), n, s)
+        exact = _bump_cells(*walls(0.2)[:2], n, s)
         errs.append(float(np.sum(np.abs(got.R[-1] - exact)) / np.sum(exact)))
     # second order (the piecewise-linear remap; 5.9e-3, 1.5e-3, 3.6e-4 measured): the
     # error falls by more than 3 at each halving, to below 1e-3 at 400 cells
@@ -98,7 +99,7 @@ def test_closing_walls_sweep_the_grains_into_the_end_cells() -> None:
     """Uniform lab density c between walls closing at a each: the interior keeps c (R =
     w c), and each end cell holds the c a t grains its wall swept, exactly."""
     c, a, w0, n, t1 = 100.0, 0.05, 0.3, 50, 0.4
-    walls = lambda t: (a * t, w0 - 2.0 * a * t)  # noqa: E731
+    walls = lambda t: (a * t, w0 - 2.0 * a * t, a, -2.0 * a)  # noqa: E731
     got = march_frame(STILL, 0.0, walls, np.full(n, w0 * c), 1, [0.0, t1], GodunovScheme())
     w1 = w0 - 2 * a * t1
     r = got.R[-1]
@@ -111,7 +112,7 @@ def test_closing_walls_sweep_the_grains_into_the_end_cells() -> None:
 def test_a_real_diagram_between_tapering_walls_keeps_its_grains() -> None:
     d = diagrams.thesis_piecewise()
     n, w0 = 80, 0.3
-    walls = lambda t: (0.1 * t, w0 - 0.2 * t)  # noqa: E731
+    walls = lambda t: (0.1 * t, w0 - 0.2 * t, 0.1, -0.2)  # noqa: E731
     xi = (np.arange(n) + 0.5) / n
     r0 = w0 * (4.0 + 3.0 * np.cos(9.0 * xi))
     got = march_frame(d, 1e-5, walls, r0, np.where(xi < 0.5, 1, -1), [0.0, 0.1, 0.3],

@@ -180,6 +180,10 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
         assert len(thesis["l1"]) == len(thesis["correlation"]) == len(r["times"])
         assert thesis["l1"][0] == pytest.approx(0.0, abs=1e-9)  # its initial condition
         assert all(math.isfinite(v) for v in thesis["l1"])
+        assert len(thesis["mass_lost"]) == len(r["times"])
+        assert thesis["mass_lost"][0] == pytest.approx(0.0, abs=1e-9)
+    for name in ("straight", "bent"):  # fixed walls: the scheme keeps every grain
+        assert max(abs(v) for v in out[name]["models"]["thesis"]["mass_lost"]) < 1e-9
     saved = json.loads((default_run / "compare.json").read_text())
     assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
 
