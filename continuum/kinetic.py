@@ -57,6 +57,7 @@ __all__ = [
     "VelocityClasses",
     "collision_table",
     "moving_wall_table",
+    "remap",
     "wall_table",
 ]
 
@@ -179,8 +180,13 @@ def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side:
     rel = sign * (u - v_wall)  # > 0: moving away from this wall
     away = np.flatnonzero(rel > 0)
     into = np.flatnonzero(rel < 0)
-    if away.size == 0 or into.size == 0:
+    if into.size == 0:
         return out
+    if away.size == 0:  # every class moves into the wall: none could carry a grain back
+        raise bad(
+            "v_wall", v_wall, f"a wall speed below the fastest velocity class, "
+            f"{float(np.abs(u).max()):.4g} m/s: classes that span the walls' speeds",
+        )  # fmt: skip
     order = np.argsort(rel[away])
     away, speeds = away[order], rel[away][order]
     speed = e_w * -rel[into]
@@ -193,9 +199,31 @@ def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side:
     wgt = np.clip((s_hi**2 - speed**2) / (s_hi**2 - s_lo**2), 0.0, 1.0)
     # slower than the slowest class moving away: all in it; faster than the fastest: all in it
     wgt = np.where(speed <= speeds[0], 1.0, np.where(speed >= speeds[-1], 0.0, wgt))
-    np.add.at(out, (away[lo], into), wgt)
-    np.add.at(out, (away[hi], into), 1.0 - wgt)
+    out[away[lo], into] += wgt  # each column once per line: no repeated index
+    out[away[hi], into] += 1.0 - wgt
     return out
+
+
+def remap(f: Array, old: VelocityClasses, new: VelocityClasses) -> Array:
+    """``f`` (cells, ``old`` classes) on the classes ``new``: each old class split
+    between the two new classes either side of it, so that every cell keeps its grains
+    and their momentum exactly. The split raises each grain's kinetic energy (per unit
+    mass) by ``w (1 - w) du^2 / 2`` for a share ``w``, at most ``du^2 / 8`` with ``du``
+    the new classes' step. ``new`` must span ``old``.
+
+    >>> remap(np.array([[1.0, 1.0]]), VelocityClasses(2, 1.0), VelocityClasses(3, 1.0)).tolist()
+    [[0.5, 1.0, 0.5]]
+    """
+    if float(old.u[-1]) > float(new.u[-1]) * (1 + 1e-12):
+        raise bad("classes", new.count, f"classes spanning at least -+{float(old.u[-1]):.4g} m/s")
+    pos = np.clip((old.u - new.u[0]) / new.du, 0.0, new.count - 1)
+    pos = np.where(np.abs(pos - np.rint(pos)) < 1e-9, np.rint(pos), pos)  # on a class: in it
+    lo = np.minimum(np.floor(pos).astype(int), new.count - 2)
+    share = pos - lo
+    table = np.zeros((old.count, new.count))
+    table[np.arange(old.count), lo] = 1.0 - share
+    table[np.arange(old.count), lo + 1] += share
+    return np.asarray(f @ table, dtype=float)
 
 
 def _minmod(a: Array, b: Array) -> Array:
@@ -236,7 +264,7 @@ class KineticModel:
         if not (math.isfinite(self.collision_fraction) and 0 < self.collision_fraction <= 0.5):
             raise bad("collision_fraction", self.collision_fraction, "above 0 and at most 0.5")
         self.table = collision_table(self.classes, self.e)
-        self.gain_t = sparse.csr_matrix(self.table.gain.T)  # (pairs, classes), 6 per row
+        self.gain = sparse.csr_matrix(self.table.gain)  # (classes, pairs), 6 per column
         self.reflect = wall_table(self.classes, self.e_w)
         u = self.classes.u
         self.speeds = np.abs(u[:, None] - u[None, :])  # |u_j - u_k|
@@ -296,7 +324,7 @@ class KineticModel:
         """``df/dt`` of the collisions at ``P = 1`` (per cell and class)."""
         t = self.table
         pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
-        return np.asarray((self.gain_t.T @ pairs.T).T, dtype=float)
+        return np.asarray((self.gain @ pairs.T).T, dtype=float)
 
     def collide(self, f: Array, dt: float, p: float) -> Array:
         """Advance the collisions by ``dt`` at fraction ``p``: Heun (SSP-RK2) sub-steps
@@ -309,7 +337,8 @@ class KineticModel:
         done = 0.0
         while done < dt:
             # each grain of class j meets others at the rate sum_k |u_j - u_k| f_k
-            worst = float((f @ self.speeds).max()) * p
+            # a class with no grains in a cell loses none there, whatever its rate
+            worst = float(np.where(f > 0, f @ self.speeds, 0.0).max()) * p
             left = dt - done
             step = (
                 left if worst * left <= self.collision_fraction else self.collision_fraction / worst

@@ -15,14 +15,15 @@ conservative in ``xi``. The wall at ``xi = 0`` moves at ``V = l'``, the one at
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .errors import bad
-from .kinetic import KineticModel, VelocityClasses, _minmod, moving_wall_table
+from .kinetic import KineticModel, VelocityClasses, _minmod, moving_wall_table, remap
 
 Array = NDArray[np.float64]
 
@@ -43,6 +44,9 @@ class FrameKinetic(KineticModel):
     ``width_m`` is unused but for the checks (give the initial width)."""
 
     frame: Frame = field(default_factory=lambda: fixed_frame(1.0))
+    _tables: dict[tuple[float, float], tuple[Array, Array]] = field(
+        default_factory=dict, init=False, repr=False
+    )
 
     @property
     def dxi(self) -> float:
@@ -55,6 +59,17 @@ class FrameKinetic(KineticModel):
     @property
     def xi_faces(self) -> Array:
         return np.asarray(np.arange(self.cells + 1) * self.dxi, dtype=float)
+
+    def _wall_tables(self, dl: float, dw: float) -> tuple[Array, Array]:
+        """Where the grains each wall sends back go, for walls moving at ``dl`` and
+        ``dl + dw``: the last two kept (a step's second stage is the next one's first)."""
+        key = (dl, dw)
+        if key not in self._tables:
+            if len(self._tables) >= 2:
+                self._tables.pop(next(iter(self._tables)))
+            left = moving_wall_table(self.classes, self.e_w, dl, "left")
+            self._tables[key] = (left, moving_wall_table(self.classes, self.e_w, dl + dw, "right"))
+        return self._tables[key]
 
     def _fluxes_at(self, r: Array, t: float) -> Array:
         """Number fluxes (per unit time) through the ``cells + 1`` faces in ``xi``."""
@@ -69,8 +84,7 @@ class FrameKinetic(KineticModel):
         flux[1:-1] = np.where(inner > 0, hi_face[:-1], lo_face[1:]) * inner
         out_left = np.where(a[0] < 0, lo_face[0] * a[0], 0.0)
         out_right = np.where(a[-1] > 0, hi_face[-1] * a[-1], 0.0)
-        back_left = moving_wall_table(self.classes, self.e_w, dl, "left")
-        back_right = moving_wall_table(self.classes, self.e_w, dl + dw, "right")
+        back_left, back_right = self._wall_tables(dl, dw)
         flux[0] = out_left - back_left @ out_left
         flux[-1] = out_right - back_right @ out_right
         return flux
@@ -118,6 +132,35 @@ class FrameKinetic(KineticModel):
         return self.p_of_t(t) / self.frame(t)[1]
 
 
+def run_staged(
+    stages: Sequence[tuple[float, FrameKinetic]], f0: Array, times: Sequence[float], t0: float
+) -> dict[float, Array]:
+    """``R`` at each of ``times`` from ``R0 = f0`` at ``t0``, each model of ``stages``
+    ``(start, model)`` in force from its start on (the first's start is ``t0``, starts
+    increasing): where one takes over, ``R`` is carried onto its velocity classes by
+    :func:`continuum.kinetic.remap` (grains and momentum kept). Walls that start to
+    push (a tapered or bent chute) send grains back faster than the classes of the
+    initial data reach; a wider grid from then on keeps the early one fine. Each output
+    is on the classes of the stage it falls in."""
+    if not stages or abs(stages[0][0] - t0) > 1e-12:
+        raise bad("stages", len(stages), f"stages whose first starts at t0 = {t0}")
+    starts = [float(s) for s, _ in stages]
+    if any(b <= a for a, b in zip(starts, starts[1:], strict=False)):
+        raise bad("stages", starts, "stages with increasing start times")
+    out: dict[float, Array] = {}
+    r, t = np.asarray(f0, dtype=float), float(t0)
+    for i, (_, model) in enumerate(stages):
+        if i:
+            r = remap(r, stages[i - 1][1].classes, model.classes)
+        end = starts[i + 1] if i + 1 < len(stages) else math.inf
+        mine = [float(x) for x in times if t - 1e-12 <= float(x) < end]
+        got = model.run(r, [*mine, end] if math.isfinite(end) else mine, t0=t)
+        out.update({x: got[x] for x in mine})
+        if math.isfinite(end):
+            r, t = got[end], end
+    return out
+
+
 def lab_density(r: Array, xi_centres: Array, frame: Frame, t: float, x: Array) -> Array:
     """The lab-frame density ``f = R / w`` (summed over classes) at points ``x``, by
     linear interpolation in ``xi``; 0 outside the walls."""
@@ -128,4 +171,4 @@ def lab_density(r: Array, xi_centres: Array, frame: Frame, t: float, x: Array) -
     return np.where(inside, np.interp(xi, xi_centres, rho), 0.0)
 
 
-__all__ = ["Frame", "FrameKinetic", "VelocityClasses", "fixed_frame", "lab_density"]
+__all__ = ["Frame", "FrameKinetic", "VelocityClasses", "fixed_frame", "lab_density", "run_staged"]

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 
 from analysis.fields import correlation, kernel_weights
 from continuum.kinetic import VelocityClasses
-from continuum.kinetic_frame import Frame, FrameKinetic
+from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
@@ -91,6 +91,29 @@ def collision_fraction(g: dict[str, Array], diameter: float, tau0: float) -> Any
     return p
 
 
+def class_grids(
+    frame: Frame, t0: float, t1: float, u_max: float, e_w: float
+) -> list[tuple[float, float]]:
+    """The velocity span of the classes from each time on: ``-+u_max`` (the initial
+    data's) while the walls of ``frame`` are slow, and from the last 0.5 ms sample
+    before a wall first moves in fast enough to send a grain back past ``u_max`` at
+    ``V - e_w (u - V)``, the span the fastest inward wall speed ``V_in`` reaches:
+    ``1.05 ((1 + e_w) V_in + e_w u_max)``."""
+    ts = np.linspace(t0, t1, max(2, int((t1 - t0) / 5e-4) + 1))
+    inward = np.zeros(ts.size)
+    for i, t in enumerate(ts):
+        _, _, dl, dw = frame(float(t))
+        inward[i] = max(dl, -(dl + dw), 0.0)
+    reach = (1 + e_w) * inward + e_w * u_max
+    fast = np.flatnonzero(reach > u_max)
+    if fast.size == 0:
+        return [(t0, u_max)]
+    span = 1.05 * float(reach.max())
+    if fast[0] == 0:
+        return [(t0, span)]
+    return [(t0, u_max), (float(ts[fast[0] - 1]), span)]
+
+
 def ballistic(g: dict[str, Array], frame: Frame, e_w: float, taus: Array) -> list[Array]:
     """The batch's grains in free flight from ``taus[0]`` between the moving walls of
     ``frame`` (steps of at most 0.5 ms; a grain past a wall is mirrored back and sent
@@ -140,15 +163,18 @@ def predict_batch(
                         config.physics.g_along_m_s2, float(taus[0]), float(taus[-1]))  # fmt: skip
     spread = float(np.sqrt(np.mean(g["vx"] ** 2)))
     u_max = max(1.05 * float(np.abs(g["vx"]).max()), 4 * spread, 1e-3)
-    classes = VelocityClasses.spanning(classes_count, u_max)
     phys = config.physics
-    model = FrameKinetic(
-        float(frame(float(taus[0]))[1]), cells * refine, classes, e=phys.restitution_grain_grain,
-        e_w=phys.restitution_grain_wall,
-        p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), frame=frame,
-    )  # fmt: skip
-    r0 = initial_classes(g, chute, classes, cells * refine, kernel_m)
-    runs = model.run(r0, list(taus), t0=float(taus[0]))
+    grids = class_grids(frame, float(taus[0]), float(taus[-1]), u_max, phys.restitution_grain_wall)
+    p_of_t = collision_fraction(g, config.grains.diameter_m, float(taus[0]))
+    stages = [
+        (start, FrameKinetic(float(frame(start)[1]), cells * refine,
+                             VelocityClasses.spanning(classes_count, span),
+                             e=phys.restitution_grain_grain, e_w=phys.restitution_grain_wall,
+                             p_of_t=p_of_t, frame=frame))
+        for start, span in grids
+    ]  # fmt: skip
+    r0 = initial_classes(g, chute, stages[0][1].classes, cells * refine, kernel_m)
+    runs = run_staged(stages, r0, list(taus), float(taus[0]))
     predicted = np.array(
         [runs[float(t)].sum(axis=1).reshape(cells, refine).mean(axis=1) for t in taus]
     )
@@ -173,16 +199,21 @@ class Curve:
     l1: list[float]
     l1_se: list[float]
     correlation: list[float] | None = None
+    mass_lost: list[float] | None = None  # the fraction of a batch missing (models)
 
     def as_dict(self) -> dict[str, Any]:
         out: dict[str, Any] = {"l1": self.l1, "l1_se": self.l1_se}
         if self.correlation is not None:
             out["correlation"] = self.correlation
+        if self.mass_lost is not None:
+            out["mass_lost"] = self.mass_lost
         return out
 
 
-def curve(per_batch: list[Array], corr: list[Array] | None = None) -> Curve:
-    """A :class:`Curve` from per-batch distances (and correlations)."""
+def curve(
+    per_batch: list[Array], corr: list[Array] | None = None, lost: list[Array] | None = None
+) -> Curve:
+    """A :class:`Curve` from per-batch distances (and correlations, and lost grains)."""
     a = np.array(per_batch)
     se = (
         (a.std(axis=0, ddof=1) / math.sqrt(a.shape[0]))
@@ -190,7 +221,8 @@ def curve(per_batch: list[Array], corr: list[Array] | None = None) -> Curve:
         else np.full(a.shape[1], np.nan)
     )
     c = None if corr is None else np.nanmean(np.array(corr), axis=0).tolist()
-    return Curve(a.mean(axis=0).tolist(), se.tolist(), c)
+    m = None if lost is None else np.mean(np.array(lost), axis=0).tolist()
+    return Curve(a.mean(axis=0).tolist(), se.tolist(), c, m)
 
 
 @dataclass(frozen=True)
@@ -221,10 +253,11 @@ def check_chute(
             for bg, k0 in usable]  # fmt: skip
     counts = [bg.count for bg, _ in usable]
     sims = np.array([o.simulated / n for o, n in zip(outs, counts, strict=True)])
-    kin, base, ens, ball, corr = [], [], [], [], []
+    kin, base, ens, ball, corr, lost = [], [], [], [], [], []
     for i, (o, n) in enumerate(zip(outs, counts, strict=True)):
         kin.append(l1_xi(o.predicted, o.simulated, n))
         corr.append(correlation(o.predicted, o.simulated))
+        lost.append(1.0 - o.predicted.sum(axis=1) / o.predicted.shape[1] / n)
         base.append(l1_xi(np.full_like(o.simulated, n), o.simulated, n))
         ball.append(l1_xi(o.ballistic, o.simulated, n))
         if len(outs) > 1:
@@ -233,7 +266,7 @@ def check_chute(
     return KineticCheck(
         times=outs[0].taus.tolist(),
         batches=len(outs),
-        kinetic=curve(kin, corr),
+        kinetic=curve(kin, corr, lost),
         baseline=curve(base),
         ensemble=curve(ens) if ens else Curve([math.nan] * n_t, [math.nan] * n_t),
         ballistic=curve(ball),
@@ -338,6 +371,8 @@ def compare_models(
         else:
             out[chute.name] = None
             todo.append(chute)
+    # the steepest walls first: they push grains fastest, so their models take longest
+    todo.sort(key=_steepest_wall, reverse=True)
     args = [(config, trajectories[c.name], c, settings, diagram, classes, refine) for c in todo]
     if workers > 1 and len(todo) > 1:
         import multiprocessing as mp
@@ -350,6 +385,13 @@ def compare_models(
     for chute, result in zip(todo, done, strict=True):
         out[chute.name] = result
     return out
+
+
+def _steepest_wall(chute: Chute) -> float:
+    """The largest slope ``|dx/dy|`` of either wall."""
+    y = np.linspace(0.0, chute.length_m, 1001)
+    return max(float(np.abs(np.diff(side(y))).max() / (y[1] - y[0]))
+               for side in (chute.left_x, chute.right_x))  # fmt: skip
 
 
 def _compare_one(args: tuple[Any, ...]) -> ModelsComparison:

@@ -16,6 +16,7 @@ from continuum.kinetic import (
     temperature,
     wall_table,
 )
+from continuum.kinetic_frame import Frame
 
 W = 0.1  # m
 
@@ -357,3 +358,92 @@ def test_sticky_grains_cluster_at_the_falling_roots_app_b(m: int) -> None:
     # free flight: the grains have crossed at the roots and parted, no peak on a root
     assert peaks_at[0.0].size > 0
     assert np.min(np.abs(peaks_at[0.0][:, None] - roots[None, :])) > 5e-4
+
+
+# walls faster than the classes: refused, or a wider grid from then on ----------------------
+def test_a_wall_faster_than_every_class_is_refused_not_leaked() -> None:
+    from continuum.kinetic import moving_wall_table
+
+    classes = VelocityClasses.spanning(8, 0.1)
+    with pytest.raises(ContinuumError, match="v_wall = 0.2 is not allowed"):
+        moving_wall_table(classes, 0.5, 0.2, "left")  # moving in faster than any grain
+    with pytest.raises(ContinuumError, match="v_wall = -0.2 is not allowed"):
+        moving_wall_table(classes, 0.5, -0.2, "right")
+    # running away faster than any grain: nothing reaches it, nothing to send back
+    assert not moving_wall_table(classes, 0.5, -0.2, "left").any()
+
+
+def test_a_remap_keeps_grains_and_momentum_and_bounds_the_energy_it_adds() -> None:
+    from continuum.kinetic import remap
+
+    rng = np.random.default_rng(5)
+    old, new = VelocityClasses.spanning(12, 0.1), VelocityClasses.spanning(20, 0.9)
+    f = rng.random((30, 12))
+    g = remap(f, old, new)
+    assert g.shape == (30, 20) and g.min() >= 0
+    np.testing.assert_allclose(g.sum(axis=1), f.sum(axis=1), rtol=1e-13)
+    np.testing.assert_allclose(g @ new.u, f @ old.u, rtol=1e-12, atol=1e-14)
+    rise = (g @ new.u**2 - f @ old.u**2) / 2 / f.sum(axis=1)  # per grain, per unit mass
+    assert np.all(rise >= -1e-15) and np.all(rise <= new.du**2 / 8 + 1e-15)
+    np.testing.assert_array_equal(remap(f, old, old), f)  # onto itself: unchanged
+    with pytest.raises(ContinuumError, match="classes = 12 is not allowed"):
+        remap(g, new, old)
+
+
+def closing_walls(v: float, w0: float = 0.1, start: float = 0.01) -> Frame:
+    """Both walls at rest until ``start``, then moving in at ``v`` until the width is
+    halved, then at rest again."""
+    stop = 0.25 * w0 / v
+
+    def frame(t: float) -> tuple[float, float, float, float]:
+        s = min(max(t - start, 0.0), stop)
+        moving = 0.0 < t - start < stop
+        return (v * s, w0 - 2 * v * s, v if moving else 0.0, -2 * v if moving else 0.0)
+
+    return frame
+
+
+def test_walls_that_close_faster_than_the_grains_move_keep_every_grain() -> None:
+    """Walls closing at 0.3 m/s on grains at most 0.05 m/s: on the initial classes the
+    march refuses (it once let the grains out through the walls); from the moment the
+    walls move, classes spanning their rebound keep every grain and its momentum's
+    balance with the walls, and send the struck grains back at V - e_w (u - V)."""
+    from continuum.kinetic_frame import FrameKinetic, run_staged
+
+    v, e_w, cells = 0.3, 0.5, 60
+    narrow = VelocityClasses.spanning(8, 0.05)
+    wide = VelocityClasses.spanning(48, 1.05 * ((1 + e_w) * v + e_w * 0.05))
+    frame = closing_walls(v)
+
+    def model(classes: VelocityClasses) -> FrameKinetic:
+        return FrameKinetic(0.1, cells, classes, e=0.5, e_w=e_w, p_of_t=lambda t: 0.0,
+                            frame=frame)  # fmt: skip
+
+    r0 = np.zeros((cells, 8))
+    r0[:, 3:5] = 100.0  # grains everywhere, at -+du/2
+    with pytest.raises(ContinuumError, match="v_wall"):
+        model(narrow).run(r0, [0.02])
+    out = run_staged([(0.0, model(narrow)), (0.01, model(wide))], r0, [0.05, 0.1], 0.0)
+    for r in out.values():
+        assert r.shape == (cells, 48) and r.min() >= -1e-12
+        np.testing.assert_allclose(r.sum(), r0.sum(), rtol=1e-12)
+    # the walls have stopped by 0.0933 s; grains the left wall struck came back at about
+    # (1 + e_w) V = 0.45 m/s, within a class and the spread of the rebounds
+    r = out[0.1]
+    fastest = wide.u[np.flatnonzero(r.sum(axis=0) > 1e-6 * r.sum())]
+    assert abs(fastest.max() - (1 + e_w) * v - e_w * narrow.du / 2) <= wide.du
+
+
+def test_stages_on_one_grid_are_one_run() -> None:
+    from continuum.kinetic_frame import FrameKinetic, run_staged
+
+    classes = VelocityClasses.spanning(10, 0.6)
+    m = FrameKinetic(0.1, 40, classes, e=0.5, e_w=0.5, p_of_t=lambda t: 0.2,
+                     frame=closing_walls(0.1))  # fmt: skip
+    r0 = np.random.default_rng(1).random((40, 10)) * 50
+    whole = m.run(r0, [0.03, 0.06], t0=0.0)
+    staged = run_staged([(0.0, m), (0.03, m)], r0, [0.03, 0.06], 0.0)
+    for t in (0.03, 0.06):
+        np.testing.assert_allclose(staged[t], whole[t], rtol=1e-12, atol=1e-12)
+    with pytest.raises(ContinuumError, match="stages"):
+        run_staged([(0.01, m)], r0, [0.03], 0.0)

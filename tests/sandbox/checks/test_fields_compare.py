@@ -219,6 +219,9 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
     out = json.loads((run / "compare.json").read_text())["chutes"]
     for name, r in out.items():
         assert all(a < b for a, b in zip(r["l1"][1:], r["l1_baseline"][1:], strict=True)), name
+        # every grain kept: walls that push faster than the initial classes once let grains
+        # out through them (a third of the tapered chute's batch, half of the bent one's)
+        assert max(abs(m) for m in r["models"]["kinetic"]["mass_lost"]) < 1e-9, name
     straight = out["straight"]
     assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
     for name, r in out.items():  # the thesis model, between moving walls where need be

@@ -12,6 +12,7 @@ from continuum.kinetic import VelocityClasses
 from sandbox.checks.kinetic_compare import (
     ballistic,
     batch_frame,
+    class_grids,
     collision_fraction,
     initial_classes,
     xi_profile,
@@ -72,3 +73,25 @@ def test_free_flight_between_fixed_elastic_walls_is_the_mirror_image() -> None:
     xs = ballistic(g, frame, 1.0, np.array([0.0, 1.0]))
     # 0.05 - 0.1: bounces at 0, ends at 0.05; 0.25 + 0.2: bounces at 0.3, ends at 0.15
     np.testing.assert_allclose(xs[-1], [0.05, 0.15], atol=1e-12)
+
+
+def test_the_classes_widen_before_the_walls_push_faster_than_they_reach() -> None:
+    straight = StraightChute(name="s", width_m=0.3, length_m=1.0)
+    assert class_grids(batch_frame(straight, 0.1, 1.0, 5.0, 0.04, 0.5), 0.04, 0.5, 0.2, 0.4) == [
+        (0.04, 0.2)
+    ]
+    taper = TaperedChute(name="t", width_m=0.3, outlet_width_m=0.2, length_m=1.0,
+                         taper_start_m=0.3, taper_end_m=0.5)  # fmt: skip
+    frame = batch_frame(taper, 0.2, 1.0, 0.0, 0.0, 0.5)  # at y = 0.2 + t: taper from t = 0.1
+    grids = class_grids(frame, 0.0, 0.5, 0.1, 0.4)
+    assert len(grids) == 2 and grids[0] == (0.0, 0.1)
+    start, span = grids[1]
+    # each wall moves in at 0.25 m/s (slope 0.25 at 1 m/s) from t = 0.1: the switch comes
+    # before, within the frame's 0.5 ms tabulation, and the span holds the fastest rebound
+    assert 0.098 <= start < 0.1
+    _, _, dl, dw = frame(start)
+    assert max(dl, -(dl + dw)) * 1.4 + 0.04 <= 0.1  # the narrow classes still hold there
+    assert span == pytest.approx(1.05 * (1.4 * 0.25 + 0.4 * 0.1), rel=1e-3)
+    # walls running apart (a widening chute) push nobody: the classes stay
+    frame_apart = lambda t: (-0.3 * t, 0.3 + 0.6 * t, -0.3, 0.6)  # noqa: E731
+    assert class_grids(frame_apart, 0.0, 0.5, 0.1, 0.4) == [(0.0, 0.1)]
