@@ -191,9 +191,9 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
 @pytest.fixture(scope="module")
 def default_run_fixed_step(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The default experiment at the fixed 20 us step it had before the step adapted:
-    the run on which the README's kinetic-model figures were measured (on the adaptive
-    default run the tapered chute's last frame reads 0.629 against 0.627 for a constant
-    density, the README says so: past 0.25 s the tapered chute is not solved)."""
+    the run on which the README's kinetic-model figures were measured. The adaptive
+    default run passes the distance checks too, but its straight chute's correlation
+    at the last frame is 0.68, against the 0.7 asserted here."""
     from sandbox.app.cli import main
 
     folder = tmp_path_factory.mktemp("fixed-step")
