@@ -1,0 +1,174 @@
+"""A particle (Monte Carlo) solution of the kinetic equation that carries each grain's
+down-chute speed and depth.
+
+The class model (``continuum.kinetic``) keeps one depth per batch: the frame of the
+walls at the batch's mean depth. A wall of slope ``s`` in the chute plane changes the
+down-chute speed ``v`` of a grain it strikes, so on a bent chute the struck grains fall
+behind the batch and see other walls (docs/theory.md §9.4). Here the same equation,
+``f_t + u f_x = P(t) Q_e[f, f]``, is solved with particles that each carry ``(x, y, u,
+v)`` (docs/theory.md §9.7):
+
+- **free flight** in the chute plane, ``y`` accelerated by ``g_along``;
+- **walls** ``x = left(y)`` and ``x = right(y)``: a particle past one is mirrored back
+  across it in ``x``, and if it was moving into it its velocity follows the 2-D law
+  ``(u, v) -= (1 + e_w) (u - s v) / (1 + s^2) (1, -s)``, ``s = dx/dy`` of the wall at
+  its depth;
+- **collisions**: each grain is ``copies`` particles of weight ``1/copies``; two
+  particles that cross in ``x`` within a step collide with probability ``P(t) /
+  copies`` (Bird's weighting: each grain then meets each other grain it crosses
+  ``P`` times on average), by the inelastic law of hard rods, ``u' = u - (1+e)(u -
+  u_o)/2``. Crossings are found exactly (every pair whose order in ``x`` changed over
+  the step), and the pairs drawn are done one after another, each if its two still
+  approach.
+
+Number is kept exactly, momentum by every collision to round-off, and no collision
+raises the energy. Validation: ``tests/continuum/test_particles.py``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .errors import bad
+
+Array = NDArray[np.float64]
+Wall = Callable[[Array], Array]
+"""Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
+
+__all__ = ["ParticleKinetic", "ParticleState"]
+
+
+@dataclass(frozen=True)
+class ParticleState:
+    """Every particle's position, depth and velocity; each is ``1 / copies`` grain."""
+
+    x: Array
+    y: Array
+    u: Array
+    v: Array
+    copies: int
+
+
+@dataclass
+class ParticleKinetic:
+    """Particles between walls ``left(y)`` and ``right(y)``; grain-grain restitution
+    ``e``, grain-wall ``e_w``; ``g_along`` the acceleration down the chute; ``p_of_t``
+    the collision fraction ``P(t)``; ``copies`` particles per grain; steps of ``dt``;
+    ``seed`` for the collisions' random numbers (the same seed, the same result)."""
+
+    left: Wall
+    right: Wall
+    e: float
+    e_w: float
+    g_along: float = 0.0
+    p_of_t: Callable[[float], float] = lambda t: 1.0
+    copies: int = 20
+    dt: float = 2.5e-4
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("e", "e_w"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise bad(name, value, "a restitution coefficient from 0 to 1")
+        if isinstance(self.copies, bool) or not isinstance(self.copies, int):
+            raise bad("copies", self.copies, "a whole number from 1 to 1000")
+        if not 1 <= self.copies <= 1000:
+            raise bad("copies", self.copies, "a whole number from 1 to 1000")
+        if not (math.isfinite(self.dt) and 0 < self.dt <= 1e-2):
+            raise bad("dt", self.dt, "a step above 0 and at most 0.01 s")
+        if not math.isfinite(self.g_along):
+            raise bad("g_along", self.g_along, "a finite acceleration (m/s^2)")
+
+    def start(self, x: Array, y: Array, u: Array, v: Array) -> ParticleState:
+        """``copies`` particles at each grain's place and velocity."""
+        arrays = [np.asarray(a, dtype=float) for a in (x, y, u, v)]
+        if len({a.shape for a in arrays}) != 1 or arrays[0].ndim != 1:
+            raise bad("grains", [a.shape for a in arrays], "x, y, u, v of one length each")
+        if not all(np.all(np.isfinite(a)) for a in arrays):
+            raise bad("grains", "not finite", "finite positions and velocities")
+        k = self.copies
+        xs, ys, us, vs = (np.repeat(a, k) for a in arrays)
+        return ParticleState(xs, ys, us, vs, k)
+
+    def run(
+        self, x: Array, y: Array, u: Array, v: Array, times: Sequence[float], t0: float
+    ) -> dict[float, ParticleState]:
+        """The particles at each of ``times`` (s, increasing, >= ``t0``) from the grains
+        ``(x, y, u, v)`` at ``t0``."""
+        s = self.start(x, y, u, v)
+        px, py, pu, pv = s.x.copy(), s.y.copy(), s.u.copy(), s.v.copy()
+        rng = np.random.default_rng(self.seed)
+        out: dict[float, ParticleState] = {}
+        t = float(t0)
+        for target in (float(z) for z in times):
+            if target < t - 1e-12:
+                raise bad("times", target, f"increasing output times from t0 = {t0}")
+            while target - t > 1e-12:
+                dt = min(self.dt, target - t)
+                order = np.argsort(px, kind="stable")
+                x_old = px[order]
+                px += pu * dt
+                py += pv * dt + 0.5 * self.g_along * dt * dt
+                pv += self.g_along * dt
+                t += dt
+                self._walls(px, py, pu, pv)
+                p = min(1.0, max(0.0, float(self.p_of_t(t - 0.5 * dt)))) / self.copies
+                if p > 0:
+                    reach = 2.0 * float(np.abs(pu).max()) * dt
+                    self._collide(order, x_old, px, pu, p, reach, rng)
+            out[target] = ParticleState(px.copy(), py.copy(), pu.copy(), pv.copy(), self.copies)
+        return out
+
+    def _walls(self, x: Array, y: Array, u: Array, v: Array) -> None:
+        """Particles past a wall mirrored back across it in ``x``, and sent back by the
+        2-D law if they were moving into it (in place)."""
+        for wall, sign in ((self.left, 1.0), (self.right, -1.0)):
+            wx = np.asarray(wall(y), dtype=float)
+            past = np.flatnonzero(sign * (x - wx) < 0)
+            if past.size == 0:
+                continue
+            yy = y[past]
+            h = 1e-5
+            s = (np.asarray(wall(yy + h)) - np.asarray(wall(yy - h))) / (2 * h)
+            normal = u[past] - s * v[past]  # across the wall, times sqrt(1 + s^2)
+            into = sign * normal < 0
+            du = np.where(into, (1.0 + self.e_w) * normal / (1.0 + s * s), 0.0)
+            u[past] -= du
+            v[past] += s * du
+            x[past] = 2.0 * wx[past] - x[past]
+        lo, hi = np.asarray(self.left(y), dtype=float), np.asarray(self.right(y), dtype=float)
+        np.clip(x, lo, hi, out=x)  # a particle mirrored past the other wall (a narrow spot)
+
+    def _collide(
+        self, order: NDArray[np.int64], x_old: Array, x: Array, u: Array, p: float,
+        reach: float, rng: np.random.Generator,
+    ) -> None:  # fmt: skip
+        """Every pair that crossed over the step (``order``: the particles sorted by
+        ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
+        pairs drawn are done one after another, each if its two still approach."""
+        n = x.size
+        # two particles can only have crossed if they were within ``reach`` before
+        ahead = np.searchsorted(x_old, x_old + reach, side="right") - np.arange(n) - 1
+        total = int(ahead.sum())
+        if total == 0:
+            return
+        first = np.repeat(np.arange(n), ahead)
+        start = np.repeat(np.cumsum(ahead) - ahead, ahead)
+        second = first + 1 + (np.arange(total) - start)
+        x_new = x[order]
+        crossed = np.flatnonzero(x_new[first] > x_new[second])
+        if crossed.size == 0:
+            return
+        hit = crossed[rng.random(crossed.size) < p]
+        k = 0.5 * (1.0 + self.e)
+        for i, j in zip(order[first[hit]].tolist(), order[second[hit]].tolist(), strict=True):
+            rel = u[i] - u[j]
+            if rel > 0:  # the one behind is faster: they meet
+                u[i] -= k * rel
+                u[j] += k * rel

@@ -1,0 +1,113 @@
+"""The particle solution of the kinetic equation against closed forms: free flight
+between walls, the 2-D wall law, and what collisions must keep."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from continuum.errors import ContinuumError
+from continuum.particles import ParticleKinetic
+
+W = 0.1
+
+
+def straight(width: float = W) -> tuple:
+    return (lambda y: np.zeros_like(y), lambda y: np.full_like(y, width))
+
+
+def test_free_flight_between_elastic_walls_is_the_mirror_image() -> None:
+    rng = np.random.default_rng(4)
+    n = 500
+    x, u = rng.uniform(0, W, n), rng.normal(0, 0.2, n)
+    y, v = rng.uniform(0, 0.1, n), np.ones(n)
+    left, right = straight()
+    model = ParticleKinetic(left, right, e=1.0, e_w=1.0, p_of_t=lambda t: 0.0, copies=1)
+    got = model.run(x, y, u, v, [0.37], 0.0)[0.37]
+    unfolded = np.mod(x + u * 0.37, 2 * W)  # the mirror images, period 2 W
+    exact = np.where(unfolded > W, 2 * W - unfolded, unfolded)
+    np.testing.assert_allclose(got.x, exact, atol=1e-12)
+    np.testing.assert_allclose(np.abs(got.u), np.abs(u), rtol=1e-15)
+    np.testing.assert_allclose(got.y, y + 0.37, atol=1e-12)
+
+
+def test_a_sloped_wall_sends_a_grain_back_by_the_2d_law() -> None:
+    # the right wall x = 0.1 - s y from y = 0 (a bent chute's), a grain falling straight
+    s, e_w = 0.75, 0.4
+    left = lambda y: np.full_like(y, -1.0)  # noqa: E731
+    right = lambda y: 0.1 - s * y  # noqa: E731
+    model = ParticleKinetic(left, right, e=0.5, e_w=e_w, p_of_t=lambda t: 0.0, copies=1,
+                            dt=1e-4)  # fmt: skip
+    u0, v0 = 0.0, 2.5
+    got = model.run(np.array([0.05]), np.array([0.0]), np.array([u0]), np.array([v0]),
+                    [0.05], 0.0)[0.05]  # fmt: skip
+    sw = -s  # the wall's dx/dy
+    a = (1 + e_w) * (u0 - sw * v0) / (1 + sw * sw)
+    assert got.u[0] == pytest.approx(u0 - a, rel=1e-9) and got.u[0] < -1.67  # 1.68 m/s left
+    assert got.v[0] == pytest.approx(v0 + sw * a, rel=1e-9)  # 2.5 -> 1.24 m/s down
+    # in the frame of the wall at its depth the rebound is the 1-D law
+    assert got.u[0] - sw * got.v[0] == pytest.approx(-e_w * (u0 - sw * v0), rel=1e-9)
+    assert got.x[0] < 0.1 - s * got.y[0]  # inside
+
+
+def test_collisions_keep_grains_and_momentum_and_never_raise_the_energy() -> None:
+    rng = np.random.default_rng(7)
+    n = 300
+    x, u = rng.uniform(0.3, 0.7, n), rng.normal(0, 0.3, n)
+    y, v = np.zeros(n), np.zeros(n)
+    left, right = straight(1.0)
+    times = [0.01 * k for k in range(1, 11)]
+    model = ParticleKinetic(left, right, e=0.3, e_w=1.0, p_of_t=lambda t: 1.0, copies=4)
+    out = model.run(x, y, u, v, times, 0.0)
+    p0 = 4 * u.sum()
+    energies = [4 * (u * u).sum()]
+    for t in times:
+        st = out[t]
+        assert st.x.size == 4 * n and np.all((st.x >= 0) & (st.x <= 1.0))
+        assert abs(st.u.sum() - p0) < 1e-11 * np.abs(u).sum() * 4  # no wall reached
+        energies.append(float((st.u * st.u).sum()))
+    assert all(b <= a * (1 + 1e-12) for a, b in zip(energies, energies[1:], strict=False))
+    assert energies[-1] < 0.9 * energies[0]  # and they did collide
+    # the same seed, the same result; another seed, another realisation
+    again = model.run(x, y, u, v, times, 0.0)[times[-1]]
+    np.testing.assert_array_equal(again.u, out[times[-1]].u)
+    model.seed = 1
+    assert not np.array_equal(model.run(x, y, u, v, times, 0.0)[times[-1]].u, again.u)
+
+
+def test_two_beams_lose_energy_at_the_kinetic_rate() -> None:
+    """Beams at -+c, n grains per metre each, meeting at x = 0.5: the kinetic equation
+    loses 2 P (1 - e^2) c^3 n^2 of energy per metre and second while the beams are
+    undisturbed, so 2 P (1 - e^2) c^4 n^2 t^2 by t as their overlap (2 c t wide) grows.
+    Each grain here collides 0.1 times on average by t (the beams barely change), and
+    the count is 400 collisions: within three Poisson standard errors, plus 5% for the
+    beams' change."""
+    c, n_per_m, P, e, k, t = 0.5, 4e5, 1.25e-5, 0.2, 2, 0.02
+    rng = np.random.default_rng(3)
+    span = 2.2 * c * t  # each beam longer than the 2 c t the other crosses it by
+    n = int(n_per_m * span)
+    x = np.concatenate([rng.uniform(0.5 - span, 0.5, n), rng.uniform(0.5, 0.5 + span, n)])
+    u = np.concatenate([np.full(n, c), np.full(n, -c)])
+    zeros = np.zeros(2 * n)
+    left, right = straight(1.0)
+    model = ParticleKinetic(left, right, e=e, e_w=1.0, p_of_t=lambda t: P, copies=k, dt=1e-4)
+    st = model.run(x, zeros, u, zeros, [t], 0.0)[t]
+    lost = (k * 2 * n * c * c - float((st.u * st.u).sum())) / 2 / k  # grains, per unit mass
+    collisions = 2 * c * c * t * t * n_per_m**2 * P  # 400
+    per_collision = (1 - e * e) * c * c  # (1 - e^2)(2c)^2/4
+    expected = collisions * per_collision
+    se = math.sqrt(collisions / k) * per_collision  # k^2 P/k particle collisions per pair
+    assert abs(lost - expected) < 3 * se + 0.05 * expected, (lost, expected, se)
+
+
+def test_bad_settings_are_refused_with_the_field_named() -> None:
+    left, right = straight()
+    with pytest.raises(ContinuumError, match="copies = 0 is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=0.5, copies=0)
+    with pytest.raises(ContinuumError, match="e_w = 1.5 is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=1.5)
+    model = ParticleKinetic(left, right, e=0.5, e_w=0.5)
+    with pytest.raises(ContinuumError, match="grains"):
+        model.run(np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), [0.1], 0.0)
