@@ -126,6 +126,46 @@ def kernel_weights(xs: Array, edges: Array, width: float, kernel: str = "gaussia
     return np.asarray(w, dtype=float)
 
 
+def kernel_profile(xs: Array, edges: Array, width: float, kernel: str = "gaussian") -> Array:
+    """``kernel_weights(xs, edges, width, kernel).sum(axis=0)`` for many grains, on equal
+    cells: each grain's kernel (and its images beyond the walls) evaluated only on the
+    cells within its reach, 8 widths for the Gaussian (its mass beyond is below 1e-15)
+    and 1 for Lucy's (none beyond)."""
+    xs = np.asarray(xs, dtype=float)
+    n = edges.size - 1
+    left, right = float(edges[0]), float(edges[-1])
+    dx = (right - left) / n
+    cut = (8.0 if kernel == "gaussian" else 1.0) * width
+    m = math.ceil(cut / dx) + 1
+    offsets = np.arange(-m, m + 1)
+
+    def windowed(x: Array) -> tuple[Array, Array]:
+        """Each grain's mass in the cells of its window, and the cells (-1: outside)."""
+        cells = np.floor((x - left) / dx).astype(np.int64)[:, None] + offsets[None, :]
+        inside = (cells >= 0) & (cells < n)
+        lo = left + cells * dx
+        s = (lo - x[:, None]) / width
+        mass = _cdf(s + dx / width, kernel) - _cdf(s, kernel)
+        return np.where(inside, np.abs(mass), 0.0), np.where(inside, cells, -1)
+
+    w, cells = windowed(xs)
+    weights, where = [w], [cells]
+    for wall in (left, right):
+        near = np.flatnonzero(np.abs(xs - wall) <= cut + dx)
+        wi, ci = windowed(2 * wall - xs[near])  # the images, folded back
+        full = np.zeros_like(w)
+        full_c = np.full_like(cells, -1)
+        full[near], full_c[near] = wi, ci
+        weights.append(full)
+        where.append(full_c)
+    total = sum(a.sum(axis=1) for a in weights)
+    out = np.zeros(n)
+    for a, c in zip(weights, where, strict=True):
+        use = c >= 0
+        out += np.bincount(c[use], weights=(a / total[:, None])[use], minlength=n)
+    return out
+
+
 class MeasuredDiagram(NamedTuple):
     """Binned (rho, q) from coarse-grained fields, and a closed diagram fitted to them.
 

@@ -429,10 +429,12 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def compare_table(out: dict[str, Any]) -> str:
     """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
     each model and reference."""
-    cols = [("kinetic", None), ("thesis", "thesis"), ("constant", "l1_baseline"),
-            ("others", "l1_ensemble"), ("free", "l1_ballistic")]  # fmt: skip
-    lines = ["L1 distance / grains (lower is better): kinetic model, thesis model, constant "
-             "density, the other batches' mean, free flight of the batch's grains"]  # fmt: skip
+    cols = [("kinetic", None), ("particles", "particles"), ("thesis", "thesis"),
+            ("constant", "l1_baseline"), ("others", "l1_ensemble"),
+            ("free", "l1_ballistic")]  # fmt: skip
+    lines = ["L1 distance / grains (lower is better): kinetic model (velocity classes), "
+             "particle model, thesis model, constant density, the other batches' mean, free "
+             "flight of the batch's grains; corr: the kinetic model's pattern"]  # fmt: skip
     head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c, _ in cols) + f"{'corr':>7}"
     lines += [head, "-" * len(head)]
     for name, r in out.items():
@@ -440,9 +442,11 @@ def compare_table(out: dict[str, Any]) -> str:
             lines.append(f"{name:<10}  skipped: {r['skipped']}")
             continue
         thesis = r["models"]["thesis"].get("l1")
+        part = r["models"].get("particles", {}).get("l1")
         n = len(r["times"])
         for k in sorted({n // 3, (2 * n) // 3, n - 1}):
-            vals = [r["l1"][k], thesis[k] if thesis and k < len(thesis) else math.nan,
+            vals = [r["l1"][k], part[k] if part else math.nan,
+                    thesis[k] if thesis and k < len(thesis) else math.nan,
                     r["l1_baseline"][k], r["l1_ensemble"][k], r["l1_ballistic"][k]]  # fmt: skip
             corr = r["models"]["kinetic"]["correlation"][k]
             cells = "".join(f"{v:>10.3f}" if math.isfinite(v) else f"{'-':>10}" for v in vals)

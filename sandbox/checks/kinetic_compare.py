@@ -34,9 +34,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.fields import correlation, kernel_weights
+from analysis.fields import correlation, kernel_profile, kernel_weights
 from continuum.kinetic import VelocityClasses
 from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
+from continuum.particles import ParticleKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
@@ -52,13 +53,26 @@ REFINE = 2
 """The kinetic model's cells per comparison cell: a kernel as wide as a comparison cell
 would otherwise be smeared by the transport scheme within a few steps."""
 
+COPIES = 20
+"""Particles per grain of the particle model (``continuum.particles``; the README's
+convergence table)."""
 
-def xi_profile(g: dict[str, Array], chute: Chute, cells: int, kernel_m: float) -> Array:
-    """Grains per unit ``xi`` at each cell, ``xi`` at each grain's own depth."""
+PARTICLE_DT_S = 1e-3
+"""The particle model's step: crossings are found exactly whatever the step, and a
+sloped wall's mirror image is exact to first order in it."""
+
+
+def xi_profile(
+    g: dict[str, Array], chute: Chute, cells: int, kernel_m: float, many: bool = False
+) -> Array:
+    """Grains per unit ``xi`` at each cell, ``xi`` at each grain's own depth (``many``:
+    by ``analysis.fields.kernel_profile``, the same to 1e-13, for many particles)."""
     left, width = walls_at(chute, g["y"])
     xi = np.clip((g["x"] - left) / width, 0.0, 1.0)
     w_mean = float(np.mean(width))
     edges = np.linspace(0.0, 1.0, cells + 1)
+    if many:
+        return np.asarray(kernel_profile(xi, edges, kernel_m / w_mean) * cells, dtype=float)
     return np.asarray(kernel_weights(xi, edges, kernel_m / w_mean).sum(axis=0) * cells, dtype=float)
 
 
@@ -149,6 +163,7 @@ class KineticOutcome:
     predicted: Array
     ballistic: Array
     taus: Array
+    particles: Array  # the particle model's prediction
 
 
 def predict_batch(
@@ -188,7 +203,35 @@ def predict_batch(
         xi = np.clip((x - left) / width, 0.0, 1.0)
         edges = np.linspace(0.0, 1.0, cells + 1)
         ball.append(kernel_weights(xi, edges, kernel_m / width).sum(axis=0) * cells)
-    return KineticOutcome(simulated, predicted, np.array(ball), taus)
+    particles = particle_prediction(bg, k0, taus, chute, config, cells, kernel_m)
+    return KineticOutcome(simulated, predicted, np.array(ball), taus, particles)
+
+
+def particle_prediction(
+    bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
+    kernel_m: float, copies: int = COPIES,
+) -> Array:  # fmt: skip
+    """The particle model's profiles per unit ``xi`` (at each particle's own depth), from
+    the batch's grains at frame ``k0``: each grain ``copies`` particles with its place,
+    depth and velocity, the chute's own walls, ``P(t)`` as the class model's, and the
+    random numbers seeded by the batch's number."""
+    g = bg.frames[k0]
+    phys = config.physics
+
+    def wall(side: Any) -> Any:
+        return lambda y: np.asarray(side(np.clip(y, 0.0, chute.length_m)), dtype=float)
+
+    model = ParticleKinetic(
+        wall(chute.left_x), wall(chute.right_x), e=phys.restitution_grain_grain,
+        e_w=phys.restitution_grain_wall, g_along=phys.g_along_m_s2,
+        p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), copies=copies,
+        dt=PARTICLE_DT_S, seed=bg.batch,
+    )  # fmt: skip
+    out = model.run(g["x"], g["y"], g["vx"], g["vy"], [float(t) for t in taus], float(taus[0]))
+    return np.array(
+        [xi_profile({"x": st.x, "y": st.y}, chute, cells, kernel_m, many=True) / copies
+         for st in (out[float(t)] for t in taus)]
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -237,7 +280,8 @@ class KineticCheck:
     ballistic: Curve
     classes: int
     refine: int
-    example: tuple[Array, Array]  # the first batch: simulated and predicted, per unit xi
+    example: tuple[Array, Array, Array]  # the first batch: simulated, kinetic, particles
+    particles: Curve
 
 
 def check_chute(
@@ -246,18 +290,39 @@ def check_chute(
 ) -> KineticCheck:  # fmt: skip
     """Every batch with two frames after ``tau0`` predicted by the kinetic model and by
     the references, over the frames all of them share."""
+    outs, counts = predict_batches(traj, chute, config, cells, kernel_m, tau0, classes, refine)
+    return summarise(outs, counts, classes, refine)
 
+
+def predict_batches(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, cells: int, kernel_m: float,
+    tau0: float, classes: int = CLASSES, refine: int = REFINE, share: tuple[int, int] = (0, 1),
+) -> tuple[list[KineticOutcome], list[int]]:  # fmt: skip
+    """The batches of :func:`check_chute` predicted, with their grains; ``share = (i,
+    k)``: only every ``k``-th from the ``i``-th (a share of the work for one process)."""
     usable = usable_batches(batch_grains(traj, config), tau0)
     n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+    mine = usable[share[0] :: share[1]]
     outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine)
-            for bg, k0 in usable]  # fmt: skip
-    counts = [bg.count for bg, _ in usable]
+            for bg, k0 in mine]  # fmt: skip
+    return outs, [bg.count for bg, _ in mine]
+
+
+def summarise(
+    outs: list[KineticOutcome], counts: list[int], classes: int = CLASSES, refine: int = REFINE
+) -> KineticCheck:
+    """The curves of a chute's predicted batches (in the batches' order)."""
+    n_t = outs[0].taus.size
     sims = np.array([o.simulated / n for o, n in zip(outs, counts, strict=True)])
     kin, base, ens, ball, corr, lost = [], [], [], [], [], []
+    part, part_corr, part_lost = [], [], []
     for i, (o, n) in enumerate(zip(outs, counts, strict=True)):
         kin.append(l1_xi(o.predicted, o.simulated, n))
         corr.append(correlation(o.predicted, o.simulated))
         lost.append(1.0 - o.predicted.sum(axis=1) / o.predicted.shape[1] / n)
+        part.append(l1_xi(o.particles, o.simulated, n))
+        part_corr.append(correlation(o.particles, o.simulated))
+        part_lost.append(1.0 - o.particles.sum(axis=1) / o.particles.shape[1] / n)
         base.append(l1_xi(np.full_like(o.simulated, n), o.simulated, n))
         ball.append(l1_xi(o.ballistic, o.simulated, n))
         if len(outs) > 1:
@@ -272,7 +337,8 @@ def check_chute(
         ballistic=curve(ball),
         classes=classes,
         refine=refine,
-        example=(outs[0].simulated, outs[0].predicted),
+        example=(outs[0].simulated, outs[0].predicted, outs[0].particles),
+        particles=curve(part, part_corr, part_lost),
     )
 
 
@@ -309,9 +375,11 @@ class ModelsComparison:
                     "classes": k.classes,
                     "refine": k.refine,
                     "collision_fraction_rule": P_RULE,
-                }
+                },
+                "particles": {**k.particles.as_dict(), "copies": COPIES, "dt_s": PARTICLE_DT_S,
+                              "collision_fraction_rule": P_RULE},
             },
-        }
+        }  # fmt: skip
         if self.thesis is None:
             out["models"]["thesis"] = {"skipped": self.thesis_skipped}
             return out
@@ -331,24 +399,32 @@ class ModelsComparison:
         return out
 
 
-def compare_chute(
+def thesis_chute(
     config: ExperimentConfig, traj: dict[str, Array], chute: Chute, settings: Any,
-    diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
-) -> ModelsComparison:  # fmt: skip
-    """One chute against every model (``settings``: a ``CompareSettings``)."""
+    diagram: Any = None,
+) -> Any:  # fmt: skip
+    """One chute against the thesis model (``settings``: a ``CompareSettings``): a
+    ``compare.Comparison``."""
     from .batches import frame_fields, reference_width
     from .compare import batch_fields, compare_fields, constant_width
 
-    kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
-                      classes, refine)  # fmt: skip
     width = constant_width(chute)
     if width is None:  # the thesis model between the walls at the batch's depth
         fields = frame_fields(traj, chute, config, settings)
         width = reference_width(chute)
     else:
         fields = batch_fields(traj, chute, config, settings)
-    thesis = compare_fields(fields, width, settings, diagram, scale=diagram is not None)
-    return ModelsComparison(kin, thesis)
+    return compare_fields(fields, width, settings, diagram, scale=diagram is not None)
+
+
+def compare_chute(
+    config: ExperimentConfig, traj: dict[str, Array], chute: Chute, settings: Any,
+    diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
+) -> ModelsComparison:  # fmt: skip
+    """One chute against every model (``settings``: a ``CompareSettings``)."""
+    kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
+                      classes, refine)  # fmt: skip
+    return ModelsComparison(kin, thesis_chute(config, traj, chute, settings, diagram))
 
 
 def compare_models(
@@ -356,7 +432,8 @@ def compare_models(
     diagram: Any = None, workers: int = 1, classes: int = CLASSES, refine: int = REFINE,
 ) -> dict[str, Any]:  # fmt: skip
     """Per chute: :class:`ModelsComparison`, or ``compare.Skipped`` with the reason;
-    chutes in ``workers`` processes (the results do not depend on it)."""
+    the kinetic and the thesis comparison of each chute in ``workers`` processes (the
+    results do not depend on it)."""
     from .compare import Skipped
 
     out: dict[str, Any] = {}
@@ -371,28 +448,55 @@ def compare_models(
         else:
             out[chute.name] = None
             todo.append(chute)
-    # the steepest walls first: they push grains fastest, so their models take longest
-    todo.sort(key=_steepest_wall, reverse=True)
-    args = [(config, trajectories[c.name], c, settings, diagram, classes, refine) for c in todo]
-    if workers > 1 and len(todo) > 1:
+    # in processes, each chute's batches in shares, so that the long ones do not wait
+    shares = SHARES if workers > 1 else 1
+    args = [(("kinetic", (i, shares)), config, trajectories[c.name], c, settings, diagram,
+             classes, refine) for c in todo for i in range(shares)]  # fmt: skip
+    args += [(("thesis", (0, 1)), config, trajectories[c.name], c, settings, diagram, classes,
+              refine) for c in todo]  # fmt: skip
+    if workers > 1 and len(args) > 1:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(min(workers, len(todo)), mp_context=mp.get_context("spawn")) as ex:
-            done = list(ex.map(_compare_one, args))
+        first = sorted(range(len(args)), key=lambda i: _cost(args[i]), reverse=True)
+        with ProcessPoolExecutor(min(workers, len(args)), mp_context=mp.get_context("spawn")) as ex:
+            futures = {i: ex.submit(_compare_one, args[i]) for i in first}  # longest first
+            done = [futures[i].result() for i in range(len(args))]
     else:
         done = [_compare_one(a) for a in args]
-    for chute, result in zip(todo, done, strict=True):
-        out[chute.name] = result
+    for j, chute in enumerate(todo):
+        parts = done[j * shares : (j + 1) * shares]  # share i: batches i, i + shares, ...
+        ranked = sorted(((i + p * shares, o, n) for i, (os, ns) in enumerate(parts)
+                         for p, (o, n) in enumerate(zip(os, ns, strict=True))),
+                        key=lambda r: r[0])  # fmt: skip
+        kin = summarise([o for _, o, _ in ranked], [n for _, _, n in ranked], classes, refine)
+        out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j])
     return out
 
 
-def _steepest_wall(chute: Chute) -> float:
-    """The largest slope ``|dx/dy|`` of either wall."""
+SHARES = 2
+"""The shares of a chute's batches that go to the processes as separate tasks."""
+
+
+def _cost(args: tuple[Any, ...]) -> float:
+    """A task's expected cost, in a bent chute's half share: walls that close in throw
+    grains fast, and the kinetic model's steps shrink with them (measured: 5, 8, 12 and
+    17 s per half share of the default straight, widening, tapered and bent chutes;
+    the thesis model 0.5, 1.8, 5.5 and 8.8 s a chute)."""
+    (what, (_, shares)), chute = args[0], args[3]
     y = np.linspace(0.0, chute.length_m, 1001)
-    return max(float(np.abs(np.diff(side(y))).max() / (y[1] - y[0]))
-               for side in (chute.left_x, chute.right_x))  # fmt: skip
+    left = np.diff(chute.left_x(y)) / (y[1] - y[0])
+    right = np.diff(chute.right_x(y)) / (y[1] - y[0])
+    inward = max(0.0, float(left.max()), float(-right.min()))
+    steepest = float(max(np.abs(left).max(), np.abs(right).max()))
+    if what == "kinetic":
+        return (0.6 + 2.0 * inward) / shares
+    return 0.05 + 1.1 * steepest
 
 
-def _compare_one(args: tuple[Any, ...]) -> ModelsComparison:
-    return compare_chute(*args)
+def _compare_one(args: tuple[Any, ...]) -> Any:
+    (what, share), config, traj, chute, settings, diagram, classes, refine = args
+    if what == "kinetic":
+        return predict_batches(traj, chute, config, settings.cells, settings.width_m,
+                               settings.tau0_s, classes, refine, share)  # fmt: skip
+    return thesis_chute(config, traj, chute, settings, diagram)

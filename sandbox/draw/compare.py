@@ -17,23 +17,26 @@ def models_figure(name: str, result: Any) -> Figure:
     models' fluctuations with the simulation's."""
     d = result.as_dict()
     taus = np.asarray(d["times"])
-    sim, pred = result.kinetic.example
-    fig = Figure(figsize=(15, 4.2), layout="constrained")
-    ax = fig.subplots(1, 4)
+    sim, pred, part = result.kinetic.example
+    fig = Figure(figsize=(19, 4.2), layout="constrained")
+    ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))
-    vmax = float(max(sim.max(), pred.max()))
+    vmax = float(max(sim.max(), pred.max(), part.max()))
     for a, data, title in (
         (ax[0], sim, "simulation (first batch)"),
-        (ax[1], pred, "kinetic model"),
+        (ax[1], pred, "kinetic model (velocity classes)"),
+        (ax[2], part, "particle model"),
     ):
         im = a.imshow(data, origin="lower", aspect="auto", extent=extent, vmin=0, vmax=vmax,
                       cmap="viridis", interpolation="nearest")  # fmt: skip
         a.set_xlabel("xi = (x - left wall) / width")
         a.set_ylabel("tau: time since release (s)")
         a.set_title(title)
-    fig.colorbar(im, ax=ax[1], label="grains per unit xi")
+    fig.colorbar(im, ax=ax[2], label="grains per unit xi")
+    particles = d["models"]["particles"]
     curves = [
         ("kinetic model", d["l1"], d["l1_se"], "tab:green", "-"),
+        ("particle model", particles["l1"], particles["l1_se"], "tab:orange", "-"),
         ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
          "tab:red", "-"),
         ("constant density", d["l1_baseline"], d["l1_baseline_se"], "0.4", "--"),
@@ -44,24 +47,25 @@ def models_figure(name: str, result: Any) -> Figure:
         if l1 is None:
             continue
         t = taus[: len(l1)]
-        ax[2].errorbar(t, l1, yerr=np.nan_to_num(np.asarray(se, float)), label=label,
+        ax[3].errorbar(t, l1, yerr=np.nan_to_num(np.asarray(se, float)), label=label,
                        color=colour, ls=ls, capsize=2)  # fmt: skip
-    ax[2].set_xlabel("tau (s)")
-    ax[2].set_ylabel("L1 distance / grains")
-    ax[2].set_ylim(bottom=0)
-    ax[2].set_title(f"{d['batches']} batches (lower is better)")
-    ax[2].legend(fontsize=7)
+    ax[3].set_xlabel("tau (s)")
+    ax[3].set_ylabel("L1 distance / grains")
+    ax[3].set_ylim(bottom=0)
+    ax[3].set_title(f"{d['batches']} batches (lower is better)")
+    ax[3].legend(fontsize=7)
     for label, key, colour in (("kinetic model", "kinetic", "tab:green"),
+                               ("particle model", "particles", "tab:orange"),
                                ("thesis model", "thesis", "tab:red")):  # fmt: skip
         c = d["models"][key].get("correlation")
         if c is not None:
-            ax[3].plot(taus[: len(c)], c, color=colour, label=label, marker="o", ms=3)
-    ax[3].axhline(0, color="k", lw=0.6)
-    ax[3].set_ylim(-0.5, 1.05)
-    ax[3].set_xlabel("tau (s)")
-    ax[3].set_ylabel("correlation of the fluctuations")
-    ax[3].set_title("pattern: 1 the same, 0 unrelated")
-    ax[3].legend(fontsize=7)
+            ax[4].plot(taus[: len(c)], c, color=colour, label=label, marker="o", ms=3)
+    ax[4].axhline(0, color="k", lw=0.6)
+    ax[4].set_ylim(-0.5, 1.05)
+    ax[4].set_xlabel("tau (s)")
+    ax[4].set_ylabel("correlation of the fluctuations")
+    ax[4].set_title("pattern: 1 the same, 0 unrelated")
+    ax[4].legend(fontsize=7)
     thesis = d["models"]["thesis"]
     note = "" if "skipped" not in thesis else f"; thesis model not run: {thesis['skipped']}"
     fig.suptitle(f"{name}: simulation against the continuum models{note}", fontsize=10)

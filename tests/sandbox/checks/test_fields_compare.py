@@ -222,6 +222,12 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
         # every grain kept: walls that push faster than the initial classes once let grains
         # out through them (a third of the tapered chute's batch, half of the bent one's)
         assert max(abs(m) for m in r["models"]["kinetic"]["mass_lost"]) < 1e-9, name
+        # the particle model, which carries each grain's down-chute speed and depth
+        part = r["models"]["particles"]
+        assert all(a < b for a, b in zip(part["l1"][1:], r["l1_baseline"][1:], strict=True)), name
+        assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
+    # on the bent chute, where one depth per batch fails, it is far ahead (0.49 against 0.94)
+    assert out["bent"]["models"]["particles"]["l1"][-1] < 0.7 * out["bent"]["l1"][-1]
     straight = out["straight"]
     assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
     for name, r in out.items():  # the thesis model, between moving walls where need be
