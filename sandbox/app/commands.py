@@ -387,7 +387,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import os
 
     from ..checks.compare import CompareSettings
-    from ..checks.kinetic_compare import ModelsComparison, compare_models
+    from ..checks.models import ModelsComparison, compare_models
     from ..draw.compare import models_figure
     from ..store.folder import load_run, read_trajectories, save_figure, write_json
 
