@@ -18,7 +18,7 @@ def models_figure(name: str, result: Any) -> Figure:
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example
-    fig = Figure(figsize=(19, 4.2), layout="constrained")
+    fig = Figure(figsize=(19, 4.8), layout="constrained")
     ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))
     vmax = float(max(sim.max(), pred.max(), part.max()))
@@ -53,7 +53,7 @@ def models_figure(name: str, result: Any) -> Figure:
     ax[3].set_ylabel("L1 distance / grains")
     ax[3].set_ylim(bottom=0)
     ax[3].set_title(f"{d['batches']} batches (lower is better)")
-    ax[3].legend(fontsize=7)
+    ax[3].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     for label, key, colour in (("kinetic model", "kinetic", "tab:green"),
                                ("particle model", "particles", "tab:orange"),
                                ("thesis model", "thesis", "tab:red")):  # fmt: skip
