@@ -40,7 +40,7 @@ Array = NDArray[np.float64]
 Wall = Callable[[Array], Array]
 """Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
 
-__all__ = ["ParticleKinetic", "ParticleState"]
+__all__ = ["ParticleKinetic", "ParticleState", "crossings"]
 
 
 @dataclass(frozen=True)
@@ -113,6 +113,7 @@ class ParticleKinetic:
                 dt = min(self.dt, target - t)
                 order = np.argsort(px, kind="stable")
                 x_old = px[order]
+                before = px.copy()
                 px += pu * dt
                 py += pv * dt + 0.5 * self.g_along * dt * dt
                 pv += self.g_along * dt
@@ -120,7 +121,9 @@ class ParticleKinetic:
                 self._walls(px, py, pu, pv)
                 p = min(1.0, max(0.0, float(self.p_of_t(t - 0.5 * dt)))) / self.copies
                 if p > 0:
-                    reach = 2.0 * float(np.abs(pu).max()) * dt
+                    # two particles that crossed were at most their two moves apart (a
+                    # wall that pushes can move one further than its own flight)
+                    reach = 2.0 * float(np.abs(px - before).max())
                     self._collide(order, x_old, px, pu, p, reach, rng)
             out[target] = ParticleState(px.copy(), py.copy(), pu.copy(), pv.copy(), self.copies)
         return out
@@ -152,23 +155,31 @@ class ParticleKinetic:
         """Every pair that crossed over the step (``order``: the particles sorted by
         ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
         pairs drawn are done one after another, each if its two still approach."""
-        n = x.size
-        # two particles can only have crossed if they were within ``reach`` before
-        ahead = np.searchsorted(x_old, x_old + reach, side="right") - np.arange(n) - 1
-        total = int(ahead.sum())
-        if total == 0:
+        first, second = crossings(x_old, x[order], reach)
+        if first.size == 0:
             return
-        first = np.repeat(np.arange(n), ahead)
-        start = np.repeat(np.cumsum(ahead) - ahead, ahead)
-        second = first + 1 + (np.arange(total) - start)
-        x_new = x[order]
-        crossed = np.flatnonzero(x_new[first] > x_new[second])
-        if crossed.size == 0:
-            return
-        hit = crossed[rng.random(crossed.size) < p]
+        hit = rng.random(first.size) < p
         k = 0.5 * (1.0 + self.e)
         for i, j in zip(order[first[hit]].tolist(), order[second[hit]].tolist(), strict=True):
             rel = u[i] - u[j]
             if rel > 0:  # the one behind is faster: they meet
                 u[i] -= k * rel
                 u[j] += k * rel
+
+
+def crossings(
+    x_old: Array, x_new: Array, reach: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every pair ``a < b`` of particles sorted by ``x_old`` (ascending) whose order the
+    step reversed, ``x_new[a] > x_new[b]``, given that no two were more than ``reach``
+    apart if they did (twice the largest move): their indices, by ``a`` then ``b``."""
+    n = x_old.size
+    ahead = np.searchsorted(x_old, x_old + reach, side="right") - np.arange(n) - 1
+    total = int(ahead.sum())
+    if total == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    first = np.repeat(np.arange(n), ahead)
+    start = np.repeat(np.cumsum(ahead) - ahead, ahead)
+    second = first + 1 + (np.arange(total) - start)
+    crossed = x_new[first] > x_new[second]
+    return first[crossed], second[crossed]

@@ -111,3 +111,19 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
     model = ParticleKinetic(left, right, e=0.5, e_w=0.5)
     with pytest.raises(ContinuumError, match="grains"):
         model.run(np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), [0.1], 0.0)
+
+
+def test_every_crossing_is_found() -> None:
+    """Against every pair: moves of all sizes, some much longer than the typical one
+    (what a pushing wall's mirror does), and ties."""
+    from continuum.particles import crossings
+
+    rng = np.random.default_rng(11)
+    x_old = np.sort(np.concatenate([rng.uniform(0, 1, 300), np.full(20, 0.5)]))
+    move = rng.normal(0, 0.002, x_old.size)
+    move[rng.choice(x_old.size, 10, replace=False)] = rng.uniform(-0.05, 0.05, 10)
+    x_new = x_old + move
+    a, b = crossings(x_old, x_new, 2 * float(np.abs(move).max()))
+    i, j = np.triu_indices(x_old.size, 1)
+    brute = set(zip(i[x_new[i] > x_new[j]].tolist(), j[x_new[i] > x_new[j]].tolist(), strict=True))
+    assert set(zip(a.tolist(), b.tolist(), strict=True)) == brute and len(brute) > 50

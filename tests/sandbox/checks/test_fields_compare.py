@@ -226,7 +226,7 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
         part = r["models"]["particles"]
         assert all(a < b for a, b in zip(part["l1"][1:], r["l1_baseline"][1:], strict=True)), name
         assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
-    # on the bent chute, where one depth per batch fails, it is far ahead (0.49 against 0.94)
+    # on the bent chute, where one depth per batch fails, it is far ahead (0.48 against 0.94)
     assert out["bent"]["models"]["particles"]["l1"][-1] < 0.7 * out["bent"]["l1"][-1]
     straight = out["straight"]
     assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
