@@ -40,7 +40,7 @@ of two beams; Haff's cooling law; conservation and positivity throughout.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -226,6 +226,17 @@ def remap(f: Array, old: VelocityClasses, new: VelocityClasses) -> Array:
     return np.asarray(f @ table, dtype=float)
 
 
+def output_times(times: Sequence[float] | Array, t0: float) -> list[float]:
+    """``times`` as floats, checked before any work: increasing and none before ``t0``
+    (to 1e-12 s), as every march of the kinetic equation wants them."""
+    out, last = [float(x) for x in times], float(t0)
+    for x in out:
+        if x < last - 1e-12:
+            raise bad("times", x, f"increasing output times from t0 = {t0}")
+        last = max(last, x)
+    return out
+
+
 def _minmod(a: Array, b: Array) -> Array:
     return np.where(a * b > 0, np.sign(a) * np.minimum(np.abs(a), np.abs(b)), 0.0)
 
@@ -371,9 +382,7 @@ class KineticModel:
         out: dict[float, Array] = {}
         t = float(t0)
         h = self.step_size()
-        for target in (float(x) for x in times):
-            if target < t - 1e-12:
-                raise bad("times", target, f"increasing output times from t0 = {t0}")
+        for target in output_times(times, t0):
             while target - t > 1e-12:
                 big = min(max(self.collision_dt, h), target - t)
                 f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.25 * big))

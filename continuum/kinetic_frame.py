@@ -23,7 +23,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import bad
-from .kinetic import KineticModel, VelocityClasses, _minmod, moving_wall_table, remap
+from .kinetic import (
+    KineticModel,
+    VelocityClasses,
+    _minmod,
+    moving_wall_table,
+    output_times,
+    remap,
+)
 
 Array = NDArray[np.float64]
 
@@ -112,9 +119,7 @@ class FrameKinetic(KineticModel):
         r = self.start(f0)
         out: dict[float, Array] = {}
         t = float(t0)
-        for target in (float(x) for x in times):
-            if target < t - 1e-12:
-                raise bad("times", target, f"increasing output times from t0 = {t0}")
+        for target in output_times(times, t0):
             while target - t > 1e-12:
                 big = min(max(self.collision_dt, self.step_size_at(t)), target - t)
                 r = self.collide(r, 0.5 * big, self._p(t + 0.25 * big))

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .errors import bad
+from .kinetic import output_times
 
 Array = NDArray[np.float64]
 Wall = Callable[[Array], Array]
@@ -106,9 +107,7 @@ class ParticleKinetic:
         rng = np.random.default_rng(self.seed)
         out: dict[float, ParticleState] = {}
         t = float(t0)
-        for target in (float(z) for z in times):
-            if target < t - 1e-12:
-                raise bad("times", target, f"increasing output times from t0 = {t0}")
+        for target in output_times(times, t0):
             while target - t > 1e-12:
                 dt = min(self.dt, target - t)
                 order = np.argsort(px, kind="stable")

@@ -257,6 +257,10 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
     model = KineticModel(W, 4, VelocityClasses(4, 0.1), e=0.5, e_w=0.5)
     with pytest.raises(ContinuumError, match="f0"):
         model.run(-np.ones((4, 4)), [0.1])
+    with pytest.raises(ContinuumError, match="times = 0.05 is not allowed"):
+        model.run(np.ones((4, 4)), [0.1, 0.05])
+    with pytest.raises(ContinuumError, match="times = 0.0 is not allowed"):
+        model.run(np.ones((4, 4)), [0.0], t0=0.1)
 
 
 # 7. moving walls: the xi map ------------------------------------------------------------

@@ -111,6 +111,9 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
     model = ParticleKinetic(left, right, e=0.5, e_w=0.5)
     with pytest.raises(ContinuumError, match="grains"):
         model.run(np.zeros(3), np.zeros(2), np.zeros(3), np.zeros(3), [0.1], 0.0)
+    z = np.full(3, 0.05)
+    with pytest.raises(ContinuumError, match="times = 0.1 is not allowed"):
+        model.run(z, z, z, z, [0.2, 0.1], 0.0)
 
 
 def test_every_crossing_is_found() -> None:
