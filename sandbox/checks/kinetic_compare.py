@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.fields import correlation, kernel_profile, kernel_weights
+from analysis.fields import correlation, kernel_profile, kernel_weights, l1
 from continuum.kinetic import VelocityClasses
 from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
 from continuum.particles import ParticleKinetic
@@ -150,9 +150,9 @@ def ballistic(g: dict[str, Array], frame: Frame, e_w: float, taus: Array) -> lis
 
 
 def l1_xi(a: Array, b: Array, count: int) -> Array:
-    """L1 distance per frame between profiles per unit xi, over the grains."""
-    cells = a.shape[-1]
-    return np.asarray(np.abs(a - b).sum(axis=-1) / cells / count, dtype=float)
+    """L1 distance per frame between profiles per unit xi (cells on [0, 1]), over the
+    grains."""
+    return np.asarray(l1(a, b, 1.0 / a.shape[-1], count), dtype=float)
 
 
 @dataclass(frozen=True)
@@ -299,10 +299,12 @@ def predict_batches(
     tau0: float, classes: int = CLASSES, refine: int = REFINE, share: tuple[int, int] = (0, 1),
 ) -> tuple[list[KineticOutcome], list[int]]:  # fmt: skip
     """The batches of :func:`check_chute` predicted, with their grains; ``share = (i,
-    k)``: only every ``k``-th from the ``i``-th (a share of the work for one process)."""
+    k)``: only the ``i``-th of ``k`` consecutive runs of them (a share of the work for
+    one process; the shares in order are all the batches in order)."""
     usable = usable_batches(batch_grains(traj, config), tau0)
     n_t = min(bg.tau.size - k0 for bg, k0 in usable)
-    mine = usable[share[0] :: share[1]]
+    i, k = share
+    mine = usable[i * len(usable) // k : (i + 1) * len(usable) // k]
     outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine)
             for bg, k0 in mine]  # fmt: skip
     return outs, [bg.count for bg, _ in mine]
@@ -314,15 +316,8 @@ def summarise(
     """The curves of a chute's predicted batches (in the batches' order)."""
     n_t = outs[0].taus.size
     sims = np.array([o.simulated / n for o, n in zip(outs, counts, strict=True)])
-    kin, base, ens, ball, corr, lost = [], [], [], [], [], []
-    part, part_corr, part_lost = [], [], []
+    base, ens, ball = [], [], []
     for i, (o, n) in enumerate(zip(outs, counts, strict=True)):
-        kin.append(l1_xi(o.predicted, o.simulated, n))
-        corr.append(correlation(o.predicted, o.simulated))
-        lost.append(1.0 - o.predicted.sum(axis=1) / o.predicted.shape[1] / n)
-        part.append(l1_xi(o.particles, o.simulated, n))
-        part_corr.append(correlation(o.particles, o.simulated))
-        part_lost.append(1.0 - o.particles.sum(axis=1) / o.particles.shape[1] / n)
         base.append(l1_xi(np.full_like(o.simulated, n), o.simulated, n))
         ball.append(l1_xi(o.ballistic, o.simulated, n))
         if len(outs) > 1:
@@ -331,12 +326,23 @@ def summarise(
     return KineticCheck(
         times=outs[0].taus.tolist(),
         batches=len(outs),
-        kinetic=curve(kin, corr, lost),
+        kinetic=model_curve([o.predicted for o in outs], outs, counts),
         baseline=curve(base),
         ensemble=curve(ens) if ens else Curve([math.nan] * n_t, [math.nan] * n_t),
         ballistic=curve(ball),
         classes=classes,
         refine=refine,
         example=(outs[0].simulated, outs[0].predicted, outs[0].particles),
-        particles=curve(part, part_corr, part_lost),
+        particles=model_curve([o.particles for o in outs], outs, counts),
     )
+
+
+def model_curve(predicted: list[Array], outs: list[KineticOutcome], counts: list[int]) -> Curve:
+    """A model's :class:`Curve` from its prediction of each batch: the distance to the
+    simulation, the correlation of the fluctuations, and the grains it lost."""
+    dist, corr, lost = [], [], []
+    for p, o, n in zip(predicted, outs, counts, strict=True):
+        dist.append(l1_xi(p, o.simulated, n))
+        corr.append(correlation(p, o.simulated))
+        lost.append(1.0 - p.sum(axis=1) / p.shape[1] / n)
+    return curve(dist, corr, lost)
