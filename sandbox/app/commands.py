@@ -451,8 +451,6 @@ def compare_table(out: dict[str, Any]) -> str:
             corr = r["models"]["kinetic"]["correlation"][k]
             cells = "".join(f"{v:>10.3f}" if math.isfinite(v) else f"{'-':>10}" for v in vals)
             lines.append(f"{name:<10}{r['times'][k]:>7.2f}{cells}{corr:>7.2f}")
-        if "skipped" in r["models"]["thesis"]:
-            lines.append(f"{'':<10}thesis model not run: {r['models']['thesis']['skipped']}")
     return "\n".join(lines)
 
 

@@ -18,7 +18,6 @@ from .kinetic_compare import (
     PARTICLE_DT_S,
     REFINE,
     KineticCheck,
-    check_chute,
     predict_batches,
     summarise,
 )
@@ -31,11 +30,11 @@ P_RULE = "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) 
 @dataclass(frozen=True)
 class ModelsComparison:
     """Every model against one chute's simulation, and the references: the kinetic
-    model (the default, ``l1``), the thesis's (``thesis``, or why it was not run)."""
+    model (the default, ``l1``) with the particle model (``kinetic.particles``), and
+    the thesis's (``thesis``)."""
 
     kinetic: KineticCheck
-    thesis: Any  # compare.Comparison | None
-    thesis_skipped: str = ""
+    thesis: Any  # compare.Comparison
 
     def as_dict(self) -> dict[str, Any]:
         k = self.kinetic
@@ -63,9 +62,6 @@ class ModelsComparison:
                               "collision_fraction_rule": P_RULE},
             },
         }  # fmt: skip
-        if self.thesis is None:
-            out["models"]["thesis"] = {"skipped": self.thesis_skipped}
-            return out
         th = self.thesis.as_dict()
         m = min(n, len(th["times"]))
         out["models"]["thesis"] = {
@@ -98,16 +94,6 @@ def thesis_chute(
     else:
         fields = batch_fields(traj, chute, config, settings)
     return compare_fields(fields, width, settings, diagram, scale=diagram is not None)
-
-
-def compare_chute(
-    config: ExperimentConfig, traj: dict[str, Array], chute: Chute, settings: Any,
-    diagram: Any = None, classes: int = CLASSES, refine: int = REFINE,
-) -> ModelsComparison:  # fmt: skip
-    """One chute against every model (``settings``: a ``CompareSettings``)."""
-    kin = check_chute(traj, chute, config, settings.cells, settings.width_m, settings.tau0_s,
-                      classes, refine)  # fmt: skip
-    return ModelsComparison(kin, thesis_chute(config, traj, chute, settings, diagram))
 
 
 def compare_models(
@@ -148,11 +134,9 @@ def compare_models(
     else:
         done = [_compare_one(a) for a in args]
     for j, chute in enumerate(todo):
-        parts = done[j * shares : (j + 1) * shares]  # share i: batches i, i + shares, ...
-        ranked = sorted(((i + p * shares, o, n) for i, (os, ns) in enumerate(parts)
-                         for p, (o, n) in enumerate(zip(os, ns, strict=True))),
-                        key=lambda r: r[0])  # fmt: skip
-        kin = summarise([o for _, o, _ in ranked], [n for _, _, n in ranked], classes, refine)
+        parts = done[j * shares : (j + 1) * shares]  # consecutive runs of the batches
+        outs = [o for os, _ in parts for o in os]
+        kin = summarise(outs, [n for _, ns in parts for n in ns], classes, refine)
         out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j])
     return out
 

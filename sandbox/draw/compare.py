@@ -66,7 +66,5 @@ def models_figure(name: str, result: Any) -> Figure:
     ax[4].set_ylabel("correlation of the fluctuations")
     ax[4].set_title("pattern: 1 the same, 0 unrelated")
     ax[4].legend(fontsize=7)
-    thesis = d["models"]["thesis"]
-    note = "" if "skipped" not in thesis else f"; thesis model not run: {thesis['skipped']}"
-    fig.suptitle(f"{name}: simulation against the continuum models{note}", fontsize=10)
+    fig.suptitle(f"{name}: simulation against the continuum models", fontsize=10)
     return fig
