@@ -21,12 +21,14 @@ def check_energy(
     gr: Mixture,
     accel: float,
     spins: bool,
-) -> NDArray[np.float64]:
+    gone: NDArray[np.intp],
+) -> None:
     """Keep the largest rise of the summed mechanical energy of the grains present at
     this read and the last checked one, beyond the integrator's own: Chipmunk moves a
     body with its velocity before gravity changes it, so free flight gains exactly
-    ``(g h)^2 / 2`` per unit mass in a step ``h`` (``st.drift`` sums it). Returns each
-    grain's energy now."""
+    ``(g h)^2 / 2`` per unit mass in a step ``h`` (``st.drift`` sums it). Then remember
+    the energy of the grains that stay (all but the rows ``gone``), by body id in
+    ascending order for the next check."""
     kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
     if spins:  # rotation holds energy too: I omega^2 / 2 per unit mass
         kinetic = kinetic + 0.5 * _moment_per_mass(st.on_chute, ids, gr) * state[:, 5] ** 2
@@ -34,7 +36,9 @@ def check_energy(
     weight = _mass_ratio(st.on_chute, ids, gr)
     if not isinstance(weight, float):
         kinetic, e_now = weight * kinetic, weight * e_now
-    ia, ib = _common(ids, st.prev_ids)
+    order = np.argsort(ids)
+    ia, ib = _common(ids[order], st.prev_ids)
+    ia = order[ia]
     if ia.size:
         # exact sums: the read order of bodies varies between runs, and a
         # rounded sum would make this figure differ in its last digits
@@ -44,20 +48,23 @@ def check_energy(
         if gain > st.energy_gain:
             st.energy_gain = gain
             st.energy_scale = _exact_sum(kinetic[ia])
-    return e_now
+    if gone.size:
+        stays = np.ones(len(ids), dtype=bool)
+        stays[gone] = False
+        order = order[stays[order]]
+    st.prev_ids, st.prev_e, st.prev_drift = ids[order], e_now[order], st.drift
 
 
 def _common(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Where the bodies of ``ids`` present in ``prev`` (both without repeats) sit in
-    each: the indices into ``ids`` in its order, and the matching ones into ``prev``."""
+    """Where the bodies of ``ids`` present in ``prev`` (both ascending, without repeats)
+    sit in each: the indices into ``ids`` and the matching ones into ``prev``. (A search
+    of sorted keys in a sorted array is six times faster than of unsorted ones.)"""
     if not prev.size or not ids.size:
         empty = np.zeros(0, dtype=np.intp)
         return empty, empty
-    order = np.argsort(prev, kind="stable")
-    at = np.minimum(np.searchsorted(prev, ids, sorter=order), prev.size - 1)
-    ib = order[at]
-    ia = np.flatnonzero(prev[ib] == ids)
-    return ia, ib[ia]
+    at = np.minimum(np.searchsorted(prev, ids), prev.size - 1)
+    ia = np.flatnonzero(prev[at] == ids)
+    return ia, at[ia]
 
 
 def _exact_sum(x: NDArray[np.float64]) -> float:

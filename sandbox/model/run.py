@@ -293,12 +293,11 @@ def _read(
     snapshot time, if one is due). Returns the state of the grains still on the chute."""
     ids, state = reader.read(st.space)
     st.reads += 1
-    e_now = None
-    if st.reads % ENERGY_EVERY == 0:
-        e_now = check_energy(
-            st, ids, state, config.mixture, config.physics.g_along_m_s2, plan.spins
-        )
     past, out = _classify(st, ids, state, chute, plan)
+    gone = np.flatnonzero(past | out)
+    if st.reads % ENERGY_EVERY == 0:
+        g = config.physics.g_along_m_s2
+        check_energy(st, ids, state, config.mixture, g, plan.spins, gone)
     t = st.t
     at, escaped = np.flatnonzero(past), np.flatnonzero(out)
     if at.size:
@@ -308,10 +307,8 @@ def _read(
         _, _, body, shape, _ = st.on_chute.pop(int(bid))
         st.escapes.append((float(row[0]), float(row[1])))
         world.remove(st.space, body, shape)
-    gone = np.flatnonzero(past | out)  # np.delete: a row mask costs four times as much
-    ids, state = np.delete(ids, gone), np.delete(state, gone, axis=0)  # still on the chute
-    if e_now is not None:
-        st.prev_ids, st.prev_e, st.prev_drift = ids, np.delete(e_now, gone), st.drift
+    if gone.size:  # np.delete: a row mask costs four times as much
+        ids, state = np.delete(ids, gone), np.delete(state, gone, axis=0)  # still on the chute
     if snap is not None:
         # read at the first step at or past its time: carried back to it
         back = free_flight_back(state, t - snap, config.physics.g_along_m_s2)

@@ -67,9 +67,9 @@ class LoopState:
     exited: int = 0
     next_batch: int = 0
     step: int = 0
-    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last read
+    # mechanical energy per unit mass, e = v^2 / 2 - g y, of the grains at the last check
     # (times m / m_nominal where masses differ): between reads the grains present at both
-    # may only lose it (no friction, e <= 1)
+    # may only lose it (no friction, e <= 1); by body id, ascending
     prev_ids: NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=np.uintp))
     prev_e: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     energy_gain: float = 0.0  # the largest rise of the summed e between two reads (J/kg)

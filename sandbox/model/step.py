@@ -22,8 +22,8 @@ configuration and seed give the same step sequence.
 "Meet within the horizon": the gap between the two outlines (centre distance less the
 two reaches, a disk round each grain) closes within the horizon at the present closing
 speed, with a slack of a tenth of the thinnest extent. Pairs of grains are looked at
-when closer than their reaches plus :data:`PAIR_RADIUS` thinnest extents (a k-d tree
-query); walls and ridges for every grain.
+when closer than their reaches plus :data:`PAIR_RADIUS` thinnest extents (binned on a
+grid, :func:`close_pairs`); walls and ridges for every grain.
 """
 
 from __future__ import annotations
@@ -68,8 +68,8 @@ time and the rise back about 51, so an approach seen within it is not met on the
 up."""
 APPROACH_EVERY = 4
 """The approach speeds of the contacts that will form are found at every 4th read (and
-at each release); the reads between keep them (the k-d tree costs about a pymunk
-step)."""
+at each release); the reads between keep them (the pair search costs most of a
+pymunk step)."""
 PAIR_RADIUS = 4.0
 """Pairs of grains are looked at up to their reaches plus 4 thinnest extents apart."""
 SLACK_FRACTION = 0.1
@@ -155,11 +155,9 @@ class StepRule:
         if len(state) < 2:
             return 0.0
         pos = state[:, :2]
-        tree = cKDTree(pos, leafsize=32, balanced_tree=False, compact_nodes=False)
-        pairs = tree.query_pairs(2.0 * self.reach + PAIR_RADIUS * self.thin, output_type="ndarray")
-        if not len(pairs):
+        a, b = close_pairs(pos, 2.0 * self.reach + PAIR_RADIUS * self.thin)
+        if not len(a):
             return 0.0
-        a, b = pairs[:, 0], pairs[:, 1]
         r = pos[b] - pos[a]
         dist = np.hypot(r[:, 0], r[:, 1])
         dv = state[b, 2:4] - state[a, 2:4]
@@ -223,6 +221,49 @@ def _fastest_meeting(
     ``horizon`` (with the slack)."""
     meet = (w > 0) & (gap <= w * horizon + SLACK_FRACTION * thin)
     return float(w[meet].max()) if meet.any() else 0.0
+
+
+GRID_CELLS_PER_POINT = 16
+""":func:`close_pairs` bins the points on a grid unless it would have more than this
+many cells per point (a few grains far apart), when a k-d tree finds the pairs."""
+
+
+def close_pairs(pos: NDArray[np.float64], r: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Every pair ``i < j`` of the points ``pos`` (n, 2) with
+    ``dx*dx + dy*dy <= r*r``, as two index arrays (in no particular order).
+
+    The points are binned on a grid of cells ``r`` wide, and each point is paired with
+    the later points of its own cell and every point of four of its neighbour cells
+    (right, and the three above), so that each pair of neighbour cells is looked at
+    once. This is 1.4 times faster than ``cKDTree.query_pairs`` on the grains of a full
+    chute, where most cells hold one grain. A sprawling grid falls back on the tree,
+    whose pairs pass the same test."""
+    n = len(pos)
+    if n < 2:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    cell = np.floor((pos - pos.min(axis=0)) / r).astype(np.int64)
+    nx = int(cell[:, 0].max()) + 3  # an empty column on each side: no wrap at dx = +-1
+    ny = int(cell[:, 1].max()) + 2  # and an empty row on top
+    if nx * ny > GRID_CELLS_PER_POINT * n + 4096:
+        found = cKDTree(pos).query_pairs(r * (1.0 + 1e-9), output_type="ndarray")
+        i, j = found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
+    else:
+        key = cell[:, 1] * nx + cell[:, 0] + 1
+        order = np.argsort(key, kind="stable")
+        first = np.zeros(nx * ny + 1, dtype=np.int64)  # where each cell starts in order
+        np.cumsum(np.bincount(key, minlength=nx * ny), out=first[1:])
+        near = key[order][None, :] + np.array([0, 1, nx - 1, nx, nx + 1])[:, None]
+        lo, hi = first[near], first[near + 1]
+        lo[0] = np.arange(1, n + 1)  # own cell: the points after this one
+        lo, hi = lo.ravel(), hi.ravel()
+        count = hi - lo
+        src = np.repeat(np.tile(np.arange(n), 5), count)
+        dst = np.arange(src.size) + np.repeat(lo - (np.cumsum(count) - count), count)
+        i, j = order[src], order[dst]
+    d = pos[j] - pos[i]
+    keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= r * r
+    i, j = i[keep], j[keep]
+    return np.minimum(i, j), np.maximum(i, j)
 
 
 def step_rule(config: ExperimentConfig, chute: Chute) -> StepRule | None:

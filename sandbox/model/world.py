@@ -435,7 +435,11 @@ class BodyReader:
         ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
         ids = ids.reshape(-1, _LAYOUT.int_stride)[:, _LAYOUT[pymunk.batch.BodyFields.BODY_ID][0]]
         states = floats.reshape(-1, _LAYOUT.float_stride)[:, _COLUMNS]
-        # get_space_bodies also lists the static body the walls hang on: cut out by
-        # position (a boolean mask over the rows costs four times as much)
-        static = np.flatnonzero(ids == space.static_body.id)
-        return np.delete(ids, static), np.delete(states, static, axis=0)
+        # get_space_bodies also lists the static body the walls hang on, after the
+        # dynamic ones (Chipmunk keeps them in separate arrays): sliced off, else cut
+        # out by position (a boolean mask over the rows costs four times as much)
+        static = space.static_body.id
+        if len(ids) and ids[-1] == static and np.count_nonzero(ids == static) == 1:
+            return ids[:-1].copy(), states[:-1]
+        at = np.flatnonzero(ids == static)
+        return np.delete(ids, at), np.delete(states, at, axis=0)

@@ -1,7 +1,8 @@
 """The quick paths of a read against plain ones written out here: the wall approach of
 the adaptive step, found only for the (grain, piece) pairs a grain's speed could close,
-against every pair; the matching of two reads' bodies against ``np.intersect1d``; the
-body reader against pymunk's bodies one by one."""
+against every pair; the close pairs of grains, found on a grid, against every pair; the
+matching of two reads' bodies against ``np.intersect1d``; the body reader against
+pymunk's bodies one by one."""
 
 from __future__ import annotations
 
@@ -83,6 +84,7 @@ def test_two_reads_are_matched_as_intersect1d_matches_them() -> None:
     for _ in range(500):
         ids = (rng.permutation(200)[: rng.integers(0, 80)] * 16 + 4096).astype(np.uintp)
         prev = (rng.permutation(200)[: rng.integers(0, 80)] * 16 + 4096).astype(np.uintp)
+        ids, prev = np.sort(ids), np.sort(prev)  # as the energy check keeps them
         _, ia0, ib0 = np.intersect1d(ids, prev, assume_unique=True, return_indices=True)
         ia, ib = energy._common(ids, prev)
         assert sorted(zip(ia.tolist(), ib.tolist(), strict=True)) == sorted(
@@ -125,3 +127,51 @@ def test_the_reader_gives_every_dynamic_body_and_not_the_static_one() -> None:
     for b in bodies:
         want = [b.position.x, b.position.y, b.velocity.x, b.velocity.y, b.angle, b.angular_velocity]
         assert by_id[b.id].tolist() == want
+
+
+def _close_by_every_pair(pos: np.ndarray, r: float) -> set[tuple[int, int]]:
+    n = len(pos)
+    d = pos[None, :, :] - pos[:, None, :]
+    close = d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1] <= r * r
+    i, j = np.nonzero(np.triu(close, 1))
+    assert n < 2 or np.all(i < j)
+    return set(zip(i.tolist(), j.tolist(), strict=True))
+
+
+@pytest.mark.parametrize("sprawl", [False, True], ids=["grid", "tree"])
+def test_the_close_pairs_are_those_of_every_pair(sprawl: bool) -> None:
+    """Clumps and lone grains, pairs exactly ``r`` apart along a cell's edge and points on
+    cell boundaries; ``sprawl`` spreads a few points far enough apart that the grid would
+    be too large and the k-d tree finds them."""
+    rng = np.random.default_rng(11)
+    r = 5e-3
+    total = 0
+    for _ in range(60):
+        n = int(rng.integers(0, 300))
+        pos = np.concatenate(
+            [
+                rng.normal(0.0, 0.01, (n // 2, 2)),  # a dense clump
+                rng.uniform(-0.05, 0.05, (n - n // 2, 2)),
+                r * rng.integers(-4, 4, (6, 2)).astype(float),  # on the grid of cells
+                [[0.0125, 0.0], [0.0125 + r, 0.0], [0.0, 0.0125], [0.0, 0.0125 + r]],
+            ]
+        )
+        if sprawl:
+            pos = np.concatenate([pos, [[1e3, -1e3], [-1e3, 1e3]]])
+        rng.shuffle(pos)
+        a, b = stepmod.close_pairs(pos, r)
+        got = list(zip(a.tolist(), b.tolist(), strict=True))
+        assert len(got) == len(set(got))  # each pair once
+        assert set(got) == _close_by_every_pair(pos, r)
+        total += len(got)
+    assert total > 10_000  # the cases have pairs, so the comparison is not of empties
+    assert stepmod.close_pairs(np.zeros((1, 2)), r)[0].size == 0
+
+
+def test_the_grid_and_the_tree_find_the_same_pairs(monkeypatch: pytest.MonkeyPatch) -> None:
+    rng = np.random.default_rng(5)
+    pos = rng.uniform(0.0, 0.3, (2000, 2))
+    grid = set(zip(*(x.tolist() for x in stepmod.close_pairs(pos, 0.01)), strict=True))
+    monkeypatch.setattr(stepmod, "GRID_CELLS_PER_POINT", -10)  # always the tree
+    tree = set(zip(*(x.tolist() for x in stepmod.close_pairs(pos, 0.01)), strict=True))
+    assert grid == tree and len(grid) > 1000
