@@ -241,15 +241,19 @@ def close_pairs(pos: NDArray[np.float64], r: float) -> tuple[NDArray[np.intp], N
     n = len(pos)
     if n < 2:
         return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    cell = np.floor((pos - pos.min(axis=0)) / r).astype(np.int64)
-    nx = int(cell[:, 0].max()) + 3  # an empty column on each side: no wrap at dx = +-1
-    ny = int(cell[:, 1].max()) + 2  # and an empty row on top
+    x, y = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
+    # cells a hair wider than r, so that rounding never puts a pair two cells apart
+    per_m = 1.0 / (r * (1.0 + 1e-9))
+    cx = ((x - x.min()) * per_m).astype(np.int64)
+    cy = ((y - y.min()) * per_m).astype(np.int64)
+    nx = int(cx.max()) + 3  # an empty column on each side: no wrap at dx = +-1
+    ny = int(cy.max()) + 2  # and an empty row on top
     if nx * ny > GRID_CELLS_PER_POINT * n + 4096:
         found = cKDTree(pos).query_pairs(r * (1.0 + 1e-9), output_type="ndarray")
         i, j = found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
     else:
-        key = cell[:, 1] * nx + cell[:, 0] + 1
-        order = np.argsort(key, kind="stable")
+        key = cy * nx + cx + 1
+        order = np.argsort(key)
         first = np.zeros(nx * ny + 1, dtype=np.int64)  # where each cell starts in order
         np.cumsum(np.bincount(key, minlength=nx * ny), out=first[1:])
         near = key[order][None, :] + np.array([0, 1, nx - 1, nx, nx + 1])[:, None]
@@ -257,11 +261,10 @@ def close_pairs(pos: NDArray[np.float64], r: float) -> tuple[NDArray[np.intp], N
         lo[0] = np.arange(1, n + 1)  # own cell: the points after this one
         lo, hi = lo.ravel(), hi.ravel()
         count = hi - lo
-        src = np.repeat(np.tile(np.arange(n), 5), count)
-        dst = np.arange(src.size) + np.repeat(lo - (np.cumsum(count) - count), count)
-        i, j = order[src], order[dst]
-    d = pos[j] - pos[i]
-    keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= r * r
+        i = np.repeat(np.tile(order, 5), count)
+        j = order[np.arange(i.size) + np.repeat(lo - (np.cumsum(count) - count), count)]
+    dx, dy = x[j] - x[i], y[j] - y[i]
+    keep = dx * dx + dy * dy <= r * r
     i, j = i[keep], j[keep]
     return np.minimum(i, j), np.maximum(i, j)
 

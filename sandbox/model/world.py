@@ -376,6 +376,8 @@ _FIELDS = (
     | pymunk.batch.BodyFields.ANGULAR_VELOCITY
 )
 _LAYOUT = pymunk.batch.get_body_layout(_FIELDS)
+_INT_STRIDE, _FLOAT_STRIDE = _LAYOUT.int_stride, _LAYOUT.float_stride  # (properties: slow)
+_ID_COLUMN = _LAYOUT[pymunk.batch.BodyFields.BODY_ID][0]
 _COLUMNS = [
     _LAYOUT[pymunk.batch.BodyFields.POSITION][0],
     _LAYOUT[pymunk.batch.BodyFields.POSITION][0] + 1,
@@ -433,8 +435,8 @@ class BodyReader:
         pymunk.batch.get_space_bodies(space, _FIELDS, self._buffer)
         floats = np.frombuffer(self._buffer.float_buf(), dtype=np.float64)
         ids = np.frombuffer(self._buffer.int_buf(), dtype=np.uintp)
-        ids = ids.reshape(-1, _LAYOUT.int_stride)[:, _LAYOUT[pymunk.batch.BodyFields.BODY_ID][0]]
-        states = floats.reshape(-1, _LAYOUT.float_stride)[:, _COLUMNS]
+        ids = ids.reshape(-1, _INT_STRIDE)[:, _ID_COLUMN]
+        states = floats.reshape(-1, _FLOAT_STRIDE)[:, _COLUMNS]
         # get_space_bodies also lists the static body the walls hang on, after the
         # dynamic ones (Chipmunk keeps them in separate arrays): sliced off, else cut
         # out by position (a boolean mask over the rows costs four times as much)
