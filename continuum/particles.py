@@ -19,7 +19,9 @@ v)`` (docs/theory.md §9.7):
   ``P`` times on average), by the inelastic law of hard rods, ``u' = u - (1+e)(u -
   u_o)/2``. Crossings are found exactly (every pair whose order in ``x`` changed over
   the step), and the pairs drawn are done one after another, each if its two still
-  approach.
+  approach; the two leave from the point where they met at their new speeds, so that
+  a struck pair separates (left where the flight put them, past each other, it would
+  approach again and could collide again: a spurious recollision).
 
 Number is kept exactly, momentum by every collision to round-off, and no collision
 raises the energy. Validation: ``tests/continuum/test_particles.py``.
@@ -123,7 +125,11 @@ class ParticleKinetic:
                     # two particles that crossed were at most their two moves apart (a
                     # wall that pushes can move one further than its own flight)
                     reach = 2.0 * float(np.abs(px - before).max())
-                    self._collide(order, x_old, px, pu, p, reach, rng)
+                    moved = self._collide(order, x_old, px, pu, p, reach, dt, rng)
+                    if moved.size:  # a pair struck near a wall may have been moved past it
+                        sub = [a[moved] for a in (px, py, pu, pv)]
+                        self._walls(*sub)
+                        px[moved], py[moved], pu[moved], pv[moved] = sub
             out[target] = ParticleState(px.copy(), py.copy(), pu.copy(), pv.copy(), self.copies)
         return out
 
@@ -149,21 +155,32 @@ class ParticleKinetic:
 
     def _collide(
         self, order: NDArray[np.int64], x_old: Array, x: Array, u: Array, p: float,
-        reach: float, rng: np.random.Generator,
-    ) -> None:  # fmt: skip
-        """Every pair that crossed over the step (``order``: the particles sorted by
-        ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
-        pairs drawn are done one after another, each if its two still approach."""
+        reach: float, dt: float, rng: np.random.Generator,
+    ) -> NDArray[np.int64]:  # fmt: skip
+        """Every pair that crossed over the step ``dt`` (``order``: the particles sorted
+        by ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
+        pairs drawn are done one after another, each if its two still approach, and
+        each pair struck is moved to where its new speeds take it from the point where
+        the two met. Returns the particles struck."""
         first, second = crossings(x_old, x[order], reach)
         if first.size == 0:
-            return
+            return np.zeros(0, dtype=np.int64)
         hit = rng.random(first.size) < p
         k = 0.5 * (1.0 + self.e)
+        struck: set[int] = set()
         for i, j in zip(order[first[hit]].tolist(), order[second[hit]].tolist(), strict=True):
             rel = u[i] - u[j]
             if rel > 0:  # the one behind is faster: they meet
+                struck.update((i, j))
+                # they crossed ``ago`` before the step's end, at ``meet``; from there
+                # they leave at their new speeds (left where the flight put them,
+                # the struck pair would still approach and cross again)
+                ago = min(max(x[i] - x[j], 0.0) / rel, dt)
+                meet = x[j] - u[j] * ago
                 u[i] -= k * rel
                 u[j] += k * rel
+                x[i], x[j] = meet + u[i] * ago, meet + u[j] * ago
+        return np.array(sorted(struck), dtype=np.int64)
 
 
 def crossings(

@@ -130,3 +130,63 @@ def test_every_crossing_is_found() -> None:
     i, j = np.triu_indices(x_old.size, 1)
     brute = set(zip(i[x_new[i] > x_new[j]].tolist(), j[x_new[i] > x_new[j]].tolist(), strict=True))
     assert set(zip(a.tolist(), b.tolist(), strict=True)) == brute and len(brute) > 50
+
+
+def test_a_struck_pair_leaves_from_where_it_met_and_never_meets_again() -> None:
+    """Two grains closing at 0.5 m/s, P = 1: one collision by the hard-rod law at the
+    instant they meet, then free flight apart (closed form). A pair left where the
+    flight put it, past each other, would approach again and collide again and again."""
+    e, dt = 0.5, 1e-3
+    x, u = np.array([0.40, 0.60]), np.array([0.3, -0.2])
+    z = np.zeros(2)
+    left, right = straight(1.0)
+    model = ParticleKinetic(left, right, e=e, e_w=1.0, p_of_t=lambda t: 1.0, copies=1, dt=dt)
+    t_meet = (x[1] - x[0]) / (u[0] - u[1])  # 0.4 s, inside a step (not on its end)
+    at_meet = x[0] + u[0] * t_meet
+    rel = u[0] - u[1]
+    after = np.array([u[0] - (1 + e) * rel / 2, u[1] + (1 + e) * rel / 2])  # -0.075, 0.175
+    for t in (0.4006, 0.5, 0.9):
+        got = model.run(x, z, u, z, [t], 0.0)[t]
+        np.testing.assert_allclose(got.u, after, rtol=1e-12)
+        np.testing.assert_allclose(got.x, at_meet + after * (t - t_meet), atol=1e-12)
+
+
+def test_homogeneous_cooling_is_the_class_models() -> None:
+    """Haff's cooling, T = T0 / (1 + t/t_H)^2 for a Maxwellian, is what both solutions of
+    the kinetic equation should give, and the 1-D gas departs from it alike: the
+    particles' T(t) / Haff against the class model's (an independent solution), within
+    three standard errors of the mean over seeds plus 1% for the class model's grid.
+    P = 0.1 keeps the particles' gas chaotic, as the kinetic equation assumes (at P = 1
+    every crossing is a collision and a hard rod is caged between its neighbours)."""
+    from continuum.kinetic import KineticModel, VelocityClasses
+
+    e, n, p, t0, seeds = 0.9, 2000, 0.1, 0.03**2, 6
+    t_h = math.sqrt(math.pi) / ((1 - e * e) * n * p * math.sqrt(t0))
+    times = [0.25 * t_h, 0.5 * t_h, t_h]
+    classes = VelocityClasses.spanning(128, 7 * math.sqrt(t0))
+    grid = KineticModel(0.1, 3, classes, e=e, e_w=1.0, collision_fraction=0.02)
+    f = n * np.exp(-(classes.u**2) / (2 * t0))[None, :] / np.exp(-(classes.u**2) / (2 * t0)).sum()
+    reference, before = [], 0.0
+    for t in times:
+        f = grid.collide(f, t - before, p)
+        before = t
+        temp = float(f[0] @ classes.u**2) / float(f[0].sum())
+        reference.append(temp / (t0 / (1 + t / t_h) ** 2))
+    left, right = straight(1.0)
+    ratios, cooled = [], []
+    for seed in range(seeds):
+        rng = np.random.default_rng(100 + seed)
+        x, u, z = rng.uniform(0, 1, n), rng.normal(0, math.sqrt(t0), n), np.zeros(n)
+        u -= u.mean()
+        t_s = float(np.mean(u * u))  # the sample's own temperature, and its Haff time
+        th_s = t_h * math.sqrt(t0 / t_s)
+        model = ParticleKinetic(left, right, e=e, e_w=1.0, p_of_t=lambda t: p, copies=1,
+                                dt=1e-3, seed=seed)  # fmt: skip
+        out = model.run(x, z, u, z, times, 0.0)
+        ratios.append([float(np.mean(out[t].u ** 2)) / (t_s / (1 + t / th_s) ** 2) for t in times])
+        cooled.append(float(np.mean(out[times[-1]].u ** 2)) / t_s)
+    got = np.mean(ratios, axis=0)
+    se = np.std(ratios, axis=0, ddof=1) / math.sqrt(seeds)
+    for k, t in enumerate(times):
+        assert abs(got[k] - reference[k]) < 3 * se[k] + 0.01, (t / t_h, got[k], reference[k], se[k])
+    assert max(cooled) < 0.3 and se[-1] < 0.02  # T fell to about a quarter; a tight test
