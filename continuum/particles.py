@@ -62,7 +62,12 @@ class ParticleKinetic:
     """Particles between walls ``left(y)`` and ``right(y)``; grain-grain restitution
     ``e``, grain-wall ``e_w``; ``g_along`` the acceleration down the chute; ``p_of_t``
     the collision fraction ``P(t)``; ``copies`` particles per grain; steps of ``dt``;
-    ``seed`` for the collisions' random numbers (the same seed, the same result)."""
+    ``seed`` for the collisions' random numbers (the same seed, the same result).
+
+    ``depth_m``: if set, two crossing particles collide (with probability ``1 /
+    copies``) when their depths at the crossing are within it, and ``p_of_t`` is not
+    used: the collision kernel resolved in depth, of which ``P(t)`` is the batch's
+    average (docs/theory.md §9.8)."""
 
     left: Wall
     right: Wall
@@ -73,6 +78,7 @@ class ParticleKinetic:
     copies: int = 20
     dt: float = 2.5e-4
     seed: int = 0
+    depth_m: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("e", "e_w"):
@@ -87,6 +93,8 @@ class ParticleKinetic:
             raise bad("dt", self.dt, "a step above 0 and at most 0.01 s")
         if not math.isfinite(self.g_along):
             raise bad("g_along", self.g_along, "a finite acceleration (m/s^2)")
+        if self.depth_m is not None and not (math.isfinite(self.depth_m) and self.depth_m > 0):
+            raise bad("depth_m", self.depth_m, "a depth above 0 (m), or None for P(t)")
 
     def start(self, x: Array, y: Array, u: Array, v: Array) -> ParticleState:
         """``copies`` particles at each grain's place and velocity."""
@@ -120,12 +128,15 @@ class ParticleKinetic:
                 pv += self.g_along * dt
                 t += dt
                 self._walls(px, py, pu, pv)
-                p = min(1.0, max(0.0, float(self.p_of_t(t - 0.5 * dt)))) / self.copies
+                if self.depth_m is not None:
+                    p = 1.0 / self.copies
+                else:
+                    p = min(1.0, max(0.0, float(self.p_of_t(t - 0.5 * dt)))) / self.copies
                 if p > 0:
                     # two particles that crossed were at most their two moves apart (a
                     # wall that pushes can move one further than its own flight)
                     reach = 2.0 * float(np.abs(px - before).max())
-                    moved = self._collide(order, x_old, px, pu, p, reach, dt, rng)
+                    moved = self._collide(order, x_old, px, py, pu, pv, p, reach, dt, rng)
                     if moved.size:  # a pair struck near a wall may have been moved past it
                         sub = [a[moved] for a in (px, py, pu, pv)]
                         self._walls(*sub)
@@ -154,8 +165,8 @@ class ParticleKinetic:
         np.clip(x, lo, hi, out=x)  # a particle mirrored past the other wall (a narrow spot)
 
     def _collide(
-        self, order: NDArray[np.int64], x_old: Array, x: Array, u: Array, p: float,
-        reach: float, dt: float, rng: np.random.Generator,
+        self, order: NDArray[np.int64], x_old: Array, x: Array, y: Array, u: Array, v: Array,
+        p: float, reach: float, dt: float, rng: np.random.Generator,
     ) -> NDArray[np.int64]:  # fmt: skip
         """Every pair that crossed over the step ``dt`` (``order``: the particles sorted
         by ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
@@ -166,6 +177,8 @@ class ParticleKinetic:
         if first.size == 0:
             return np.zeros(0, dtype=np.int64)
         hit = rng.random(first.size) < p
+        if self.depth_m is not None:
+            hit &= self._near_in_depth(order[first], order[second], x, y, u, v, dt)
         k = 0.5 * (1.0 + self.e)
         struck: set[int] = set()
         for i, j in zip(order[first[hit]].tolist(), order[second[hit]].tolist(), strict=True):
@@ -181,6 +194,19 @@ class ParticleKinetic:
                 u[j] += k * rel
                 x[i], x[j] = meet + u[i] * ago, meet + u[j] * ago
         return np.array(sorted(struck), dtype=np.int64)
+
+    def _near_in_depth(
+        self, a: NDArray[np.int64], b: NDArray[np.int64], x: Array, y: Array, u: Array,
+        v: Array, dt: float,
+    ) -> NDArray[np.bool_]:  # fmt: skip
+        """Whether the crossing pairs ``(a, b)`` (``a`` behind at the step's start) were
+        within ``depth_m`` of each other in depth when they crossed: ``ago`` before the
+        step's end, back along their flight (gravity moves both alike). A pair that
+        crossed without approaching (a wall's mirror) is taken at the step's end."""
+        rel = u[a] - u[b]
+        ago = np.clip((x[a] - x[b]) / np.where(rel > 0, rel, np.inf), 0.0, dt)
+        dy = (y[a] - y[b]) - (v[a] - v[b]) * ago
+        return np.abs(dy) < float(self.depth_m or 0.0)
 
 
 def crossings(

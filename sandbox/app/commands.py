@@ -410,7 +410,14 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
             raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
     workers = min(os.cpu_count() or 1, 4)
     results = compare_models(
-        config, traj, settings, diagram, workers=workers, classes=args.classes, refine=args.refine
+        config,
+        traj,
+        settings,
+        diagram,
+        workers=workers,
+        classes=args.classes,
+        refine=args.refine,
+        collisions=args.particle_collisions,
     )
     out = {name: r.as_dict() for name, r in results.items()}
     summary = {"format_version": 2, "settings": dataclasses.asdict(settings), "chutes": out}
@@ -432,9 +439,12 @@ def compare_table(out: dict[str, Any]) -> str:
     cols = [("kinetic", None), ("particles", "particles"), ("thesis", "thesis"),
             ("constant", "l1_baseline"), ("others", "l1_ensemble"),
             ("free", "l1_ballistic")]  # fmt: skip
+    depth = any(r.get("models", {}).get("particles", {}).get("collisions") == "depth"
+                for r in out.values())  # fmt: skip
     lines = ["L1 distance / grains (lower is better): kinetic model (velocity classes), "
-             "particle model, thesis model, constant density, the other batches' mean, free "
-             "flight of the batch's grains; corr: the kinetic model's pattern"]  # fmt: skip
+             f"particle model{' (collisions by own depths)' if depth else ''}, thesis model, "
+             "constant density, the other batches' mean, free flight of the batch's grains; "
+             "corr: the kinetic model's pattern"]  # fmt: skip
     head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c, _ in cols) + f"{'corr':>7}"
     lines += [head, "-" * len(head)]
     for name, r in out.items():

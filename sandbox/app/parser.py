@@ -387,3 +387,10 @@ def _add_compare(sub: Any) -> None:
         metavar="K",
         help="the kinetic model's cells per comparison cell (2)",
     )
+    m.add_argument(
+        "--particle-collisions",
+        choices=("batch", "depth"),
+        default="batch",
+        help="the particle model's collisions: at the batch's P(t) (batch, the default), or "
+        "where two grains cross with depths within a diameter (depth; one particle a grain)",
+    )

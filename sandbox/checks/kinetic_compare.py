@@ -60,6 +60,12 @@ convergence table)."""
 PARTICLE_DT_S = 1e-3
 """The particle model's step: crossings are found exactly whatever the step, and a
 sloped wall's mirror image is exact to first order in it."""
+COLLISION_RULES = {
+    "batch": "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0",
+    "depth": "two grains collide where they cross in x with depths within d (one particle a grain)",
+}
+"""The particle model's collision rules: the batch's ``P(t)``, of which the other is the
+unaveraged form (docs/theory.md §9.8)."""
 
 
 def xi_profile(
@@ -169,9 +175,11 @@ class KineticOutcome:
 def predict_batch(
     bg: BatchGrains, k0: int, n_t: int, chute: Chute, config: ExperimentConfig, cells: int,
     kernel_m: float, classes_count: int = CLASSES, refine: int = REFINE,
+    collisions: str = "batch",
 ) -> KineticOutcome:  # fmt: skip
     """The kinetic prediction and the ballistic reference of one batch, from frame
-    ``k0`` over ``n_t`` frames."""
+    ``k0`` over ``n_t`` frames (``collisions``: the particle model's rule, see
+    :func:`particle_prediction`)."""
     g = bg.frames[k0]
     taus = bg.tau[k0 : k0 + n_t]
     frame = batch_frame(chute, float(g["y"].mean()), float(g["vy"].mean()),
@@ -203,20 +211,26 @@ def predict_batch(
         xi = np.clip((x - left) / width, 0.0, 1.0)
         edges = np.linspace(0.0, 1.0, cells + 1)
         ball.append(kernel_weights(xi, edges, kernel_m / width).sum(axis=0) * cells)
-    particles = particle_prediction(bg, k0, taus, chute, config, cells, kernel_m)
+    particles = particle_prediction(
+        bg, k0, taus, chute, config, cells, kernel_m, collisions=collisions
+    )
     return KineticOutcome(simulated, predicted, np.array(ball), taus, particles)
 
 
 def particle_prediction(
     bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
-    kernel_m: float, copies: int = COPIES,
+    kernel_m: float, copies: int = COPIES, collisions: str = "batch",
 ) -> Array:  # fmt: skip
     """The particle model's profiles per unit ``xi`` (at each particle's own depth), from
     the batch's grains at frame ``k0``: each grain ``copies`` particles with its place,
-    depth and velocity, the chute's own walls, ``P(t)`` as the class model's, and the
-    random numbers seeded by the batch's number."""
+    depth and velocity, the chute's own walls, and the random numbers seeded by the
+    batch's number. ``collisions``: ``"batch"``, crossings collide at the class model's
+    ``P(t)``; ``"depth"``, when the two grains' depths are within a diameter, one
+    particle a grain (:data:`COLLISION_RULES`)."""
     g = bg.frames[k0]
     phys = config.physics
+    by_depth = collisions == "depth"
+    copies = 1 if by_depth else copies
 
     def wall(side: Any) -> Any:
         return lambda y: np.asarray(side(np.clip(y, 0.0, chute.length_m)), dtype=float)
@@ -225,7 +239,7 @@ def particle_prediction(
         wall(chute.left_x), wall(chute.right_x), e=phys.restitution_grain_grain,
         e_w=phys.restitution_grain_wall, g_along=phys.g_along_m_s2,
         p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), copies=copies,
-        dt=PARTICLE_DT_S, seed=bg.batch,
+        dt=PARTICLE_DT_S, seed=bg.batch, depth_m=config.grains.diameter_m if by_depth else None,
     )  # fmt: skip
     out = model.run(g["x"], g["y"], g["vx"], g["vy"], [float(t) for t in taus], float(taus[0]))
     return np.array(
@@ -297,6 +311,7 @@ def check_chute(
 def predict_batches(
     traj: dict[str, Array], chute: Chute, config: ExperimentConfig, cells: int, kernel_m: float,
     tau0: float, classes: int = CLASSES, refine: int = REFINE, share: tuple[int, int] = (0, 1),
+    collisions: str = "batch",
 ) -> tuple[list[KineticOutcome], list[int]]:  # fmt: skip
     """The batches of :func:`check_chute` predicted, with their grains; ``share = (i,
     k)``: only the ``i``-th of ``k`` consecutive runs of them (a share of the work for
@@ -305,8 +320,8 @@ def predict_batches(
     n_t = min(bg.tau.size - k0 for bg, k0 in usable)
     i, k = share
     mine = usable[i * len(usable) // k : (i + 1) * len(usable) // k]
-    outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine)
-            for bg, k0 in mine]  # fmt: skip
+    outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine,
+                          collisions) for bg, k0 in mine]  # fmt: skip
     return outs, [bg.count for bg, _ in mine]
 
 

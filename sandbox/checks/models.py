@@ -14,6 +14,7 @@ from ..config import ExperimentConfig
 from ..geometry import Chute
 from .kinetic_compare import (
     CLASSES,
+    COLLISION_RULES,
     COPIES,
     PARTICLE_DT_S,
     REFINE,
@@ -24,7 +25,7 @@ from .kinetic_compare import (
 
 Array = NDArray[np.float64]
 
-P_RULE = "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0"
+P_RULE = COLLISION_RULES["batch"]
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,7 @@ class ModelsComparison:
 
     kinetic: KineticCheck
     thesis: Any  # compare.Comparison
+    collisions: str = "batch"  # the particle model's rule (kinetic_compare.COLLISION_RULES)
 
     def as_dict(self) -> dict[str, Any]:
         k = self.kinetic
@@ -58,8 +60,10 @@ class ModelsComparison:
                     "refine": k.refine,
                     "collision_fraction_rule": P_RULE,
                 },
-                "particles": {**k.particles.as_dict(), "copies": COPIES, "dt_s": PARTICLE_DT_S,
-                              "collision_fraction_rule": P_RULE},
+                "particles": {**k.particles.as_dict(), "dt_s": PARTICLE_DT_S,
+                              "copies": 1 if self.collisions == "depth" else COPIES,
+                              "collisions": self.collisions,
+                              "collision_fraction_rule": COLLISION_RULES[self.collisions]},
             },
         }  # fmt: skip
         th = self.thesis.as_dict()
@@ -99,6 +103,7 @@ def thesis_chute(
 def compare_models(
     config: ExperimentConfig, trajectories: dict[str, dict[str, Array]], settings: Any,
     diagram: Any = None, workers: int = 1, classes: int = CLASSES, refine: int = REFINE,
+    collisions: str = "batch",
 ) -> dict[str, Any]:  # fmt: skip
     """Per chute: :class:`ModelsComparison`, or ``compare.Skipped`` with the reason;
     the kinetic and the thesis comparison of each chute in ``workers`` processes (the
@@ -120,9 +125,9 @@ def compare_models(
     # in processes, each chute's batches in shares, so that the long ones do not wait
     shares = SHARES if workers > 1 else 1
     args = [(("kinetic", (i, shares)), config, trajectories[c.name], c, settings, diagram,
-             classes, refine) for c in todo for i in range(shares)]  # fmt: skip
+             classes, refine, collisions) for c in todo for i in range(shares)]  # fmt: skip
     args += [(("thesis", (0, 1)), config, trajectories[c.name], c, settings, diagram, classes,
-              refine) for c in todo]  # fmt: skip
+              refine, collisions) for c in todo]  # fmt: skip
     if workers > 1 and len(args) > 1:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
@@ -137,7 +142,7 @@ def compare_models(
         parts = done[j * shares : (j + 1) * shares]  # consecutive runs of the batches
         outs = [o for os, _ in parts for o in os]
         kin = summarise(outs, [n for _, ns in parts for n in ns], classes, refine)
-        out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j])
+        out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j], collisions)
     return out
 
 
@@ -162,8 +167,8 @@ def _cost(args: tuple[Any, ...]) -> float:
 
 
 def _compare_one(args: tuple[Any, ...]) -> Any:
-    (what, share), config, traj, chute, settings, diagram, classes, refine = args
+    (what, share), config, traj, chute, settings, diagram, classes, refine, collisions = args
     if what == "kinetic":
         return predict_batches(traj, chute, config, settings.cells, settings.width_m,
-                               settings.tau0_s, classes, refine, share)  # fmt: skip
+                               settings.tau0_s, classes, refine, share, collisions)  # fmt: skip
     return thesis_chute(config, traj, chute, settings, diagram)

@@ -18,6 +18,7 @@ def models_figure(name: str, result: Any) -> Figure:
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example
+    particle_label = "particle model" + (" (own depths)" if result.collisions == "depth" else "")
     fig = Figure(figsize=(19, 4.8), layout="constrained")
     ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))
@@ -25,7 +26,7 @@ def models_figure(name: str, result: Any) -> Figure:
     for a, data, title in (
         (ax[0], sim, "simulation (first batch)"),
         (ax[1], pred, "kinetic model (velocity classes)"),
-        (ax[2], part, "particle model"),
+        (ax[2], part, particle_label),
     ):
         im = a.imshow(data, origin="lower", aspect="auto", extent=extent, vmin=0, vmax=vmax,
                       cmap="viridis", interpolation="nearest")  # fmt: skip
@@ -36,7 +37,7 @@ def models_figure(name: str, result: Any) -> Figure:
     particles = d["models"]["particles"]
     curves = [
         ("kinetic model", d["l1"], d["l1_se"], "tab:green", "-"),
-        ("particle model", particles["l1"], particles["l1_se"], "tab:orange", "-"),
+        (particle_label, particles["l1"], particles["l1_se"], "tab:orange", "-"),
         ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
          "tab:red", "-"),
         ("constant density", d["l1_baseline"], d["l1_baseline_se"], "0.4", "--"),
@@ -55,7 +56,7 @@ def models_figure(name: str, result: Any) -> Figure:
     ax[3].set_title(f"{d['batches']} batches (lower is better)")
     ax[3].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
     for label, key, colour in (("kinetic model", "kinetic", "tab:green"),
-                               ("particle model", "particles", "tab:orange"),
+                               (particle_label, "particles", "tab:orange"),
                                ("thesis model", "thesis", "tab:red")):  # fmt: skip
         c = d["models"][key].get("correlation")
         if c is not None:

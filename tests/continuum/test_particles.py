@@ -190,3 +190,56 @@ def test_homogeneous_cooling_is_the_class_models() -> None:
     for k, t in enumerate(times):
         assert abs(got[k] - reference[k]) < 3 * se[k] + 0.01, (t / t_h, got[k], reference[k], se[k])
     assert max(cooled) < 0.3 and se[-1] < 0.02  # T fell to about a quarter; a tight test
+
+
+def test_by_depth_two_grains_collide_when_their_depths_at_the_crossing_are_near() -> None:
+    """``depth_m``: a pair collides when it crosses in ``x`` within ``depth_m`` in depth,
+    judged at the crossing instant (not at the step's end), and otherwise passes."""
+    d, dt, e = 1e-3, 1e-3, 0.5
+    left, right = straight(1.0)
+    model = ParticleKinetic(left, right, e=e, e_w=1.0, copies=1, dt=dt, depth_m=d)
+    x, u = np.array([0.40, 0.60]), np.array([0.3, -0.2])  # they cross at 0.4 s, mid-step
+    t_meet, rel = 0.4, 0.5
+    after = np.array([u[0] - (1 + e) * rel / 2, u[1] + (1 + e) * rel / 2])
+    for dy0, dv, collide in [
+        (0.5 * d, 0.0, True),
+        (1.5 * d, 0.0, False),
+        (-0.99 * d, 0.0, True),
+        # 0.5 d apart at the crossing, 1.5 d at the end of its step (0.4005 s), 1 m/s apart
+        (0.5 * d - 1.0 * t_meet, 1.0, True),
+        # 1.5 d apart at the crossing, 0.5 d at the end of the step
+        (1.5 * d + 2.0 * t_meet, -2.0, False),
+    ]:
+        y, v = np.array([0.0, dy0]), np.array([0.0, dv])
+        got = model.run(x, y, u, v, [0.9], 0.0)[0.9]
+        want = after if collide else u
+        np.testing.assert_allclose(got.u, want, rtol=1e-12, err_msg=f"{dy0}, {dv}")
+
+
+def test_by_depth_two_beams_lose_energy_at_the_rate_of_their_depth_overlap() -> None:
+    """Beams at -+c whose grains' depths are normal with sd ``s`` collide at each crossing
+    with probability ``erf(d / (2 s))`` (the depth difference is normal with sd
+    ``sqrt(2) s``): the two-beam loss ``2 P (1 - e^2) c^3 n^2`` with that P, within
+    three Poisson standard errors plus 5% for the beams' change (as for P(t))."""
+    # depths spread over metres, so that each grain collides about 0.1 times (as above);
+    # one particle a grain: copies at one depth would meet a near grain's copies all at
+    # once, and a copy struck by the first would meet the next at a lower speed
+    c, n_per_m, e, k, t, d, s = 0.5, 4e5, 0.2, 1, 0.02, 1e-3, 40.0
+    p_eff = math.erf(d / (2 * s))  # 1.4e-5: about 450 collisions
+    rng = np.random.default_rng(5)
+    span = 2.2 * c * t
+    n = int(n_per_m * span)
+    x = np.concatenate([rng.uniform(0.5 - span, 0.5, n), rng.uniform(0.5, 0.5 + span, n)])
+    u = np.concatenate([np.full(n, c), np.full(n, -c)])
+    y, zeros = rng.normal(0.0, s, 2 * n), np.zeros(2 * n)
+    left, right = straight(1.0)
+    model = ParticleKinetic(left, right, e=e, e_w=1.0, copies=k, dt=1e-4, depth_m=d)
+    st = model.run(x, y, u, zeros, [t], 0.0)[t]
+    lost = (k * 2 * n * c * c - float((st.u * st.u).sum())) / 2 / k
+    collisions = 2 * c * c * t * t * n_per_m**2 * p_eff
+    per_collision = (1 - e * e) * c * c
+    expected = collisions * per_collision
+    se = math.sqrt(collisions / k) * per_collision
+    assert abs(lost - expected) < 3 * se + 0.05 * expected, (lost, expected, se)
+    with pytest.raises(ContinuumError, match="depth_m = -1 is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=0.5, depth_m=-1)

@@ -257,3 +257,27 @@ def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
     scaled = compare_fields(fields, width, settings, diagram=lwr(2.0, 7.0), nu=1e-6, scale=True)
     np.testing.assert_allclose(scaled.l1, plain.l1, rtol=1e-6, atol=1e-9)
     assert scaled.scale_density == pytest.approx(2.0 / measured)
+
+
+def test_compare_with_collisions_by_the_grains_own_depths(default_run, capsys) -> None:  # type: ignore[no-untyped-def]
+    """``--particle-collisions depth``: the particle model collides grains that cross
+    within a diameter in depth, one particle a grain, and ``compare.json`` says so."""
+    import json
+
+    from sandbox.app.cli import main
+
+    args = ["compare", str(default_run), "--json", "--classes", "8", "--refine", "1"]
+    assert main([*args, "--particle-collisions", "depth"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for name, r in out.items():
+        part = r["models"]["particles"]
+        assert part["collisions"] == "depth" and part["copies"] == 1, name
+        assert "depths within d" in part["collision_fraction_rule"]
+        assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
+        assert part["l1"][0] == pytest.approx(0.0, abs=1e-9)
+        assert part["l1"][-1] < r["l1_baseline"][-1], name
+    saved = json.loads((default_run / "compare.json").read_text())
+    assert saved["chutes"]["straight"]["models"]["particles"]["collisions"] == "depth"
+    with pytest.raises(SystemExit):
+        main([*args, "--particle-collisions", "sometimes"])
+    assert "invalid choice: 'sometimes'" in capsys.readouterr().err
