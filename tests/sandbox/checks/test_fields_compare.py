@@ -226,12 +226,21 @@ def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path)
         part = r["models"]["particles"]
         assert all(a < b for a, b in zip(part["l1"][1:], r["l1_baseline"][1:], strict=True)), name
         assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
-    # on the bent chute, where one depth per batch fails, it is far ahead (0.48 against 0.94)
+    # on the bent chute, where one depth per batch fails, it is far ahead (0.49 against 0.94)
     assert out["bent"]["models"]["particles"]["l1"][-1] < 0.7 * out["bent"]["l1"][-1]
     straight = out["straight"]
     assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
     for name, r in out.items():  # the thesis model, between moving walls where need be
         assert r["models"]["thesis"]["l1"][-1] > r["l1"][-1], name
+    # collisions by the grains' own depths: ahead of P(t) at every frame on the straight
+    # and widening chutes, and the issue's 0.33 met on the straight one
+    assert main(["compare", str(run), "--particle-collisions", "depth"]) == 0
+    depth = json.loads((run / "compare.json").read_text())["chutes"]
+    for name in ("straight", "widening"):
+        by_depth = depth[name]["models"]["particles"]["l1"][1:]
+        by_p = out[name]["models"]["particles"]["l1"][1:]
+        assert all(a < b for a, b in zip(by_depth, by_p, strict=True)), name
+    assert depth["straight"]["models"]["particles"]["l1"][-1] <= 0.33
 
 
 def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
