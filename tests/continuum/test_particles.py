@@ -81,10 +81,10 @@ def test_two_beams_lose_energy_at_the_kinetic_rate() -> None:
     """Beams at -+c, n grains per metre each, meeting at x = 0.5: the kinetic equation
     loses 2 P (1 - e^2) c^3 n^2 of energy per metre and second while the beams are
     undisturbed, so 2 P (1 - e^2) c^4 n^2 t^2 by t as their overlap (2 c t wide) grows.
-    Each grain here collides 0.1 times on average by t (the beams barely change), and
-    the count is 400 collisions: within three Poisson standard errors, plus 5% for the
+    Each grain here collides 0.14 times on average by t (the beams barely change), and
+    the count is 390 collisions: within three Poisson standard errors, plus 5% for the
     beams' change."""
-    c, n_per_m, P, e, k, t = 0.5, 4e5, 1.25e-5, 0.2, 2, 0.02
+    c, n_per_m, P, e, k, t = 0.5, 2.8e5, 2.5e-5, 0.2, 2, 0.02
     rng = np.random.default_rng(3)
     span = 2.2 * c * t  # each beam longer than the 2 c t the other crosses it by
     n = int(n_per_m * span)
@@ -224,8 +224,8 @@ def test_by_depth_two_beams_lose_energy_at_the_rate_of_their_depth_overlap() -> 
     # depths spread over metres, so that each grain collides about 0.1 times (as above);
     # one particle a grain: copies at one depth would meet a near grain's copies all at
     # once, and a copy struck by the first would meet the next at a lower speed
-    c, n_per_m, e, k, t, d, s = 0.5, 4e5, 0.2, 1, 0.02, 1e-3, 40.0
-    p_eff = math.erf(d / (2 * s))  # 1.4e-5: about 450 collisions
+    c, n_per_m, e, k, t, d, s = 0.5, 2.8e5, 0.2, 1, 0.02, 1e-3, 20.0
+    p_eff = math.erf(d / (2 * s))  # 2.8e-5: about 440 collisions
     rng = np.random.default_rng(5)
     span = 2.2 * c * t
     n = int(n_per_m * span)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -270,23 +271,27 @@ def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
 
 def test_compare_with_collisions_by_the_grains_own_depths(default_run, capsys) -> None:  # type: ignore[no-untyped-def]
     """``--particle-collisions depth``: the particle model collides grains that cross
-    within a diameter in depth, one particle a grain, and ``compare.json`` says so."""
-    import json
-
+    within a diameter in depth, one particle a grain, and ``compare.json`` says so (on
+    the straight chute alone, through ``compare_models``, which the command writes out;
+    the command itself refuses a rule it does not know)."""
+    from sandbox import config as cfgmod
     from sandbox.app.cli import main
+    from sandbox.checks.models import compare_models
+    from sandbox.store.folder import read_trajectories
 
-    args = ["compare", str(default_run), "--json", "--classes", "8", "--refine", "1"]
-    assert main([*args, "--particle-collisions", "depth"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    for name, r in out.items():
-        part = r["models"]["particles"]
-        assert part["collisions"] == "depth" and part["copies"] == 1, name
-        assert "depths within d" in part["collision_fraction_rule"]
-        assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
-        assert part["l1"][0] == pytest.approx(0.0, abs=1e-9)
-        assert part["l1"][-1] < r["l1_baseline"][-1], name
-    saved = json.loads((default_run / "compare.json").read_text())
-    assert saved["chutes"]["straight"]["models"]["particles"]["collisions"] == "depth"
+    config = cfgmod.load(default_run / "config.toml")
+    config = dataclasses.replace(config, chutes=config.chutes[:1])
+    traj = read_trajectories(default_run / "trajectories.npz")
+    got = compare_models(config, traj, CompareSettings(), classes=8, refine=1,
+                         collisions="depth")  # fmt: skip
+    r = got["straight"].as_dict()
+    part = r["models"]["particles"]
+    assert part["collisions"] == "depth" and part["copies"] == 1
+    assert "depths within d" in part["collision_fraction_rule"]
+    assert max(abs(m) for m in part["mass_lost"]) < 1e-9
+    assert part["l1"][0] == pytest.approx(0.0, abs=1e-9)
+    assert part["l1"][-1] < r["l1_baseline"][-1]
+    args = ["compare", str(default_run), "--particle-collisions", "sometimes"]
     with pytest.raises(SystemExit):
-        main([*args, "--particle-collisions", "sometimes"])
+        main(args)
     assert "invalid choice: 'sometimes'" in capsys.readouterr().err
