@@ -77,29 +77,39 @@ def test_collisions_keep_grains_and_momentum_and_never_raise_the_energy() -> Non
     assert not np.array_equal(model.run(x, y, u, v, times, 0.0)[times[-1]].u, again.u)
 
 
-def test_two_beams_lose_energy_at_the_kinetic_rate() -> None:
-    """Beams at -+c, n grains per metre each, meeting at x = 0.5: the kinetic equation
-    loses 2 P (1 - e^2) c^3 n^2 of energy per metre and second while the beams are
-    undisturbed, so 2 P (1 - e^2) c^4 n^2 t^2 by t as their overlap (2 c t wide) grows.
-    Each grain here collides 0.14 times on average by t (the beams barely change), and
-    the count is 390 collisions: within three Poisson standard errors, plus 5% for the
-    beams' change."""
-    c, n_per_m, P, e, k, t = 0.5, 2.8e5, 2.5e-5, 0.2, 2, 0.02
-    rng = np.random.default_rng(3)
+def _beams_lose_at_the_kinetic_rate(
+    k: int, p: float, seed: int, depth_sd: float | None = None, **model: object
+) -> None:
+    """Beams at -+c (c = 0.5 m/s), n = 2.8e5 grains per metre each, meeting at x = 0.5
+    with restitution 0.2, each grain ``k`` particles, depths 0 or normal with sd
+    ``depth_sd``: by t = 0.02 s they lose 2 P (1 - e^2) c^4 n^2 t^2 of energy (the rate
+    2 P (1 - e^2) c^3 n^2 of undisturbed beams, as their overlap 2 c t grows), within
+    three Poisson standard errors of the collision count, plus 5% for the beams'
+    change."""
+    c, n_per_m, e, t = 0.5, 2.8e5, 0.2, 0.02
+    rng = np.random.default_rng(seed)
     span = 2.2 * c * t  # each beam longer than the 2 c t the other crosses it by
     n = int(n_per_m * span)
     x = np.concatenate([rng.uniform(0.5 - span, 0.5, n), rng.uniform(0.5, 0.5 + span, n)])
     u = np.concatenate([np.full(n, c), np.full(n, -c)])
     zeros = np.zeros(2 * n)
+    y = rng.normal(0.0, depth_sd, 2 * n) if depth_sd is not None else zeros
     left, right = straight(1.0)
-    model = ParticleKinetic(left, right, e=e, e_w=1.0, p_of_t=lambda t: P, copies=k, dt=1e-4)
-    st = model.run(x, zeros, u, zeros, [t], 0.0)[t]
+    sim = ParticleKinetic(left, right, e=e, e_w=1.0, copies=k, dt=1e-4, **model)  # type: ignore[arg-type]
+    st = sim.run(x, y, u, zeros, [t], 0.0)[t]
     lost = (k * 2 * n * c * c - float((st.u * st.u).sum())) / 2 / k  # grains, per unit mass
-    collisions = 2 * c * c * t * t * n_per_m**2 * P  # 400
+    collisions = 2 * c * c * t * t * n_per_m**2 * p
     per_collision = (1 - e * e) * c * c  # (1 - e^2)(2c)^2/4
     expected = collisions * per_collision
     se = math.sqrt(collisions / k) * per_collision  # k^2 P/k particle collisions per pair
     assert abs(lost - expected) < 3 * se + 0.05 * expected, (lost, expected, se)
+
+
+def test_two_beams_lose_energy_at_the_kinetic_rate() -> None:
+    """At P = 2.5e-5 each grain collides 0.14 times on average by t (the beams barely
+    change), and the count is 390 collisions."""
+    P = 2.5e-5
+    _beams_lose_at_the_kinetic_rate(2, P, 3, p_of_t=lambda t: P)
 
 
 def test_bad_settings_are_refused_with_the_field_named() -> None:
@@ -158,20 +168,19 @@ def test_homogeneous_cooling_is_the_class_models() -> None:
     three standard errors of the mean over seeds plus 1% for the class model's grid.
     P = 0.1 keeps the particles' gas chaotic, as the kinetic equation assumes (at P = 1
     every crossing is a collision and a hard rod is caged between its neighbours)."""
-    from continuum.kinetic import KineticModel, VelocityClasses
+    from continuum.kinetic import KineticModel, VelocityClasses, maxwellian, temperature
 
     e, n, p, t0, seeds = 0.9, 2000, 0.1, 0.03**2, 6
     t_h = math.sqrt(math.pi) / ((1 - e * e) * n * p * math.sqrt(t0))
     times = [0.25 * t_h, 0.5 * t_h, t_h]
     classes = VelocityClasses.spanning(128, 7 * math.sqrt(t0))
     grid = KineticModel(0.1, 3, classes, e=e, e_w=1.0, collision_fraction=0.02)
-    f = n * np.exp(-(classes.u**2) / (2 * t0))[None, :] / np.exp(-(classes.u**2) / (2 * t0)).sum()
+    f = maxwellian(classes, n, 0.0, t0)[None, :]
     reference, before = [], 0.0
     for t in times:
         f = grid.collide(f, t - before, p)
         before = t
-        temp = float(f[0] @ classes.u**2) / float(f[0].sum())
-        reference.append(temp / (t0 / (1 + t / t_h) ** 2))
+        reference.append(temperature(classes, f[0]) / (t0 / (1 + t / t_h) ** 2))
     left, right = straight(1.0)
     ratios, cooled = [], []
     for seed in range(seeds):
@@ -219,27 +228,14 @@ def test_by_depth_two_grains_collide_when_their_depths_at_the_crossing_are_near(
 def test_by_depth_two_beams_lose_energy_at_the_rate_of_their_depth_overlap() -> None:
     """Beams at -+c whose grains' depths are normal with sd ``s`` collide at each crossing
     with probability ``erf(d / (2 s))`` (the depth difference is normal with sd
-    ``sqrt(2) s``): the two-beam loss ``2 P (1 - e^2) c^3 n^2`` with that P, within
-    three Poisson standard errors plus 5% for the beams' change (as for P(t))."""
-    # depths spread over metres, so that each grain collides about 0.1 times (as above);
+    ``sqrt(2) s``): the two-beam loss ``2 P (1 - e^2) c^3 n^2`` with that P (as for
+    P(t))."""
+    # depths spread over metres, so that each grain collides about 0.14 times (as above);
     # one particle a grain: copies at one depth would meet a near grain's copies all at
     # once, and a copy struck by the first would meet the next at a lower speed
-    c, n_per_m, e, k, t, d, s = 0.5, 2.8e5, 0.2, 1, 0.02, 1e-3, 20.0
+    d, s = 1e-3, 20.0
     p_eff = math.erf(d / (2 * s))  # 2.8e-5: about 440 collisions
-    rng = np.random.default_rng(5)
-    span = 2.2 * c * t
-    n = int(n_per_m * span)
-    x = np.concatenate([rng.uniform(0.5 - span, 0.5, n), rng.uniform(0.5, 0.5 + span, n)])
-    u = np.concatenate([np.full(n, c), np.full(n, -c)])
-    y, zeros = rng.normal(0.0, s, 2 * n), np.zeros(2 * n)
+    _beams_lose_at_the_kinetic_rate(1, p_eff, 5, depth_sd=s, depth_m=d)
     left, right = straight(1.0)
-    model = ParticleKinetic(left, right, e=e, e_w=1.0, copies=k, dt=1e-4, depth_m=d)
-    st = model.run(x, y, u, zeros, [t], 0.0)[t]
-    lost = (k * 2 * n * c * c - float((st.u * st.u).sum())) / 2 / k
-    collisions = 2 * c * c * t * t * n_per_m**2 * p_eff
-    per_collision = (1 - e * e) * c * c
-    expected = collisions * per_collision
-    se = math.sqrt(collisions / k) * per_collision
-    assert abs(lost - expected) < 3 * se + 0.05 * expected, (lost, expected, se)
     with pytest.raises(ContinuumError, match="depth_m = -1 is not allowed"):
         ParticleKinetic(left, right, e=0.5, e_w=0.5, depth_m=-1)
