@@ -68,6 +68,13 @@ COLLISION_RULES = {
 unaveraged form (docs/theory.md §9.8)."""
 
 
+def particle_copies(collisions: str) -> int:
+    """Particles a grain under a collision rule: :data:`COPIES` at ``P(t)``, one by the
+    grains' own depths (copies of a grain at one depth would meet a near grain's copies
+    all at once, theory §9.8)."""
+    return 1 if collisions == "depth" else COPIES
+
+
 def xi_profile(
     g: dict[str, Array], chute: Chute, cells: int, kernel_m: float, many: bool = False
 ) -> Array:
@@ -219,18 +226,18 @@ def predict_batch(
 
 def particle_prediction(
     bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
-    kernel_m: float, copies: int = COPIES, collisions: str = "batch",
+    kernel_m: float, collisions: str = "batch", copies: int | None = None,
 ) -> Array:  # fmt: skip
     """The particle model's profiles per unit ``xi`` (at each particle's own depth), from
-    the batch's grains at frame ``k0``: each grain ``copies`` particles with its place,
-    depth and velocity, the chute's own walls, and the random numbers seeded by the
-    batch's number. ``collisions``: ``"batch"``, crossings collide at the class model's
-    ``P(t)``; ``"depth"``, when the two grains' depths are within a diameter, one
-    particle a grain (:data:`COLLISION_RULES`)."""
+    the batch's grains at frame ``k0``: each grain ``copies`` particles (by default
+    :func:`particle_copies` of the rule) with its place, depth and velocity, the chute's
+    own walls, and the random numbers seeded by the batch's number. ``collisions``:
+    ``"batch"``, crossings collide at the class model's ``P(t)``; ``"depth"``, when the
+    two grains' depths are within a diameter (:data:`COLLISION_RULES`)."""
     g = bg.frames[k0]
     phys = config.physics
     by_depth = collisions == "depth"
-    copies = 1 if by_depth else copies
+    copies = particle_copies(collisions) if copies is None else copies
 
     def wall(side: Any) -> Any:
         return lambda y: np.asarray(side(np.clip(y, 0.0, chute.length_m)), dtype=float)

@@ -15,10 +15,10 @@ from ..geometry import Chute
 from .kinetic_compare import (
     CLASSES,
     COLLISION_RULES,
-    COPIES,
     PARTICLE_DT_S,
     REFINE,
     KineticCheck,
+    particle_copies,
     predict_batches,
     summarise,
 )
@@ -61,7 +61,7 @@ class ModelsComparison:
                     "collision_fraction_rule": P_RULE,
                 },
                 "particles": {**k.particles.as_dict(), "dt_s": PARTICLE_DT_S,
-                              "copies": 1 if self.collisions == "depth" else COPIES,
+                              "copies": particle_copies(self.collisions),
                               "collisions": self.collisions,
                               "collision_fraction_rule": COLLISION_RULES[self.collisions]},
             },
