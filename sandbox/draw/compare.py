@@ -33,7 +33,10 @@ def models_figure(name: str, result: Any) -> Figure:
         a.set_xlabel("xi = (x - left wall) / width")
         a.set_ylabel("tau: time since release (s)")
         a.set_title(title)
-    fig.colorbar(im, ax=ax[2], label="grains per unit xi")
+    bar = fig.colorbar(im, ax=ax[2])
+    # titled above, not labelled at its side: there the label would run into the
+    # distance panel's own axis label and read as one
+    bar.ax.set_title("grains\nper unit xi", fontsize=9)
     particles = d["models"]["particles"]
     curves = [
         ("kinetic model", d["l1"], d["l1_se"], "tab:green", "-"),
