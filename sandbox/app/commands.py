@@ -386,6 +386,7 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import os
 
+    from ..checks.batches import first_batches
     from ..checks.compare import CompareSettings
     from ..checks.models import ModelsComparison, compare_models
     from ..draw.compare import models_figure
@@ -397,7 +398,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise ConfigError(f"--refine = {args.refine} is not allowed: a whole number 1-16")
     run_dir = Path(args.run_dir)
     config, _ = load_run(run_dir)  # the manifest checks of every command
-    traj = read_trajectories(run_dir / "trajectories.npz")
+    traj = first_batches(read_trajectories(run_dir / "trajectories.npz"), args.batches)
     settings = CompareSettings(
         cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
     )

@@ -394,3 +394,9 @@ def _add_compare(sub: Any) -> None:
         help="the particle model's collisions: at the batch's P(t) (batch, the default), or "
         "where two grains cross with depths within a diameter (depth; one particle a grain)",
     )
+    m.add_argument(
+        "--batches",
+        type=int,
+        metavar="N",
+        help="compare only each chute's first N batches, N >= 2 (all): a quick look",
+    )

@@ -13,10 +13,32 @@ from numpy.typing import NDArray
 from continuum.kinetic_frame import Frame
 
 from ..config import ExperimentConfig
+from ..errors import ConfigError
 from ..geometry import Chute
 from .compare import BatchFields, CompareSettings
 
 Array = NDArray[np.float64]
+
+
+def first_batches(
+    trajectories: dict[str, dict[str, Array]], count: int | None
+) -> dict[str, dict[str, Array]]:
+    """Each chute's trajectory rows of its first ``count`` batches (by batch number);
+    all of them if ``count`` is None. ``count`` must be at least 2: the other batches'
+    mean, a reference of the comparison, needs two."""
+    if count is None:
+        return trajectories
+    if isinstance(count, bool) or not isinstance(count, int) or count < 2:
+        raise ConfigError(
+            f"--batches = {count!r} is not allowed: a whole number >= 2 (the other "
+            "batches' mean needs two)"
+        )
+    out = {}
+    for chute, cols in trajectories.items():
+        numbers = np.unique(cols["batch"])[:count]
+        keep = np.isin(cols["batch"], numbers)
+        out[chute] = {k: v[keep] for k, v in cols.items()}
+    return out
 
 
 @dataclass(frozen=True)

@@ -162,13 +162,15 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
     assert len(fields) == config.feed.batches
     for f in fields:  # the field of each frame holds the whole batch
         np.testing.assert_allclose(f.density.sum(axis=1) * (0.3 / 150), f.count, rtol=1e-9)
-    # a coarse kinetic model keeps this test quick; the full one is the slow test below
-    assert main(["compare", str(default_run), "--json", "--classes", "8", "--refine", "1"]) == 0
+    # a coarse kinetic model on three batches keeps this test quick; the full one is
+    # the slow test below
+    args = ["compare", str(default_run), "--json", "--classes", "8", "--refine", "1"]
+    assert main([*args, "--batches", "3"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert set(out) == {"straight", "widening", "tapered", "bent"}  # none skipped
     for name, r in out.items():
         n = len(r["times"])
-        assert n >= 5 and r["default_model"] == "kinetic"
+        assert n >= 5 and r["default_model"] == "kinetic" and r["batches"] == 3
         for key in ("l1", "l1_baseline", "l1_ensemble", "l1_ballistic"):
             assert len(r[key]) == n, (name, key)
         assert r["l1"] == r["models"]["kinetic"]["l1"]
@@ -295,3 +297,27 @@ def test_compare_with_collisions_by_the_grains_own_depths(default_run, capsys) -
     with pytest.raises(SystemExit):
         main(args)
     assert "invalid choice: 'sometimes'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("count", ["1", "0", "-3"])
+def test_compare_refuses_fewer_than_two_batches(default_run, capsys, count: str) -> None:  # type: ignore[no-untyped-def]
+    from sandbox.app.cli import main
+
+    before = sorted(p.name for p in default_run.iterdir())
+    assert main(["compare", str(default_run), "--batches", count]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"chute compare: error: --batches = {count} is not allowed: a whole number "
+                   ">= 2 (the other batches' mean needs two)"]  # fmt: skip
+    assert sorted(p.name for p in default_run.iterdir()) == before  # nothing written
+
+
+def test_first_batches_keeps_the_rows_of_the_lowest_batch_numbers() -> None:
+    from sandbox.checks.batches import first_batches
+
+    batch = np.array([3, 1, 2, 1, 3, 0, 2])
+    traj = {"c": {"batch": batch, "x": np.arange(7.0)}}
+    got = first_batches(traj, 2)["c"]
+    np.testing.assert_array_equal(got["batch"], [1, 1, 0])
+    np.testing.assert_array_equal(got["x"], [1.0, 3.0, 5.0])
+    assert first_batches(traj, None) is traj
+    assert first_batches(traj, 9)["c"]["batch"].size == 7  # more than there are: all

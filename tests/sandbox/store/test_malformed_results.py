@@ -96,7 +96,7 @@ def test_a_truncated_npz_is_a_clear_error(default_run, tmp_path, capsys, command
     _unrecorded(lambda d: (d / name).write_bytes((d / name).read_bytes()[:1000]))(run)
     args = {
         "export": [command, str(run), "--vtk"],
-        "compare": [command, str(run), "--classes", "4", "--refine", "1"],  # quick: a smoke run
+        "compare": [command, str(run), "--classes", "4", "--refine", "1", "--batches", "2"],
     }.get(command, [command, str(run)])
     code = main(args)
     err = capsys.readouterr().err
