@@ -23,6 +23,10 @@ v)`` (docs/theory.md §9.7):
   a struck pair separates (left where the flight put them, past each other, it would
   approach again and could collide again: a spurious recollision).
 
+With ``contact = "disks"`` the grains collide in the plane instead, as frictionless
+inelastic disks wherever two touch (:func:`disk_step`, docs/theory.md §9.9): a
+hard-disk gas, the many-body system the kinetic equation averages.
+
 Number is kept exactly, momentum by every collision to round-off, and no collision
 raises the energy. Validation: ``tests/continuum/test_particles.py``.
 """
@@ -43,7 +47,7 @@ Array = NDArray[np.float64]
 Wall = Callable[[Array], Array]
 """Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
 
-__all__ = ["ParticleKinetic", "ParticleState", "crossings"]
+__all__ = ["ParticleKinetic", "ParticleState", "crossings", "disk_step"]
 
 
 @dataclass(frozen=True)
@@ -67,7 +71,12 @@ class ParticleKinetic:
     ``depth_m``: if set, two crossing particles collide (with probability ``1 /
     copies``) when their depths at the crossing are within it, and ``p_of_t`` is not
     used: the collision kernel resolved in depth, of which ``P(t)`` is the batch's
-    average (docs/theory.md §9.8)."""
+    average (docs/theory.md §9.8).
+
+    ``contact = "disks"`` (with ``depth_m`` the diameter, one particle a grain): every
+    pair that touches in the chute plane within a step collides as frictionless
+    inelastic disks, along the line of centres, so that the down-chute speeds change
+    too: a hard-disk gas, the kinetic equation's many-body limit (docs/theory.md §9.9)."""
 
     left: Wall
     right: Wall
@@ -79,6 +88,7 @@ class ParticleKinetic:
     dt: float = 2.5e-4
     seed: int = 0
     depth_m: float | None = None
+    contact: str = "rods"
 
     def __post_init__(self) -> None:
         for name in ("e", "e_w"):
@@ -95,6 +105,10 @@ class ParticleKinetic:
             raise bad("g_along", self.g_along, "a finite acceleration (m/s^2)")
         if self.depth_m is not None and not (math.isfinite(self.depth_m) and self.depth_m > 0):
             raise bad("depth_m", self.depth_m, "a depth above 0 (m), or None for P(t)")
+        if self.contact not in ("rods", "disks"):
+            raise bad("contact", self.contact, "'rods' (collisions in x) or 'disks' (in the plane)")
+        if self.contact == "disks" and (self.depth_m is None or self.copies != 1):
+            raise bad("contact", self.contact, "'disks' with depth_m the diameter and copies = 1")
 
     def start(self, x: Array, y: Array, u: Array, v: Array) -> ParticleState:
         """``copies`` particles at each grain's place and velocity."""
@@ -120,6 +134,13 @@ class ParticleKinetic:
         for target in output_times(times, t0):
             while target - t > 1e-12:
                 dt = min(self.dt, target - t)
+                if self.contact == "disks":
+                    disk_step(px, py, pu, pv, dt, float(self.depth_m or 0.0), self.e)
+                    py += 0.5 * self.g_along * dt * dt
+                    pv += self.g_along * dt
+                    t += dt
+                    self._walls(px, py, pu, pv)
+                    continue
                 order = np.argsort(px, kind="stable")
                 x_old = px[order]
                 before = px.copy()
@@ -225,3 +246,72 @@ def crossings(
     second = first + 1 + (np.arange(total) - start)
     crossed = x_new[first] > x_new[second]
     return first[crossed], second[crossed]
+
+
+def disk_step(x: Array, y: Array, u: Array, v: Array, dt: float, d: float, e: float) -> None:
+    """Free flight over ``dt`` of disks of diameter ``d`` (in place), with every pair
+    that touches on the way colliding, in the order they touch, by the inelastic law of
+    frictionless disks: the relative velocity's part along the line of centres ``n`` is
+    reversed and scaled by ``e``, ``(u, v)_i -= (1 + e)/2 (w . n) n`` and the opposite
+    for ``j``. Each disk follows a straight line from its last collision; a pair is
+    struck if it touches after the later of its two last collisions and within the
+    step, and pairs that already overlap at the step's start and approach are struck at
+    once. Pairs that only meet because a collision earlier in the step turned one of
+    them are found at the next step (they then overlap and approach)."""
+    n = x.size
+    if n < 2:
+        x += u * dt
+        y += v * dt
+        return
+    reach = d + dt * float(np.sqrt(u * u + v * v).max()) * 2.0
+    order = np.argsort(x, kind="stable")
+    xs = x[order]
+    ahead = np.searchsorted(xs, xs + reach, side="right") - np.arange(n) - 1
+    a = np.repeat(np.arange(n), ahead)
+    b = a + 1 + (np.arange(int(ahead.sum())) - np.repeat(np.cumsum(ahead) - ahead, ahead))
+    i, j = order[a], order[b]
+    when = _touch(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], d, 0.0)
+    soon = np.flatnonzero(when <= dt)
+    # each disk's line, x = x0 + u t, kept as its place at t = 0 and its speed
+    x0, y0, last = x.copy(), y.copy(), np.zeros(n)
+    k = 0.5 * (1.0 + e)
+    for q in soon[np.argsort(when[soon], kind="stable")].tolist():
+        p, r = int(i[q]), int(j[q])
+        after = max(last[p], last[r])
+        dx, dy, du, dv = (np.array([a[p] - a[r]]) for a in (x0, y0, u, v))
+        tc = float(_touch(dx, dy, du, dv, d, after)[0])
+        if tc > dt:
+            continue
+        xp, yp = x0[p] + u[p] * tc, y0[p] + v[p] * tc
+        xr, yr = x0[r] + u[r] * tc, y0[r] + v[r] * tc
+        nx, ny = xp - xr, yp - yr
+        size = math.hypot(nx, ny)
+        if size == 0.0:
+            continue
+        nx, ny = nx / size, ny / size
+        wn = (u[p] - u[r]) * nx + (v[p] - v[r]) * ny
+        if wn >= 0:
+            continue
+        u[p] -= k * wn * nx
+        v[p] -= k * wn * ny
+        u[r] += k * wn * nx
+        v[r] += k * wn * ny
+        for m, xm, ym in ((p, xp, yp), (r, xr, yr)):
+            x0[m], y0[m], last[m] = xm - u[m] * tc, ym - v[m] * tc, tc
+    x[:] = x0 + u * dt
+    y[:] = y0 + v * dt
+
+
+def _touch(dx: Array, dy: Array, du: Array, dv: Array, d: float, after: float) -> Array:
+    """The first time ``>= after`` at which two disks ``d`` across, at relative place
+    ``(dx, dy)`` at time 0 and relative velocity ``(du, dv)``, are ``d`` apart and
+    approaching (``after`` if they overlap and approach then); ``inf`` if never."""
+    rx, ry = dx + du * after, dy + dv * after
+    aa = du * du + dv * dv
+    bb = rx * du + ry * dv  # half the linear coefficient
+    cc = rx * rx + ry * ry - d * d
+    disc = bb * bb - aa * cc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ahead = (-bb - np.sqrt(np.maximum(disc, 0.0))) / aa
+    out = np.where((bb < 0) & (disc >= 0) & (aa > 0), after + np.maximum(ahead, 0.0), np.inf)
+    return np.where((cc < 0) & (bb < 0), after, out)

@@ -239,3 +239,114 @@ def test_by_depth_two_beams_lose_energy_at_the_rate_of_their_depth_overlap() -> 
     left, right = straight(1.0)
     with pytest.raises(ContinuumError, match="depth_m = -1 is not allowed"):
         ParticleKinetic(left, right, e=0.5, e_w=0.5, depth_m=-1)
+
+
+# --- collisions as disks in the plane (contact = "disks") -------------------------------
+
+D = 1e-3
+
+
+def test_two_disks_head_on_meet_and_leave_by_the_closed_form() -> None:
+    from continuum.particles import disk_step
+
+    e, t = 0.5, 0.01
+    x, y = np.array([0.0, 0.01]), np.zeros(2)
+    u, v = np.array([1.0, -1.0]), np.zeros(2)
+    disk_step(x, y, u, v, t, D, e)
+    meet = (0.01 - D) / 2  # they touch when the gap of centres is d: at 4.5 ms
+    np.testing.assert_allclose(u, [-e, e], rtol=1e-15)
+    np.testing.assert_allclose(x, [meet - e * (t - meet), 0.01 - meet + e * (t - meet)], atol=1e-15)
+    np.testing.assert_array_equal(v, [0.0, 0.0])
+
+
+@pytest.mark.parametrize("b", [0.0, 0.3, 0.6, 0.99])
+def test_an_oblique_impact_turns_both_along_the_line_of_centres(b: float) -> None:
+    # A at the origin moving +x at 1 m/s, B at rest ahead, b d off the line of motion:
+    # at contact the unit normal from B to A is n = (-sqrt(1 - b^2), -b), and A's new
+    # velocity is (1, 0) - (1+e)/2 (w . n) n with w = (1, 0)
+    from continuum.particles import disk_step
+
+    e = 0.8
+    x, y = np.array([0.0, 0.005]), np.array([0.0, b * D])
+    u, v = np.array([1.0, 0.0]), np.zeros(2)
+    disk_step(x, y, u, v, 0.01, D, e)
+    n = np.array([-math.sqrt(1 - b * b), -b])
+    wn = n[0]
+    a_new = np.array([1.0, 0.0]) - 0.5 * (1 + e) * wn * n
+    np.testing.assert_allclose([u[0], v[0]], a_new, atol=1e-12)
+    np.testing.assert_allclose([u[1], v[1]], np.array([1.0, 0.0]) - a_new, atol=1e-12)
+    # the normal part of the relative velocity is reversed and scaled by e
+    w_after = np.array([u[0] - u[1], v[0] - v[1]])
+    assert w_after @ n == pytest.approx(-e * wn, rel=1e-12)
+
+
+def test_disks_that_pass_at_more_than_a_diameter_do_not_touch() -> None:
+    from continuum.particles import disk_step
+
+    x, y = np.array([0.0, 0.005]), np.array([0.0, 1.001 * D])
+    u, v = np.array([1.0, 0.0]), np.zeros(2)
+    disk_step(x, y, u, v, 0.01, D, 0.5)
+    np.testing.assert_array_equal(u, [1.0, 0.0])
+    np.testing.assert_array_equal(v, [0.0, 0.0])
+
+
+def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_1() -> None:
+    from continuum.particles import disk_step
+
+    rng = np.random.default_rng(11)
+    n = 400  # a 4 cm square at a packing fraction of 0.2, speeds of 0.3 m/s
+    x, y = rng.uniform(0, 0.04, n), rng.uniform(0, 0.04, n)
+    for e in (1.0, 0.7):
+        px, py = x.copy(), y.copy()
+        u, v = rng.normal(0, 0.3, n), rng.normal(0, 0.3, n)
+        p0, k0 = (u.sum(), v.sum()), float((u * u + v * v).sum())
+        k_prev = k0
+        for _ in range(50):
+            disk_step(px, py, u, v, 1e-4, D, e)
+            k = float((u * u + v * v).sum())
+            assert k <= k_prev * (1 + 1e-12)
+            k_prev = k
+        assert u.sum() == pytest.approx(p0[0], abs=1e-12)
+        assert v.sum() == pytest.approx(p0[1], abs=1e-12)
+        if e == 1.0:
+            assert k_prev == pytest.approx(k0, rel=1e-12)
+        else:
+            assert k_prev < 0.97 * k0  # and it did collide
+
+
+def test_the_first_collision_of_a_gas_is_the_brute_force_first_touch() -> None:
+    # the pair search (a window in x) against every pair's contact time
+    from continuum.particles import _touch, disk_step
+
+    rng = np.random.default_rng(12)
+    # a 20 x 15 lattice 2.5 mm apart, each disk moved by up to 0.7 mm: none overlap
+    gx, gy = np.meshgrid(np.arange(20) * 2.5e-3, np.arange(15) * 2.5e-3)
+    n = gx.size
+    x = gx.ravel() + rng.uniform(-7e-4, 7e-4, n)
+    y = gy.ravel() + rng.uniform(-7e-4, 7e-4, n)
+    u, v = rng.normal(0, 0.5, n), rng.normal(0, 0.5, n)
+    i, j = np.triu_indices(n, 1)
+    when = _touch(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], D, 0.0)
+    first = int(np.argmin(when))
+    t1 = float(when[first])
+    others = np.sort(when)[1]
+    assert 0 < t1 < others  # one earliest contact
+    dt = 0.5 * (t1 + others)  # a step that holds it and nothing else
+    moved = u.copy(), v.copy()
+    px, py, pu, pv = x.copy(), y.copy(), u.copy(), v.copy()
+    disk_step(px, py, pu, pv, dt, D, 1.0)
+    changed = np.flatnonzero((pu != moved[0]) | (pv != moved[1]))
+    np.testing.assert_array_equal(changed, sorted((i[first], j[first])))
+    a, b = i[first], j[first]
+    gap = math.hypot(x[a] + u[a] * t1 - x[b] - u[b] * t1, y[a] + v[a] * t1 - y[b] - v[b] * t1)
+    assert gap == pytest.approx(D, rel=1e-9)  # the contact time is a touch
+
+
+def test_the_disk_rule_needs_a_diameter_and_one_particle_a_grain() -> None:
+    left, right = straight()
+    with pytest.raises(ContinuumError, match="contact = 'disks' is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=0.5, contact="disks", copies=1)
+    with pytest.raises(ContinuumError, match="contact = 'disks' is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=0.5, contact="disks", depth_m=D, copies=2)
+    with pytest.raises(ContinuumError, match="contact = 'spheres' is not allowed"):
+        ParticleKinetic(left, right, e=0.5, e_w=0.5, contact="spheres")
