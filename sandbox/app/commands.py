@@ -440,10 +440,12 @@ def compare_table(out: dict[str, Any]) -> str:
     cols = [("kinetic", None), ("particles", "particles"), ("thesis", "thesis"),
             ("constant", "l1_baseline"), ("others", "l1_ensemble"),
             ("free", "l1_ballistic")]  # fmt: skip
-    depth = any(r.get("models", {}).get("particles", {}).get("collisions") == "depth"
-                for r in out.values())  # fmt: skip
+    from ..draw.compare import PARTICLE_RULE_LABELS
+
+    rules = {r.get("models", {}).get("particles", {}).get("collisions") for r in out.values()}
+    rule = "".join(sorted({PARTICLE_RULE_LABELS.get(str(k), "") for k in rules}))
     lines = ["L1 distance / grains (lower is better): kinetic model (velocity classes), "
-             f"particle model{' (collisions by own depths)' if depth else ''}, thesis model, "
+             f"particle model{rule}, thesis model, "
              "constant density, the other batches' mean, free flight of the batch's grains; "
              "corr: the kinetic model's pattern"]  # fmt: skip
     head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c, _ in cols) + f"{'corr':>7}"

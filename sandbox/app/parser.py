@@ -389,10 +389,11 @@ def _add_compare(sub: Any) -> None:
     )
     m.add_argument(
         "--particle-collisions",
-        choices=("batch", "depth"),
+        choices=("batch", "depth", "disks"),
         default="batch",
-        help="the particle model's collisions: at the batch's P(t) (batch, the default), or "
-        "where two grains cross with depths within a diameter (depth; one particle a grain)",
+        help="the particle model's collisions: at the batch's P(t) (batch, the default); "
+        "where two grains cross with depths within a diameter (depth); or where they touch "
+        "in the plane, as disks (disks, a hard-disk gas); one particle a grain for the last two",
     )
     m.add_argument(
         "--batches",

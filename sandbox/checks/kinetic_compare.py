@@ -63,6 +63,8 @@ sloped wall's mirror image is exact to first order in it."""
 COLLISION_RULES = {
     "batch": "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0",
     "depth": "two grains collide where they cross in x with depths within d (one particle a grain)",
+    "disks": "two grains collide where they touch in the chute plane, as frictionless disks of "
+    "diameter d (one particle a grain)",
 }
 """The particle model's collision rules: the batch's ``P(t)``, of which the other is the
 unaveraged form (docs/theory.md §9.8)."""
@@ -72,7 +74,7 @@ def particle_copies(collisions: str) -> int:
     """Particles a grain under a collision rule: :data:`COPIES` at ``P(t)``, one by the
     grains' own depths (copies of a grain at one depth would meet a near grain's copies
     all at once, theory §9.8)."""
-    return 1 if collisions == "depth" else COPIES
+    return 1 if collisions in ("depth", "disks") else COPIES
 
 
 def xi_profile(
@@ -233,20 +235,35 @@ def particle_prediction(
     :func:`particle_copies` of the rule) with its place, depth and velocity, the chute's
     own walls, and the random numbers seeded by the batch's number. ``collisions``:
     ``"batch"``, crossings collide at the class model's ``P(t)``; ``"depth"``, when the
-    two grains' depths are within a diameter (:data:`COLLISION_RULES`)."""
+    two grains' depths are within a diameter; ``"disks"``, where two grains touch in the
+    plane, as disks whose centres stay half a diameter from the walls
+    (:data:`COLLISION_RULES`)."""
     g = bg.frames[k0]
     phys = config.physics
-    by_depth = collisions == "depth"
+    by_depth = collisions in ("depth", "disks")
     copies = particle_copies(collisions) if copies is None else copies
 
-    def wall(side: Any) -> Any:
-        return lambda y: np.asarray(side(np.clip(y, 0.0, chute.length_m)), dtype=float)
+    # disks keep their centres half a diameter from a wall, along its normal; the other
+    # rules' particles are points, as the class model's grains
+    inset = 0.5 * config.grains.diameter_m if collisions == "disks" else 0.0
+
+    def wall(side: Any, sign: float) -> Any:
+        def at(y: Array) -> Array:
+            y = np.clip(y, 0.0, chute.length_m)
+            x = np.asarray(side(y), dtype=float)
+            if inset == 0.0:
+                return x
+            slope = (np.asarray(side(y + 1e-5)) - np.asarray(side(y - 1e-5))) / 2e-5
+            return x + sign * inset * np.sqrt(1.0 + slope * slope)
+
+        return at
 
     model = ParticleKinetic(
-        wall(chute.left_x), wall(chute.right_x), e=phys.restitution_grain_grain,
+        wall(chute.left_x, 1.0), wall(chute.right_x, -1.0), e=phys.restitution_grain_grain,
         e_w=phys.restitution_grain_wall, g_along=phys.g_along_m_s2,
         p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), copies=copies,
         dt=PARTICLE_DT_S, seed=bg.batch, depth_m=config.grains.diameter_m if by_depth else None,
+        contact="disks" if collisions == "disks" else "rods",
     )  # fmt: skip
     out = model.run(g["x"], g["y"], g["vx"], g["vy"], [float(t) for t in taus], float(taus[0]))
     return np.array(

@@ -8,6 +8,9 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+PARTICLE_RULE_LABELS = {"depth": " (own depths)", "disks": " (hard disks)"}
+"""What the particle model's label adds for a collision rule other than ``P(t)``."""
+
 __all__ = ["models_figure"]
 
 
@@ -18,7 +21,7 @@ def models_figure(name: str, result: Any) -> Figure:
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example
-    particle_label = "particle model" + (" (own depths)" if result.collisions == "depth" else "")
+    particle_label = "particle model" + PARTICLE_RULE_LABELS.get(result.collisions, "")
     fig = Figure(figsize=(19, 4.8), layout="constrained")
     ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))

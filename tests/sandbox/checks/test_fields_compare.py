@@ -321,3 +321,32 @@ def test_first_batches_keeps_the_rows_of_the_lowest_batch_numbers() -> None:
     np.testing.assert_array_equal(got["x"], [1.0, 3.0, 5.0])
     assert first_batches(traj, None) is traj
     assert first_batches(traj, 9)["c"]["batch"].size == 7  # more than there are: all
+
+
+def test_the_hard_disk_gas_reproduces_the_default_runs_straight_and_widening_chutes(
+    default_run: Path,
+) -> None:
+    """An independent code path for the simulation: the batch's grains at tau0 as a
+    frictionless hard-disk gas (``--particle-collisions disks``, theory §9.9) follow
+    pymunk's grains at every later frame of both chutes: L1 / grains at most 0.05
+    (measured at most 0.009; free flight of the same grains reads 0.39-0.44 at the last
+    frame, and the best kinetic model 0.22-0.28). Four batches a chute."""
+    from analysis.fields import l1
+    from sandbox import config as cfgmod
+    from sandbox.checks.batches import batch_grains
+    from sandbox.checks.compare import usable_batches
+    from sandbox.checks.kinetic_compare import particle_prediction, xi_profile
+    from sandbox.store.folder import read_trajectories
+
+    config = cfgmod.load(default_run / "config.toml")
+    traj = read_trajectories(default_run / "trajectories.npz")
+    s = CompareSettings()
+    for chute in config.chutes[:2]:
+        assert chute.name in ("straight", "widening")
+        for bg, k0 in usable_batches(batch_grains(traj[chute.name], config), s.tau0_s)[:4]:
+            taus = bg.tau[k0:]
+            got = particle_prediction(bg, k0, taus, chute, config, s.cells, s.width_m, "disks")
+            sim = [xi_profile(bg.frames[k0 + m], chute, s.cells, s.width_m)
+                   for m in range(taus.size)]  # fmt: skip
+            dist = l1(got, np.array(sim), 1.0 / s.cells, bg.count)
+            assert taus[-1] > 0.4 and dist.max() <= 0.05, (chute.name, bg.batch, dist.max())
