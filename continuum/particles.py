@@ -47,7 +47,14 @@ Array = NDArray[np.float64]
 Wall = Callable[[Array], Array]
 """Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
 
-__all__ = ["ParticleKinetic", "ParticleState", "crossings", "disk_step"]
+__all__ = [
+    "ParticleKinetic",
+    "ParticleState",
+    "crossings",
+    "disk_step",
+    "wall_slope",
+    "window_pairs",
+]
 
 
 @dataclass(frozen=True)
@@ -173,9 +180,7 @@ class ParticleKinetic:
             past = np.flatnonzero(sign * (x - wx) < 0)
             if past.size == 0:
                 continue
-            yy = y[past]
-            h = 1e-5
-            s = (np.asarray(wall(yy + h)) - np.asarray(wall(yy - h))) / (2 * h)
+            s = wall_slope(wall, y[past])
             normal = u[past] - s * v[past]  # across the wall, times sqrt(1 + s^2)
             into = sign * normal < 0
             du = np.where(into, (1.0 + self.e_w) * normal / (1.0 + s * s), 0.0)
@@ -236,16 +241,28 @@ def crossings(
     """Every pair ``a < b`` of particles sorted by ``x_old`` (ascending) whose order the
     step reversed, ``x_new[a] > x_new[b]``, given that no two were more than ``reach``
     apart if they did (twice the largest move): their indices, by ``a`` then ``b``."""
-    n = x_old.size
-    ahead = np.searchsorted(x_old, x_old + reach, side="right") - np.arange(n) - 1
+    first, second = window_pairs(x_old, reach)
+    crossed = x_new[first] > x_new[second]
+    return first[crossed], second[crossed]
+
+
+def window_pairs(xs: Array, reach: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Every pair ``a < b`` of the ascending ``xs`` with ``xs[b] <= xs[a] + reach``: their
+    indices, by ``a`` then ``b``."""
+    n = xs.size
+    ahead = np.searchsorted(xs, xs + reach, side="right") - np.arange(n) - 1
     total = int(ahead.sum())
     if total == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     first = np.repeat(np.arange(n), ahead)
     start = np.repeat(np.cumsum(ahead) - ahead, ahead)
-    second = first + 1 + (np.arange(total) - start)
-    crossed = x_new[first] > x_new[second]
-    return first[crossed], second[crossed]
+    return first, first + 1 + (np.arange(total) - start)
+
+
+def wall_slope(wall: Wall, y: Array) -> Array:
+    """``dx/dy`` of a wall at depths ``y``, by a central difference 10 um each side."""
+    h = 1e-5
+    return (np.asarray(wall(y + h), dtype=float) - np.asarray(wall(y - h), dtype=float)) / (2 * h)
 
 
 def disk_step(x: Array, y: Array, u: Array, v: Array, dt: float, d: float, e: float) -> None:
@@ -265,11 +282,8 @@ def disk_step(x: Array, y: Array, u: Array, v: Array, dt: float, d: float, e: fl
         return
     reach = d + dt * float(np.sqrt(u * u + v * v).max()) * 2.0
     order = np.argsort(x, kind="stable")
-    xs = x[order]
-    ahead = np.searchsorted(xs, xs + reach, side="right") - np.arange(n) - 1
-    a = np.repeat(np.arange(n), ahead)
-    b = a + 1 + (np.arange(int(ahead.sum())) - np.repeat(np.cumsum(ahead) - ahead, ahead))
-    i, j = order[a], order[b]
+    first, second = window_pairs(x[order], reach)
+    i, j = order[first], order[second]
     when = _touch(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], d, 0.0)
     soon = np.flatnonzero(when <= dt)
     # each disk's line, x = x0 + u t, kept as its place at t = 0 and its speed
@@ -278,7 +292,7 @@ def disk_step(x: Array, y: Array, u: Array, v: Array, dt: float, d: float, e: fl
     for q in soon[np.argsort(when[soon], kind="stable")].tolist():
         p, r = int(i[q]), int(j[q])
         after = max(last[p], last[r])
-        dx, dy, du, dv = (np.array([a[p] - a[r]]) for a in (x0, y0, u, v))
+        dx, dy, du, dv = (np.array([col[p] - col[r]]) for col in (x0, y0, u, v))
         tc = float(_touch(dx, dy, du, dv, d, after)[0])
         if tc > dt:
             continue

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from analysis.fields import correlation, kernel_profile, kernel_weights, l1
 from continuum.kinetic import VelocityClasses
 from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
-from continuum.particles import ParticleKinetic
+from continuum.particles import ParticleKinetic, wall_slope
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
@@ -253,7 +253,7 @@ def particle_prediction(
             x = np.asarray(side(y), dtype=float)
             if inset == 0.0:
                 return x
-            slope = (np.asarray(side(y + 1e-5)) - np.asarray(side(y - 1e-5))) / 2e-5
+            slope = wall_slope(side, y)
             return x + sign * inset * np.sqrt(1.0 + slope * slope)
 
         return at
