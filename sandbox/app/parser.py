@@ -389,11 +389,12 @@ def _add_compare(sub: Any) -> None:
     )
     m.add_argument(
         "--particle-collisions",
-        choices=("batch", "depth", "disks"),
+        choices=("batch", "depth", "disks", "forecast"),
         default="batch",
         help="the particle model's collisions: at the batch's P(t) (batch, the default); "
-        "where two grains cross with depths within a diameter (depth); or where they touch "
-        "in the plane, as disks (disks, a hard-disk gas); one particle a grain for the last two",
+        "where two grains cross with depths within a diameter (depth); where they touch "
+        "in the plane, as disks (disks, a hard-disk gas); or the mean of 8 hard-disk gases "
+        "from starts moved by f d (forecast); one particle a grain for the last three",
     )
     m.add_argument(
         "--batches",

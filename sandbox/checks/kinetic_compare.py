@@ -27,6 +27,7 @@ this does not).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -65,16 +66,21 @@ COLLISION_RULES = {
     "depth": "two grains collide where they cross in x with depths within d (one particle a grain)",
     "disks": "two grains collide where they touch in the chute plane, as frictionless disks of "
     "diameter d (one particle a grain)",
+    "forecast": "the mean of 8 hard-disk gases (disks), each from the batch's grains moved by "
+    "normal noise of sd f d in x and y (f: physics.overlap_fraction)",
 }
 """The particle model's collision rules: the batch's ``P(t)``, of which the other is the
-unaveraged form (docs/theory.md §9.8)."""
+unaveraged form (docs/theory.md §9.8); the hard-disk gas, and its ensemble forecast
+(§9.9)."""
+FORECAST_MEMBERS = 8
+"""Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""
 
 
 def particle_copies(collisions: str) -> int:
     """Particles a grain under a collision rule: :data:`COPIES` at ``P(t)``, one by the
     grains' own depths (copies of a grain at one depth would meet a near grain's copies
     all at once, theory §9.8)."""
-    return 1 if collisions in ("depth", "disks") else COPIES
+    return 1 if collisions in ("depth", "disks", "forecast") else COPIES
 
 
 def xi_profile(
@@ -236,9 +242,21 @@ def particle_prediction(
     own walls, and the random numbers seeded by the batch's number. ``collisions``:
     ``"batch"``, crossings collide at the class model's ``P(t)``; ``"depth"``, when the
     two grains' depths are within a diameter; ``"disks"``, where two grains touch in the
-    plane, as disks whose centres stay half a diameter from the walls
-    (:data:`COLLISION_RULES`)."""
+    plane, as disks whose centres stay half a diameter from the walls; ``"forecast"``,
+    the mean of :data:`FORECAST_MEMBERS` such hard-disk gases, each from the grains
+    moved by normal noise of sd ``f d`` (how far the simulation's contacts may overlap),
+    seeded by the batch's and the member's numbers (:data:`COLLISION_RULES`)."""
     g = bg.frames[k0]
+    if collisions == "forecast":  # the members' mean, each from its own moved start
+        sd = config.physics.overlap_fraction * config.grains.diameter_m
+        members = []
+        for m in range(FORECAST_MEMBERS):
+            noise = np.random.default_rng([bg.batch, m]).normal(0.0, sd, (2, g["x"].size))
+            start = {**g, "x": g["x"] + noise[0], "y": g["y"] + noise[1]}
+            moved = dataclasses.replace(bg, frames=(*bg.frames[:k0], start, *bg.frames[k0 + 1 :]))
+            members.append(particle_prediction(moved, k0, taus, chute, config, cells, kernel_m,
+                                               "disks"))  # fmt: skip
+        return np.mean(members, axis=0)
     phys = config.physics
     by_depth = collisions in ("depth", "disks")
     copies = particle_copies(collisions) if copies is None else copies

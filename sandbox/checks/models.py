@@ -15,6 +15,7 @@ from ..geometry import Chute
 from .kinetic_compare import (
     CLASSES,
     COLLISION_RULES,
+    FORECAST_MEMBERS,
     PARTICLE_DT_S,
     REFINE,
     KineticCheck,
@@ -62,6 +63,7 @@ class ModelsComparison:
                 },
                 "particles": {**k.particles.as_dict(), "dt_s": PARTICLE_DT_S,
                               "copies": particle_copies(self.collisions),
+                              "members": FORECAST_MEMBERS if self.collisions == "forecast" else 1,
                               "collisions": self.collisions,
                               "collision_fraction_rule": COLLISION_RULES[self.collisions]},
             },

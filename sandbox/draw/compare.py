@@ -8,7 +8,11 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
-PARTICLE_RULE_LABELS = {"depth": " (own depths)", "disks": " (hard disks)"}
+PARTICLE_RULE_LABELS = {
+    "depth": " (own depths)",
+    "disks": " (hard disks)",
+    "forecast": " (8 hard-disk gases)",
+}
 """What the particle model's label adds for a collision rule other than ``P(t)``."""
 
 __all__ = ["models_figure"]

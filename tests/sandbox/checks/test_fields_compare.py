@@ -350,3 +350,45 @@ def test_the_hard_disk_gas_reproduces_the_default_runs_straight_and_widening_chu
                    for m in range(taus.size)]  # fmt: skip
             dist = l1(got, np.array(sim), 1.0 / s.cells, bg.count)
             assert taus[-1] > 0.4 and dist.max() <= 0.05, (chute.name, bg.batch, dist.max())
+
+
+def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
+    default_run: Path,
+) -> None:
+    """``--particle-collisions forecast`` (theory §9.9): the mean of FORECAST_MEMBERS
+    hard-disk gases, member m from the batch's grains moved by normal noise of sd f d
+    seeded by (batch, m); built here member by member. Where the flow is not chaotic
+    (the straight chute) the members stay together and the forecast follows the
+    simulation as the single gas does (L1 at most 0.05)."""
+    import dataclasses
+
+    from analysis.fields import l1
+    from sandbox import config as cfgmod
+    from sandbox.checks.batches import batch_grains
+    from sandbox.checks.compare import usable_batches
+    from sandbox.checks.kinetic_compare import FORECAST_MEMBERS, particle_prediction, xi_profile
+    from sandbox.store.folder import read_trajectories
+
+    config = cfgmod.load(default_run / "config.toml")
+    traj = read_trajectories(default_run / "trajectories.npz")
+    s = CompareSettings()
+    chute = config.chutes[0]
+    sd = config.physics.overlap_fraction * config.grains.diameter_m
+    assert chute.name == "straight" and sd == pytest.approx(1e-5)
+    bg, k0 = usable_batches(batch_grains(traj[chute.name], config), s.tau0_s)[1]
+    taus = bg.tau[k0:]
+    got = particle_prediction(bg, k0, taus, chute, config, s.cells, s.width_m, "forecast")
+    members = []
+    for m in range(FORECAST_MEMBERS):
+        g = dict(bg.frames[k0])
+        noise = np.random.default_rng([bg.batch, m]).normal(0.0, sd, (2, g["x"].size))
+        g["x"], g["y"] = g["x"] + noise[0], g["y"] + noise[1]
+        frames = list(bg.frames)
+        frames[k0] = g
+        moved = dataclasses.replace(bg, frames=tuple(frames))
+        members.append(particle_prediction(moved, k0, taus, chute, config, s.cells, s.width_m,
+                                           "disks"))  # fmt: skip
+    np.testing.assert_allclose(got, sum(members) / FORECAST_MEMBERS, rtol=1e-12, atol=1e-12)
+    assert not np.array_equal(members[0], members[1])  # the starts were moved
+    sim = [xi_profile(bg.frames[k0 + m], chute, s.cells, s.width_m) for m in range(taus.size)]
+    assert l1(got, np.array(sim), 1.0 / s.cells, bg.count).max() <= 0.05
