@@ -48,7 +48,8 @@ TUNNEL_FRACTION = 0.25
 """The fastest grain moves at most this fraction of the thinnest extent per step
 (half of half: the fixed step's bound)."""
 READ_FRACTION = 0.5
-"""Between two reads no grain moves more than this fraction of the thinnest extent."""
+"""Between two reads no grain moves more than this fraction of the thinnest extent at
+its speed at the read, over the steps to be taken (:func:`steps_within`)."""
 MAX_READ_STEPS = 64
 """The most steps between two reads (slow grains would allow more)."""
 RAMP = 1.02
@@ -74,6 +75,30 @@ APPROACH_EVERY = 4
 """The approach speeds of the contacts that will form are found at every 4th read (and
 at each release); the reads between keep them (the pair search costs most of a
 pymunk step)."""
+
+
+def ramp(dt: float, target: float) -> float:
+    """The step after ``dt``: moved towards ``target`` by at most :data:`RAMP` up and
+    :data:`RAMP_DOWN` down."""
+    return min(max(target, dt / RAMP_DOWN), dt * RAMP)
+
+
+def steps_within(dt: float, target: float, budget: float) -> int:
+    """How many of the steps taken after ``dt`` on the way to ``target`` (:func:`ramp`)
+    fit in ``budget`` seconds, to a relative 1e-12 for rounding: at least 1, at most
+    :data:`MAX_READ_STEPS`. Counting the steps to be taken, not steps of the present
+    size: at the tunnelling bound of a grain that sped up since the last read, the
+    present step is longer than the next ones, and its count (2 v_before / v_now)
+    floored to one read a step."""
+    n, total, h = 0, 0.0, dt
+    limit = budget * (1.0 + 1e-12)
+    while n < MAX_READ_STEPS:
+        h = ramp(h, target)
+        total += h
+        if total > limit:
+            break
+        n += 1
+    return max(1, n)
 
 
 @dataclass(frozen=True)
@@ -118,14 +143,16 @@ class StepRule:
         v_max = float(speed.max()) if len(speed) else 0.0
         if self.spins and len(state):
             v_max += float(np.abs(state[:, 5]).max()) * self.reach
-        steps = READ_FRACTION * self.thin / (v_max * dt) if v_max > 0 else math.inf
-        read_every = int(max(1, min(MAX_READ_STEPS, steps)))
+        budget = READ_FRACTION * self.thin / v_max if v_max > 0 else math.inf
         tunnel = TUNNEL_FRACTION * self.thin / v_max if v_max > 0 else math.inf
         # the horizon runs in steps of the size the run would rise to without any
         # approach (not of the present one, which an approach has made small: its
         # horizon would shrink until the approach fell out of it and the step rose)
         free = min(self.dt_max, tunnel)
-        horizon = self.horizon(free, read_every * dt / free)
+        # the time to the next read: within the budget, and at most MAX_READ_STEPS
+        # steps, none longer than the present step or the longest target
+        between = min(budget, MAX_READ_STEPS * max(dt, free, self.dt_min))
+        horizon = self.horizon(free, between)
         feeding = release_in <= horizon
         if approach is None:
             approach = max(self._pairs(state, horizon), self._walls(state, horizon))
@@ -137,7 +164,7 @@ class StepRule:
             # a grain that enters now is seen by the search after the next
             # APPROACH_EVERY reads; the step falls to any target within RAMP_DOWN /
             # (RAMP_DOWN - 1) steps of the size it falls from
-            window = RAMP_DOWN / (RAMP_DOWN - 1.0) * free + APPROACH_EVERY * read_every * dt
+            window = RAMP_DOWN / (RAMP_DOWN - 1.0) * free + APPROACH_EVERY * between
             approach = max(approach, self.line.floor(window))
         bounds = {
             "dt_max": self.dt_max,
@@ -148,13 +175,13 @@ class StepRule:
         target = bounds[bound]
         if target < self.dt_min:
             target, bound = self.dt_min, "dt_min"
-        return Choice(target, read_every, bound, approach)
+        return Choice(target, steps_within(dt, target, budget), bound, approach)
 
-    def horizon(self, dt: float, read_every: float) -> float:
-        """How far ahead (s) the overlap bound looks for steps ``dt`` with reads every
-        ``read_every`` such steps: the ramp's time and the steps until the approach
-        speeds are found again."""
-        return (HORIZON_STEPS + APPROACH_EVERY * read_every) * dt
+    def horizon(self, dt: float, between: float) -> float:
+        """How far ahead (s) the overlap bound looks for steps ``dt`` with at most
+        ``between`` seconds from one read to the next: the ramp's time and the reads
+        until the approach speeds are found again."""
+        return HORIZON_STEPS * dt + APPROACH_EVERY * between
 
     def _spin(self, state: NDArray[np.float64], i: NDArray[np.intp]) -> NDArray[np.float64]:
         return np.abs(state[i, 5]) * self.reach if self.spins else np.zeros(len(i))
@@ -400,7 +427,7 @@ class AdaptiveSchedule:
         """The step to take now: the last one moved towards the target."""
         if st.dt == 0:  # the first step: the target itself
             return st.target
-        return min(max(st.target, st.dt / RAMP_DOWN), st.dt * RAMP)
+        return ramp(st.dt, st.target)
 
     def advance(self, st: LoopState, h: float) -> None:
         st.step += 1

@@ -71,8 +71,28 @@ def test_the_tunnelling_bound_follows_the_fastest_grain() -> None:
     c = rule.choose(_state((0.05, 0.5, 0.0, v)), dt=2e-5)
     assert c.bound == "tunnel"
     assert c.target == pytest.approx(stepmod.TUNNEL_FRACTION * D / v, rel=1e-12)
-    # and the reads keep no grain moving more than half a diameter between them
-    assert c.read_every == int(stepmod.READ_FRACTION * D / (v * 2e-5))
+    # and the reads keep no grain moving more than half a diameter between them, over
+    # the steps to be taken: from 20 us up by 2% a step towards the target
+    steps = [2e-5 * 1.02 ** (k + 1) for k in range(64)]
+    reach = np.cumsum(steps) * v
+    assert reach[c.read_every - 1] <= 0.5 * D < reach[c.read_every]
+
+
+def test_reads_count_the_steps_to_be_taken_at_the_tunnelling_bound() -> None:
+    """A grain at 4.5 m/s that was at 4.5 / 1.001 m/s at the last read, with the step at
+    that read's tunnelling bound d / (4 v_before): the next steps fall to d / (4 v) at
+    once (within 5%), and two of them move it exactly half a diameter, so the read
+    comes after two steps; steps of the present size would have counted
+    2 v_before / v = 1.998 and read at every step."""
+    rule = _rule()
+    v = 4.5
+    dt = stepmod.TUNNEL_FRACTION * D / (v / 1.001)
+    c = rule.choose(_state((0.05, 0.5, 0.0, v)), dt=dt)
+    assert c.target == pytest.approx(stepmod.TUNNEL_FRACTION * D / v, rel=1e-12)
+    assert c.read_every == 2
+    assert int(stepmod.READ_FRACTION * D / (v * dt)) == 1
+    # and a slow grain is read at most every MAX_READ_STEPS steps
+    assert rule.choose(_state((0.05, 0.5, 0.0, 1e-3)), dt=dt).read_every == stepmod.MAX_READ_STEPS
 
 
 def test_a_grain_sliding_towards_a_bend_sees_the_next_wall_piece() -> None:
