@@ -26,7 +26,7 @@ from ..errors import ResultsError
 from ..model.pool import simulate_all
 from ..model.records import INVARIANT_LIMITS, ChuteResult, violations
 from ..model.run import planned_grains
-from ..model.stop import sigterm_raises
+from ..model.stop import STOP, sigterm_raises
 from ..store import folder as results
 from ..store.checkpoints import Checkpoints
 from ..store.folder import load_run, save_figure
@@ -295,6 +295,11 @@ def _run_experiment(
         status = "interrupted"
         raise KeyboardInterrupt from None
     except BaseException as exc:
+        if STOP.exc is not None:
+            # a signal's stop that surfaced as another error (a file being written when
+            # it came raises its own as it closes): the run was interrupted, not failed
+            status = "interrupted"
+            raise KeyboardInterrupt from None
         status = "failed"
         manifest["error"] = f"{type(exc).__name__}: {exc}"
         raise

@@ -89,3 +89,39 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
         with pytest.raises(experiment._Terminated):
             simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
     assert sent
+
+
+@pytest.mark.parametrize("signalled", [True, False])
+def test_a_stop_that_surfaces_as_another_error_is_an_interruption(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, signalled: bool
+) -> None:
+    """A SIGTERM that lands while a results file is being written raises inside the
+    writer, and the file, closing, may raise its own error over it (a zip file's close
+    after an interrupted write): the run is interrupted, not failed, as a sweep's
+    stopped workers showed once in a loaded suite. The same error with no signal is a
+    failure."""
+    import os
+    import threading
+
+    from sandbox.app import experiment
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers live in the main thread")
+
+    def writer(*args: object, **kwargs: object) -> None:
+        try:
+            if signalled:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(5)  # the handler raises here
+        finally:
+            raise ValueError("I/O operation on closed file")
+
+    monkeypatch.setattr(experiment, "write_records", writer)
+    cfg = small_config()
+    out = tmp_path / "run"
+    expected = KeyboardInterrupt if signalled else ValueError
+    with pytest.raises(expected):
+        experiment.run_experiment(cfg, out, show_progress=False, log=lambda s: None)
+    data = json.loads((out / "manifest.json").read_text())
+    assert data["status"] == ("interrupted" if signalled else "failed")
+    assert ("error" in data) is not signalled
