@@ -158,7 +158,9 @@ def kernel_profile(xs: Array, edges: Array, width: float, kernel: str = "gaussia
         full[near], full_c[near] = wi, ci
         weights.append(full)
         where.append(full_c)
-    total = sum(a.sum(axis=1) for a in weights)
+    total = weights[0].sum(axis=1)  # the sums in the order sum() took, bit for bit
+    for a in weights[1:]:
+        total = total + a.sum(axis=1)
     out = np.zeros(n)
     for a, c in zip(weights, where, strict=True):
         use = c >= 0
