@@ -9,9 +9,7 @@ At reads of the bodies a *target* step is set, the smallest of
 - the *overlap bound*: a contact that forms overlaps by about ``w dt`` in its first
   step, ``w`` its normal approach speed, so ``w dt <= f d`` for every pair of grains,
   every grain and wall, and every new grain of the feed, that will meet within the
-  horizon, at their present speeds (the new grains of a continuous disk feed by the
-  line's places and the grains near them, :class:`~sandbox.model.ahead.FeedLine`;
-  else, near a release, by the full spread of the inlet speeds);
+  horizon, at their present speeds;
 
 clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
 most 2% per step up and 5% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
@@ -30,7 +28,6 @@ grid, :func:`close_pairs`); walls and ridges for every grain.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -39,9 +36,8 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from ..config import ExperimentConfig, FeedConfig
-from ..config.feedline import line_x, max_speed_m_s, resolved_duration_s
+from ..config.feedline import max_speed_m_s, resolved_duration_s
 from ..geometry import Chute
-from .ahead import PAIR_RADIUS, SLACK_FRACTION, FeedLine, corner_states, fastest_meeting
 from .state import LoopState
 
 TUNNEL_FRACTION = 0.25
@@ -75,6 +71,11 @@ APPROACH_EVERY = 4
 """The approach speeds of the contacts that will form are found at every 4th read (and
 at each release); the reads between keep them (the pair search costs most of a
 pymunk step)."""
+PAIR_RADIUS = 4.0
+"""Pairs of grains are looked at up to their reaches plus 4 thinnest extents apart."""
+SLACK_FRACTION = 0.1
+"""A pair counts as meeting when its gap closes within the horizon, give or take this
+fraction of the thinnest extent."""
 
 
 def ramp(dt: float, target: float) -> float:
@@ -126,7 +127,6 @@ class StepRule:
     inlet_m_s: float  # how fast a new grain of the feed may approach a neighbour
     rebound: float  # 1 + the largest grain-wall restitution
     tips: NDArray[np.float64]  # (k, 2): the top end of every ridge
-    line: FeedLine | None = None  # a continuous disk feed's line (else ``inlet_m_s``)
 
     def choose(
         self,
@@ -153,19 +153,10 @@ class StepRule:
         # steps, none longer than the present step or the longest target
         between = min(budget, MAX_READ_STEPS * max(dt, free, self.dt_min))
         horizon = self.horizon(free, between)
-        feeding = release_in <= horizon
         if approach is None:
             approach = max(self._pairs(state, horizon), self._walls(state, horizon))
-            if feeding and self.line is not None:
-                approach = max(approach, self.line.near(state, horizon))
-        if feeding and self.line is None:
+        if release_in <= horizon:
             approach = max(approach, self.inlet_m_s)
-        elif feeding and self.line is not None:
-            # a grain that enters now is seen by the search after the next
-            # APPROACH_EVERY reads; the step falls to any target within RAMP_DOWN /
-            # (RAMP_DOWN - 1) steps of the size it falls from
-            window = RAMP_DOWN / (RAMP_DOWN - 1.0) * free + APPROACH_EVERY * between
-            approach = max(approach, self.line.floor(window))
         bounds = {
             "dt_max": self.dt_max,
             "tunnel": tunnel,
@@ -200,21 +191,12 @@ class StepRule:
         w = -(r[:, 0] * dv[:, 0] + r[:, 1] * dv[:, 1]) / np.maximum(dist, 1e-300)
         w = w + self._spin(state, a) + self._spin(state, b)
         gap = dist - 2.0 * self.reach
-        return fastest_meeting(w, gap, horizon, self.thin)
+        return _fastest_meeting(w, gap, horizon, self.thin)
 
     def _walls(self, state: NDArray[np.float64], horizon: float) -> float:
         """The fastest normal approach of a grain to a wall or ridge piece it meets
         within ``horizon``, times ``rebound``: a grain that strikes a wall at
-        ``w`` leaves at up to ``e w`` and may meet its neighbours at ``(1 + e) w``."""
-        w, gaps = self.wall_meetings(state, horizon)
-        return self.rebound * fastest_meeting(w, gaps, horizon, self.thin)
-
-    def wall_meetings(
-        self, state: NDArray[np.float64], horizon: float
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The normal approach speeds and gaps of the (grain, wall or ridge piece) pairs
-        that may meet within ``horizon`` (before ``rebound``; :meth:`_walls` keeps those
-        whose gap closes within it).
+        ``w`` leaves at up to ``e w`` and may meet its neighbours at ``(1 + e) w``.
 
         A piece is met where the grain's path at its normal speed to the piece's line
         reaches that line within the piece (a grain sliding along a wall towards a
@@ -225,7 +207,7 @@ class StepRule:
         within the horizon are looked at further: a normal speed is at most the
         speed, so the others cannot meet (the figure is the same as over all pairs)."""
         if not len(state) or not len(self.segments):
-            return np.zeros(0), np.zeros(0)
+            return 0.0
         spin = float(np.abs(state[:, 5]).max()) * self.reach if self.spins else 0.0
         reach_out = (np.hypot(state[:, 2], state[:, 3]) + spin) * horizon * (1.0 + 1e-9)
         reach_out += SLACK_FRACTION * self.thin
@@ -256,7 +238,16 @@ class StepRule:
         gaps = np.concatenate([gap, (dist - self.reach).ravel()])
         if self.spins:
             w = w + spin
-        return w, gaps
+        return self.rebound * _fastest_meeting(w, gaps, horizon, self.thin)
+
+
+def _fastest_meeting(
+    w: NDArray[np.float64], gap: NDArray[np.float64], horizon: float, thin: float
+) -> float:
+    """The largest approach speed ``w`` among pairs whose ``gap`` closes within
+    ``horizon`` (with the slack)."""
+    meet = (w > 0) & (gap <= w * horizon + SLACK_FRACTION * thin)
+    return float(w[meet].max()) if meet.any() else 0.0
 
 
 GRID_CELLS_PER_POINT = 16
@@ -311,7 +302,7 @@ def step_rule(config: ExperimentConfig, chute: Chute) -> StepRule | None:
     if not ph.adaptive:
         return None
     pieces = [np.column_stack([line[:-1], line[1:]]) for line in (*chute.walls(), *chute.ridges())]
-    rule = StepRule(
+    return StepRule(
         dt_min=ph.dt_min_s,
         dt_max=ph.dt_max_s,
         overlap=ph.overlap_fraction,
@@ -323,30 +314,6 @@ def step_rule(config: ExperimentConfig, chute: Chute) -> StepRule | None:
         tips=np.array([r[0] for r in chute.ridges()]).reshape(-1, 2),
         rebound=1.0 + max(mix.restitution(name, "wall") for name in mix.names),
     )
-    if fd.kind != "continuous" or mix.rice:
-        return rule
-    return dataclasses.replace(rule, line=_feed_line(config, chute, rule))
-
-
-def _feed_line(config: ExperimentConfig, chute: Chute, rule: StepRule) -> FeedLine:
-    """The line of a continuous disk feed, with its places' approaches to the walls."""
-    ph, fd = config.physics, config.feed
-    a = fd.u_fluctuation_m_s
-    line = FeedLine(
-        xs=line_x(chute, fd, config.line_count),
-        y=fd.spawn_y_m,
-        u_half=3.0 * a if fd.u_distribution == "normal" else a,
-        v_lo=fd.v_mean_m_s,
-        v_hi=fd.v_mean_m_s + fd.v_fluctuation_m_s,
-        reach=rule.reach,
-        thin=rule.thin,
-        rebound=rule.rebound,
-        wall_w=np.zeros(0),
-        wall_gap=np.zeros(0),
-        slows=ph.base_decel_m_s2 > 0 or ph.drag_per_m > 0 or ph.g_along_m_s2 < 0,
-    )
-    w, gap = rule.wall_meetings(corner_states(line), 1e9)  # every piece it may meet
-    return dataclasses.replace(line, wall_w=w, wall_gap=gap)
 
 
 def _inlet_approach(feed: FeedConfig) -> float:
