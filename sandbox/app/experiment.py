@@ -291,13 +291,10 @@ def _run_experiment(
             status = "failed"
             manifest["error"] = "invariants violated: " + "; ".join(wrong)
         return summary
-    except (KeyboardInterrupt, _Terminated):
-        status = "interrupted"
-        raise KeyboardInterrupt from None
     except BaseException as exc:
-        if STOP.exc is not None:
-            # a signal's stop that surfaced as another error (a file being written when
-            # it came raises its own as it closes): the run was interrupted, not failed
+        # a signal's stop, also one that surfaced as another error (a file being written
+        # when it came raises its own as it closes): interrupted, not failed
+        if isinstance(exc, KeyboardInterrupt | _Terminated) or STOP.exc is not None:
             status = "interrupted"
             raise KeyboardInterrupt from None
         status = "failed"

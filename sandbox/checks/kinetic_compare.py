@@ -61,19 +61,19 @@ convergence table)."""
 PARTICLE_DT_S = 1e-3
 """The particle model's step: crossings are found exactly whatever the step, and a
 sloped wall's mirror image is exact to first order in it."""
+FORECAST_MEMBERS = 8
+"""Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""
 COLLISION_RULES = {
     "batch": "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0",
     "depth": "two grains collide where they cross in x with depths within d (one particle a grain)",
     "disks": "two grains collide where they touch in the chute plane, as frictionless disks of "
     "diameter d (one particle a grain)",
-    "forecast": "the mean of 8 hard-disk gases (disks), each from the batch's grains moved by "
-    "normal noise of sd f d in x and y (f: physics.overlap_fraction)",
+    "forecast": f"the mean of {FORECAST_MEMBERS} hard-disk gases (disks), each from the "
+    "batch's grains moved by normal noise of sd f d in x and y (f: physics.overlap_fraction)",
 }
 """The particle model's collision rules: the batch's ``P(t)``, of which the other is the
 unaveraged form (docs/theory.md §9.8); the hard-disk gas, and its ensemble forecast
 (§9.9)."""
-FORECAST_MEMBERS = 8
-"""Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""
 
 
 def particle_copies(collisions: str) -> int:
