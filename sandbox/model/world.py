@@ -77,6 +77,9 @@ class Contacts:
         self.touching_normal = touching_normal
         """Disk-disk pairs: turn each new contact's normal to where the disks touched."""
         self.dt = dt
+        self.coef = 1.0
+        """This step over the last (Chipmunk's ``dt_coef``; 0 at the first step), set by
+        :func:`set_step`; 1 leaves the warm start as Chipmunk does it."""
         self.max_depth_m = 0.0
         self.max_approach_m_s = 0.0
         self.approaches = np.zeros(APPROACH_BINS + 2, dtype=np.int64)  # a histogram
@@ -131,11 +134,44 @@ def _touching_normal(arbiter: pymunk.Arbiter, dt: float) -> None:
     arbiter.contact_point_set = ps
 
 
+def _exact_warm_start(arbiter: pymunk.Arbiter, k: float) -> None:
+    """Make the warm start of a contact that persists from the last step exactly its
+    last impulse, whatever the step: apply ``k = 1 - dt/dt_prev`` of it now.
+
+    Chipmunk warm-starts such a contact with its accumulated impulse times
+    ``dt/dt_prev``, but goes on accumulating from the unscaled impulse. When the pair
+    parts in this step, the solver's clamp at zero takes back only the unscaled part,
+    and ``(dt/dt_prev - 1)`` of the last impulse stays on the bodies: a disk leaving a
+    wall at ``e w`` after its impact left at ``e w + 0.02 (1 + e) w`` when the next step
+    was 2% longer (on the bent chute, +0.049 m/s on 0.70, a rise of 1.7e-4 of the
+    kinetic energy of the last grains on the chute), at ``(1 + e) w`` more when it was
+    twice as long, and into the wall when it was half. Applied here, in ``pre_solve``,
+    before the warm start, the rebound is ``e w`` whatever the steps (to round-off), and
+    a contact that stays closed converges to the same impulse as before. Two contact
+    points (polygons) share the arbiter's total, applied at their mean point."""
+    j = arbiter.total_impulse  # the last step's, which the warm start re-applies
+    if j.x == 0.0 and j.y == 0.0:
+        return
+    a, b = arbiter.bodies
+    points = arbiter.contact_point_set.points
+    if not points:
+        return
+    pa = sum((p.point_a for p in points), pymunk.Vec2d(0.0, 0.0)) / len(points)
+    pb = sum((p.point_b for p in points), pymunk.Vec2d(0.0, 0.0)) / len(points)
+    if a.body_type == pymunk.Body.DYNAMIC:
+        a.apply_impulse_at_world_point(j * k, pa)
+    if b.body_type == pymunk.Body.DYNAMIC:
+        b.apply_impulse_at_world_point(-j * k, pb)
+
+
 def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
     arbiter.restitution = log.e
     arbiter.friction = log.mu
     log.calls += 1
-    if arbiter.is_first_contact:  # the normal speed at which the pair met
+    if not arbiter.is_first_contact:
+        if log.coef != 1.0:
+            _exact_warm_start(arbiter, 1.0 - log.coef)
+    else:  # the normal speed at which the pair met
         if log.touching_normal:
             _touching_normal(arbiter, log.dt)
         a, b = arbiter.bodies
@@ -217,12 +253,18 @@ def make_space(
 
 
 def set_step(space: pymunk.Space, dt: float) -> None:
-    """The step the next ``space.step`` takes, for the touching-normal correction of the
-    handlers of a space made by :func:`make_space` (a no-op when it is unchanged)."""
-    if getattr(space, "step_dt", None) != dt:
+    """The step the next ``space.step`` takes, for the handlers of a space made by
+    :func:`make_space`: the touching-normal correction's ``dt``, and the ratio to the
+    last step for the exact warm start (:func:`_exact_warm_start`). A step that does
+    not change costs a comparison."""
+    last = space.current_time_step
+    coef = dt / last if last > 0 else 0.0
+    if getattr(space, "step_dt", None) != dt or getattr(space, "step_coef", None) != coef:
         space.step_dt = dt  # type: ignore[attr-defined]
+        space.step_coef = coef  # type: ignore[attr-defined]
         for log in pair_logs(space).values():
             log.dt = dt
+            log.coef = coef
 
 
 def pair_logs(space: pymunk.Space) -> dict[tuple[str, str], Contacts]:
