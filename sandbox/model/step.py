@@ -9,7 +9,8 @@ At reads of the bodies a *target* step is set, the smallest of
 - the *overlap bound*: a contact that forms overlaps by about ``w dt`` in its first
   step, ``w`` its normal approach speed, so ``w dt <= f d`` for every pair of grains,
   every grain and wall, and every new grain of the feed, that will meet within the
-  horizon, at their present speeds;
+  horizon, at their present speeds; a pair's approach adds the kick of a wall either
+  grain strikes within the horizon, along their line of centres;
 
 clamped to ``[dt_min_s, dt_max_s]``. The step taken moves towards the target by at
 most 2% per step up and 5% down (:data:`RAMP`, :data:`RAMP_DOWN`), and the horizon
@@ -49,12 +50,12 @@ its speed at the read, over the steps to be taken (:func:`steps_within`)."""
 MAX_READ_STEPS = 64
 """The most steps between two reads (slow grains would allow more)."""
 RAMP = 1.02
-"""The step grows by at most 2% from one step to the next. Chipmunk warm-starts each
-contact with its last impulse times the ratio of the steps, and sharp changes pump
-energy into the contacts: on the bent chute a fixed step alternating 10 and 20 us
-gained 11.7 J/kg, 20 us halved for one step in 40 gained 0.03 and a sawtooth of 10%
-falls and 2% rises every 44 steps 0.04, against 3e-4 at a fixed 20 us and with 2%
-changes both ways."""
+"""The step grows by at most 2% from one step to the next. (Sharp changes used to pump
+energy into the contacts through Chipmunk's warm start, which the restitution handler
+now makes exact, ``sandbox.model.world._exact_warm_start``: on the bent chute a fixed
+step alternating 10 and 20 us had gained 11.7 J/kg. With exact warm starts, instant
+falls and a horizon of 8 steps took 26% fewer steps there but only 6% less wall time,
+and overlapped 0.0100 d; the ramp is kept.)"""
 RAMP_DOWN = 1.05
 """The step falls by at most 5% from one step to the next: a ramp down by any factor
 then takes at most ``RAMP_DOWN / (RAMP_DOWN - 1) = 21`` steps of time, so that an
@@ -154,7 +155,8 @@ class StepRule:
         between = min(budget, MAX_READ_STEPS * max(dt, free, self.dt_min))
         horizon = self.horizon(free, between)
         if approach is None:
-            approach = max(self._pairs(state, horizon), self._walls(state, horizon))
+            wall, kick = self._walls(state, horizon)
+            approach = max(self._pairs(state, horizon, kick), wall)
         if release_in <= horizon:
             approach = max(approach, self.inlet_m_s)
         bounds = {
@@ -177,8 +179,17 @@ class StepRule:
     def _spin(self, state: NDArray[np.float64], i: NDArray[np.intp]) -> NDArray[np.float64]:
         return np.abs(state[i, 5]) * self.reach if self.spins else np.zeros(len(i))
 
-    def _pairs(self, state: NDArray[np.float64], horizon: float) -> float:
-        """The fastest normal approach of two grains that meet within ``horizon``."""
+    def _pairs(
+        self, state: NDArray[np.float64], horizon: float, kick: NDArray[np.float64]
+    ) -> float:
+        """The fastest normal approach of two grains that meet within ``horizon``.
+
+        ``kick`` (n, 2): the velocity each grain may gain from the wall it strikes
+        within the horizon (:meth:`_walls`). A pair's approach counts each kick's part
+        along their line of centres that drives them together: a grain slowed by a
+        wall is caught by its follower faster than either speed showed at the read
+        (on the bent chute, 1.87 m/s against the 1.62 m/s a search had found, and an
+        overlap of 0.0105 d at f = 0.01)."""
         if len(state) < 2:
             return 0.0
         pos = state[:, :2]
@@ -190,13 +201,20 @@ class StepRule:
         dv = state[b, 2:4] - state[a, 2:4]
         w = -(r[:, 0] * dv[:, 0] + r[:, 1] * dv[:, 1]) / np.maximum(dist, 1e-300)
         w = w + self._spin(state, a) + self._spin(state, b)
+        ux, uy = r[:, 0] / np.maximum(dist, 1e-300), r[:, 1] / np.maximum(dist, 1e-300)
+        w = w + np.maximum(0.0, kick[a, 0] * ux + kick[a, 1] * uy)  # a pushed towards b
+        w = w + np.maximum(0.0, -(kick[b, 0] * ux + kick[b, 1] * uy))  # b towards a
         gap = dist - 2.0 * self.reach
         return _fastest_meeting(w, gap, horizon, self.thin)
 
-    def _walls(self, state: NDArray[np.float64], horizon: float) -> float:
+    def _walls(
+        self, state: NDArray[np.float64], horizon: float
+    ) -> tuple[float, NDArray[np.float64]]:
         """The fastest normal approach of a grain to a wall or ridge piece it meets
         within ``horizon``, times ``rebound``: a grain that strikes a wall at
-        ``w`` leaves at up to ``e w`` and may meet its neighbours at ``(1 + e) w``.
+        ``w`` leaves at up to ``e w`` and may meet its neighbours at ``(1 + e) w``;
+        and each grain's *kick* (n, 2), the velocity ``(1 + e) w`` away from the
+        fastest piece or tip it meets within the horizon (zero for the others).
 
         A piece is met where the grain's path at its normal speed to the piece's line
         reaches that line within the piece (a grain sliding along a wall towards a
@@ -207,7 +225,7 @@ class StepRule:
         within the horizon are looked at further: a normal speed is at most the
         speed, so the others cannot meet (the figure is the same as over all pairs)."""
         if not len(state) or not len(self.segments):
-            return 0.0
+            return 0.0, np.zeros((len(state), 2))
         spin = float(np.abs(state[:, 5]).max()) * self.reach if self.spins else 0.0
         reach_out = (np.hypot(state[:, 2], state[:, 3]) + spin) * horizon * (1.0 + 1e-9)
         reach_out += SLACK_FRACTION * self.thin
@@ -238,7 +256,34 @@ class StepRule:
         gaps = np.concatenate([gap, (dist - self.reach).ravel()])
         if self.spins:
             w = w + spin
-        return self.rebound * _fastest_meeting(w, gaps, horizon, self.thin)
+        # which grain each candidate is, and the direction it is pushed off in
+        grain = np.concatenate([i, np.repeat(np.arange(len(state)), len(self.tips))])
+        sign = np.sign(s)
+        out = np.concatenate(
+            [
+                np.column_stack([sign * nx[j], sign * ny[j]]),
+                (r / dist[..., None]).reshape(-1, 2),
+            ]
+        )
+        meet = _meeting(w, gaps, horizon, self.thin)
+        kick = np.zeros((len(state), 2))
+        if meet.any():
+            # per grain, the fastest of its meetings (sorted by grain, then speed: the
+            # last of each grain's run)
+            g, k, o = grain[meet], self.rebound * w[meet], out[meet]
+            order = np.lexsort((k, g))
+            g, k, o = g[order], k[order], o[order]
+            last = np.append(g[1:] != g[:-1], True)
+            kick[g[last]] = k[last, None] * o[last]
+        return (float(k.max()) if meet.any() else 0.0), kick
+
+
+def _meeting(
+    w: NDArray[np.float64], gap: NDArray[np.float64], horizon: float, thin: float
+) -> NDArray[np.bool_]:
+    """Which pairs, approaching at ``w`` across ``gap``, meet within ``horizon`` (with
+    the slack)."""
+    return (w > 0) & (gap <= w * horizon + SLACK_FRACTION * thin)
 
 
 def _fastest_meeting(
@@ -246,7 +291,7 @@ def _fastest_meeting(
 ) -> float:
     """The largest approach speed ``w`` among pairs whose ``gap`` closes within
     ``horizon`` (with the slack)."""
-    meet = (w > 0) & (gap <= w * horizon + SLACK_FRACTION * thin)
+    meet = _meeting(w, gap, horizon, thin)
     return float(w[meet].max()) if meet.any() else 0.0
 
 

@@ -115,6 +115,30 @@ def test_a_grain_sliding_towards_a_bend_sees_the_next_wall_piece() -> None:
     assert c.target == pytest.approx(0.01 * D / (1.4 * normal_speed), rel=1e-12)
 
 
+def test_a_grain_kicked_by_a_wall_is_met_by_its_follower_at_the_closing_speed_after() -> None:
+    """Disk A 0.1 mm from the left wall heads into it at w_a; disk B, 1.5 d further in,
+    follows at w_b < w_a, so the pair is parting now. A rebounds at e w_a and B then
+    closes on it at w_b + e w_a (hard-disk rebound): the pair's approach is that, and
+    A's kick (1 + e) w_a along the wall's normal. A disk beside A along the wall gains
+    nothing from A's kick, and a disk meeting no wall has none."""
+    rule = _rule(restitution_grain_wall=0.4)
+    w_a, w_b, e = 1.0, 0.3, 0.4
+    x_a, y = 0.5 * D + 1e-4, 0.5
+    horizon = rule.horizon(rule.dt_max, 1e-3)
+    state = _state((x_a, y, -w_a, 0.0), (x_a + 1.5 * D, y, -w_b, 0.0), (0.05, y, 0.0, 0.0))
+    wall, kick = rule._walls(state, horizon)
+    assert wall == pytest.approx((1 + e) * w_a, rel=1e-12)
+    np.testing.assert_allclose(kick[0], [(1 + e) * w_a, 0.0], rtol=1e-12)
+    np.testing.assert_allclose(kick[1], [(1 + e) * w_b, 0.0], rtol=1e-12)
+    assert (kick[2] == 0.0).all()
+    assert rule._pairs(state, horizon, kick) == pytest.approx(w_b + e * w_a, rel=1e-12)
+    assert rule._pairs(state, horizon, np.zeros_like(kick)) == 0.0  # parting now
+    # B beside A along the wall, closing on it at 0.2 m/s down the chute
+    beside = _state((x_a, y, -w_a, 0.0), (x_a, y - 1.5 * D, 0.0, 0.2))
+    _, kick = rule._walls(beside, horizon)
+    assert rule._pairs(beside, horizon, kick) == pytest.approx(0.2, rel=1e-12)
+
+
 def test_new_grains_of_the_feed_bound_the_step_near_a_release() -> None:
     rule = _rule()
     slow = _state((0.05, 0.5, 0.0, 0.05))

@@ -18,30 +18,41 @@ from sandbox.model import energy, world
 from sandbox.model import step as stepmod
 
 
-def _every_pair(rule: stepmod.StepRule, state: np.ndarray, horizon: float) -> float:
-    """The wall approach over every (grain, piece) pair and every tip, by the rule's
-    definition (``StepRule._walls``), with no pair left out."""
+def _every_pair(
+    rule: stepmod.StepRule, state: np.ndarray, horizon: float
+) -> tuple[float, np.ndarray]:
+    """The wall approach and each grain's kick over every (grain, piece) pair and every
+    tip, by the rule's definition (``StepRule._walls``), with no pair left out."""
     best = 0.0
+    kick = np.zeros((len(state), 2))
     spin = float(np.abs(state[:, 5]).max()) * rule.reach if rule.spins else 0.0
-    for x, y, vx, vy, _, _ in state:
+    slack = stepmod.SLACK_FRACTION * rule.thin
+    for g, (x, y, vx, vy, _, _) in enumerate(state):
+        fastest = 0.0
         for x0, y0, x1, y1 in rule.segments:
             length = max(math.hypot(x1 - x0, y1 - y0), 1e-300)
             tx, ty = (x1 - x0) / length, (y1 - y0) / length
             nx, ny = -ty, tx
             side = (x - x0) * nx + (y - y0) * ny
-            towards = -math.copysign(1.0, side) * (vx * nx + vy * ny) if side else 0.0
+            sign = math.copysign(1.0, side) if side else 0.0
+            towards = -sign * (vx * nx + vy * ny)
             gap = abs(side) - rule.reach
             when = max(gap, 0.0) / max(towards, 1e-300)
             along = ((x - x0) * tx + (y - y0) * ty) + (vx * tx + vy * ty) * when
             w = (towards if -rule.reach <= along <= length + rule.reach else 0.0) + spin
-            if w > 0 and gap <= w * horizon + stepmod.SLACK_FRACTION * rule.thin:
+            if w > 0 and gap <= w * horizon + slack:
                 best = max(best, w)
+                if w >= fastest:
+                    fastest, kick[g] = w, rule.rebound * w * np.array([sign * nx, sign * ny])
         for tx_, ty_ in rule.tips:
             dist = max(math.hypot(x - tx_, y - ty_), 1e-300)
             w = -((x - tx_) * vx + (y - ty_) * vy) / dist + spin
-            if w > 0 and dist - rule.reach <= w * horizon + stepmod.SLACK_FRACTION * rule.thin:
+            if w > 0 and dist - rule.reach <= w * horizon + slack:
                 best = max(best, w)
-    return rule.rebound * best
+                if w >= fastest:
+                    out = np.array([x - tx_, y - ty_]) / dist
+                    fastest, kick[g] = w, rule.rebound * w * out
+    return rule.rebound * best, kick
 
 
 CHUTES: list[Chute] = [
@@ -54,7 +65,7 @@ CHUTES: list[Chute] = [
 
 @pytest.mark.parametrize("chute", CHUTES, ids=[c.name for c in CHUTES])
 @pytest.mark.parametrize("spins", [False, True])
-def test_the_wall_approach_is_that_of_every_pair(chute: Chute, spins: bool) -> None:
+def test_the_wall_approach_and_kicks_are_those_of_every_pair(chute: Chute, spins: bool) -> None:
     cfg = dataclasses.replace(ExperimentConfig(), chutes=(chute,))
     rule = stepmod.step_rule(cfg, chute)
     assert rule is not None
@@ -73,8 +84,10 @@ def test_the_wall_approach_is_that_of_every_pair(chute: Chute, spins: bool) -> N
             [x, y, rng.normal(0, speed, n), rng.normal(2, 1, n), np.zeros(n), rng.normal(0, 50, n)]
         )
         horizon = float(rng.choice([1e-4, 4e-3, 2e-2]))
-        expected = _every_pair(rule, state, horizon)
-        assert rule._walls(state, horizon) == pytest.approx(expected, rel=1e-12, abs=0)
+        expected, kick = _every_pair(rule, state, horizon)
+        got, got_kick = rule._walls(state, horizon)
+        assert got == pytest.approx(expected, rel=1e-12, abs=0)
+        np.testing.assert_allclose(got_kick, kick, rtol=1e-12, atol=1e-15)
         met += expected > 0
     assert met >= 10  # the cases meet walls, so the comparison is not of zeros
 
