@@ -24,11 +24,18 @@ def check_energy(
     gone: NDArray[np.intp],
 ) -> None:
     """Keep the largest rise of the summed mechanical energy of the grains present at
-    this read and the last checked one, beyond the integrator's own: Chipmunk moves a
-    body with its velocity before gravity changes it, so free flight gains exactly
+    this read and the last checked one, or that entered since (counted from their
+    energy as they entered), beyond the integrator's own: Chipmunk moves a body with
+    its velocity before gravity changes it, so free flight gains exactly
     ``(g h)^2 / 2`` per unit mass in a step ``h`` (``st.drift`` sums it). Then remember
     the energy of the grains that stay (all but the rows ``gone``), by body id in
-    ascending order for the next check."""
+    ascending order for the next check.
+
+    Without the grains that entered, a new grain of a continuous feed that struck a
+    counted neighbour within one interval gave it energy the check could not see
+    leave anywhere: a narrow chute's run read a rise of 3.2e-4 (0.017 J/kg on one grain
+    at the inlet, a diameter from a grain that had just entered) and failed."""
+    _count_entries(st, gr, accel)
     kinetic = 0.5 * (state[:, 2] ** 2 + state[:, 3] ** 2)
     if spins:  # rotation holds energy too: I omega^2 / 2 per unit mass
         kinetic = kinetic + 0.5 * _moment_per_mass(st.on_chute, ids, gr) * state[:, 5] ** 2
@@ -53,6 +60,27 @@ def check_energy(
         stays[gone] = False
         order = order[stays[order]]
     st.prev_ids, st.prev_e, st.prev_drift = ids[order], e_now[order], st.drift
+
+
+def _count_entries(st: LoopState, gr: Mixture, accel: float) -> None:
+    """Add the grains that entered since the last check to its energies, each at its
+    energy as it entered plus the drift it has not yet had since the last check
+    (``e + drift_entered - prev_drift``, so that the drift the check takes out since
+    then leaves only its own), and clear the list. A grain that left since is
+    skipped."""
+    rows = [r for r in st.entries if r[0] in st.on_chute]
+    st.entries = []
+    if not rows:
+        return
+    ids = np.array([r[0] for r in rows], dtype=st.prev_ids.dtype)
+    u, v, y, drift = (np.array([r[k] for r in rows], dtype=np.float64) for k in range(1, 5))
+    e = 0.5 * (u * u + v * v) - accel * y + (drift - st.prev_drift)
+    weight = _mass_ratio(st.on_chute, ids, gr)
+    if not isinstance(weight, float):
+        e = weight * e
+    all_ids = np.concatenate([st.prev_ids, ids])
+    order = np.argsort(all_ids, kind="stable")
+    st.prev_ids, st.prev_e = all_ids[order], np.concatenate([st.prev_e, e])[order]
 
 
 def _common(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:

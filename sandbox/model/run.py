@@ -244,6 +244,7 @@ def _add(
         st.space, mix.types[type_index], x, y, u, v, scale, angle, type_index
     )
     st.on_chute[body.id] = (st.entered, batch, body, shape, scale)
+    st.entries.append((body.id, u, v, y, st.drift))  # it enters without spin
     st.entered += 1
 
 

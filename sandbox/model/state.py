@@ -72,6 +72,10 @@ class LoopState:
     # may only lose it (no friction, e <= 1); by body id, ascending
     prev_ids: NDArray[Any] = field(default_factory=lambda: np.zeros(0, dtype=np.uintp))
     prev_e: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    # grains that entered since the last check: body id, x and y velocity, depth and
+    # the drift (below) when each entered; the next check counts them from there, so
+    # that a grain they strike does not seem to gain energy from nowhere
+    entries: list[tuple[int, float, float, float, float]] = field(default_factory=list)
     energy_gain: float = 0.0  # the largest rise of the summed e between two reads (J/kg)
     energy_scale: float = 0.0  # the summed kinetic part at that read, for a relative figure
     wall_s: float = 0.0  # wall time of the steps before the last checkpoint

@@ -146,3 +146,39 @@ def test_energy_invariant_weighs_grains_of_different_mass() -> None:
     runs = [simulate_chute(config, config.chutes[0], np.random.default_rng(1)) for _ in range(2)]
     assert runs[0].invariants["energy_gain_relative"] < 1e-5
     assert runs[0].invariants == runs[1].invariants
+
+
+@pytest.mark.parametrize("counted", [True, False])
+def test_a_grain_that_enters_and_strikes_a_counted_one_is_counted_from_its_entry(
+    counted: bool,
+) -> None:
+    """Disk A, counted at a check, moves at 0.1 m/s; disk B enters 1.2 d behind it at
+    1.1 m/s, as a continuous feed's new grain may, and strikes it before the next
+    check. A alone gains (A'^2 - 0.1^2) / 2 with A' = (0.1 + 1.1) / 2 + e (1.1 - 0.1) / 2
+    = 0.8 m/s (e = 0.4; B leaves at 0.4): 0.315 J/kg, which the check without B would
+    report; the pair loses (1 - e^2) (1.0)^2 / 4 = 0.21 J/kg, and with B counted from
+    its entry the check sees no rise."""
+    from sandbox.model.energy import check_energy
+    from sandbox.model.run import _add
+    from sandbox.model.state import LoopState
+
+    mix = small_config().mixture
+    physics = dataclasses.replace(PhysicsConfig(), restitution_grain_grain=0.4)
+    space = world.make_space(physics, mix, 2, gravity=False)
+    st = LoopState(space=space, rng=np.random.default_rng(0))
+    reader, none = world.BodyReader(), np.zeros(0, dtype=np.intp)
+    d = mix.types[0].diameter_m
+    _add(st, mix, 0.0, 0.01, 0.0, 0.1, 1.0, 0.0, 0, 0)
+    check_energy(st, *reader.read(space), mix, 0.0, False, none)  # A counted
+    _add(st, mix, 0.0, 0.01 - 1.2 * d, 0.0, 1.1, 1.0, 0.0, 0, 0)  # B enters behind A
+    for _ in range(100):  # 2 ms: B meets A after 0.2 ms
+        space.step(2e-5)
+    if not counted:
+        st.entries.clear()
+    ids, state = reader.read(space)
+    assert np.sort(state[:, 3]) == pytest.approx([0.4, 0.8], rel=1e-3)  # the impact happened
+    check_energy(st, ids, state, mix, 0.0, False, none)
+    if counted:
+        assert st.energy_gain == 0.0
+    else:
+        assert st.energy_gain == pytest.approx(0.5 * (0.8**2 - 0.1**2), rel=1e-3)
