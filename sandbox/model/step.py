@@ -267,15 +267,16 @@ class StepRule:
         )
         meet = _meeting(w, gaps, horizon, self.thin)
         kick = np.zeros((len(state), 2))
-        if meet.any():
-            # per grain, the fastest of its meetings (sorted by grain, then speed: the
-            # last of each grain's run)
-            g, k, o = grain[meet], self.rebound * w[meet], out[meet]
-            order = np.lexsort((k, g))
-            g, k, o = g[order], k[order], o[order]
-            last = np.append(g[1:] != g[:-1], True)
-            kick[g[last]] = k[last, None] * o[last]
-        return (float(k.max()) if meet.any() else 0.0), kick
+        if not meet.any():
+            return 0.0, kick
+        # per grain, the fastest of its meetings (sorted by grain, then speed: the last
+        # of each grain's run)
+        g, k, o = grain[meet], self.rebound * w[meet], out[meet]
+        order = np.lexsort((k, g))
+        g, k, o = g[order], k[order], o[order]
+        last = np.append(g[1:] != g[:-1], True)
+        kick[g[last]] = k[last, None] * o[last]
+        return float(k.max()), kick
 
 
 def _meeting(

@@ -148,7 +148,8 @@ def _exact_warm_start(arbiter: pymunk.Arbiter, k: float) -> None:
     twice as long, and into the wall when it was half. Applied here, in ``pre_solve``,
     before the warm start, the rebound is ``e w`` whatever the steps (to round-off), and
     a contact that stays closed converges to the same impulse as before. Two contact
-    points (polygons) share the arbiter's total, applied at their mean point."""
+    points (polygons) share the arbiter's total, applied at their mean point
+    (``docs/theory.md`` §3.5)."""
     j = arbiter.total_impulse  # the last step's, which the warm start re-applies
     if j.x == 0.0 and j.y == 0.0:
         return

@@ -11,7 +11,9 @@ import pytest
 from sandbox.config import GrainConfig, PhysicsConfig
 from sandbox.geometry import StraightChute
 from sandbox.model import world
-from sandbox.model.run import simulate_chute
+from sandbox.model.energy import check_energy
+from sandbox.model.run import _add, simulate_chute
+from sandbox.model.state import LoopState
 from tests.helpers import small_config
 
 GRAINS = GrainConfig()
@@ -158,10 +160,6 @@ def test_a_grain_that_enters_and_strikes_a_counted_one_is_counted_from_its_entry
     = 0.8 m/s (e = 0.4; B leaves at 0.4): 0.315 J/kg, which the check without B would
     report; the pair loses (1 - e^2) (1.0)^2 / 4 = 0.21 J/kg, and with B counted from
     its entry the check sees no rise."""
-    from sandbox.model.energy import check_energy
-    from sandbox.model.run import _add
-    from sandbox.model.state import LoopState
-
     mix = small_config().mixture
     physics = dataclasses.replace(PhysicsConfig(), restitution_grain_grain=0.4)
     space = world.make_space(physics, mix, 2, gravity=False)
