@@ -269,8 +269,7 @@ class StepRule:
         kick = np.zeros((len(state), 2))
         if not meet.any():
             return 0.0, kick
-        # per grain, the fastest of its meetings (sorted by grain, then speed: the last
-        # of each grain's run)
+        # each grain's fastest meeting: the last of its run, sorted by grain then speed
         g, k, o = grain[meet], self.rebound * w[meet], out[meet]
         order = np.lexsort((k, g))
         g, k, o = g[order], k[order], o[order]
