@@ -10,7 +10,8 @@ v)`` (docs/theory.md §9.7):
 
 - **free flight** in the chute plane, ``y`` accelerated by ``g_along``;
 - **walls** ``x = left(y)`` and ``x = right(y)``: a particle past one is mirrored back
-  across it in ``x``, and if it was moving into it its velocity follows the 2-D law
+  across it in ``x`` (its distance past scaled by ``e_w`` if it struck the wall), and
+  if it was moving into it its velocity follows the 2-D law
   ``(u, v) -= (1 + e_w) (u - s v) / (1 + s^2) (1, -s)``, ``s = dx/dy`` of the wall at
   its depth;
 - **collisions**: each grain is ``copies`` particles of weight ``1/copies``; two
@@ -186,7 +187,10 @@ class ParticleKinetic:
             du = np.where(into, (1.0 + self.e_w) * normal / (1.0 + s * s), 0.0)
             u[past] -= du
             v[past] += s * du
-            x[past] = 2.0 * wx[past] - x[past]
+            # mirrored back, the distance past the wall scaled as the speed across it:
+            # a grain that struck it at ``tau`` before the step's end is ``e_w w tau``
+            # inside, not ``w tau`` (exact for a wall along the chute)
+            x[past] = wx[past] + np.where(into, self.e_w, 1.0) * (wx[past] - x[past])
         lo, hi = np.asarray(self.left(y), dtype=float), np.asarray(self.right(y), dtype=float)
         np.clip(x, lo, hi, out=x)  # a particle mirrored past the other wall (a narrow spot)
 
@@ -196,9 +200,10 @@ class ParticleKinetic:
     ) -> NDArray[np.int64]:  # fmt: skip
         """Every pair that crossed over the step ``dt`` (``order``: the particles sorted
         by ``x`` before it, at ``x_old``) collides with probability ``p``, in place; the
-        pairs drawn are done one after another, each if its two still approach, and
-        each pair struck is moved to where its new speeds take it from the point where
-        the two met. Returns the particles struck."""
+        pairs drawn are done one after another, each if its two met within the step at
+        the places and speeds the pairs before left them, and each pair struck is moved
+        to where its new speeds take it from the point where the two met. Returns the
+        particles struck."""
         first, second = crossings(x_old, x[order], reach)
         if first.size == 0:
             return np.zeros(0, dtype=np.int64)
@@ -208,13 +213,17 @@ class ParticleKinetic:
         k = 0.5 * (1.0 + self.e)
         struck: set[int] = set()
         for i, j in zip(order[first[hit]].tolist(), order[second[hit]].tolist(), strict=True):
-            rel = u[i] - u[j]
-            if rel > 0:  # the one behind is faster: they meet
+            rel, gap = u[i] - u[j], x[i] - x[j]
+            # the one behind is faster and, at the speeds and places the pairs done
+            # before left them, the two met within the step: a pair those collisions
+            # took apart, or whose lines met only before the step, did not (moved to
+            # "where they met" it would be put on one point, or jump)
+            if rel > 0 and 0.0 < gap <= rel * dt * (1.0 + 1e-12):
                 struck.update((i, j))
                 # they crossed ``ago`` before the step's end, at ``meet``; from there
                 # they leave at their new speeds (left where the flight put them,
                 # the struck pair would still approach and cross again)
-                ago = min(max(x[i] - x[j], 0.0) / rel, dt)
+                ago = min(gap / rel, dt)
                 meet = x[j] - u[j] * ago
                 u[i] -= k * rel
                 u[j] += k * rel

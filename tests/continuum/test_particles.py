@@ -350,3 +350,102 @@ def test_the_disk_rule_needs_a_diameter_and_one_particle_a_grain() -> None:
         ParticleKinetic(left, right, e=0.5, e_w=0.5, contact="disks", depth_m=D, copies=2)
     with pytest.raises(ContinuumError, match="contact = 'spheres' is not allowed"):
         ParticleKinetic(left, right, e=0.5, e_w=0.5, contact="spheres")
+
+
+# issue 18's validation cases, for the particle solution as for the class model ---------
+def test_inelastic_walls_against_exact_free_flight_event_by_event() -> None:
+    """Case 1 with e_w = 0.5: no collisions, each particle against its own exact flight
+    (u -> -e_w u at each wall, the remaining time at the new speed), to round-off."""
+    rng = np.random.default_rng(5)
+    n, e_w, t_end = 400, 0.5, 0.6
+    x, u = rng.uniform(0, W, n), rng.uniform(-0.2, 0.2, n)
+    z = np.zeros(n)
+    left, right = straight()
+    model = ParticleKinetic(left, right, e=1.0, e_w=e_w, p_of_t=lambda t: 0.0, copies=1)
+    got = model.run(x, z, u, z, [t_end], 0.0)[t_end]
+    pos, vel, t_left = x.copy(), u.copy(), np.full(n, t_end)
+    for _ in range(200):
+        hit_time = np.where(
+            vel > 0, (W - pos) / np.where(vel > 0, vel, 1), -pos / np.where(vel < 0, vel, -1)
+        )
+        hits = hit_time < t_left
+        if not hits.any():
+            break
+        pos = np.where(hits, np.where(vel > 0, W, 0.0), pos + vel * t_left)
+        t_left = np.where(hits, t_left - hit_time, 0.0)
+        vel = np.where(hits, -e_w * vel, vel)
+    pos = pos + vel * t_left
+    assert np.count_nonzero(vel != u) > n // 2  # most struck a wall, many more than once
+    np.testing.assert_allclose(got.u, vel, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(got.x, pos, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("p", [0.0, 0.3, 1.0])
+def test_a_gaussian_packet_spreads_as_the_closed_form_whatever_the_elastic_collisions(
+    p: float,
+) -> None:
+    """Case 2. Hard rods that collide elastically exchange their velocities, so the
+    kinetic equation's collision term vanishes at e = 1 and the packet spreads as free
+    flight: rho = N / sqrt(2 pi (s^2 + T t^2)) exp(-x^2 / (2 (s^2 + T t^2))), at any P.
+    The particles' positions, sorted, are free flight's to round-off (each collision
+    swaps a pair's places and speeds), and their histogram is the closed form within
+    its Poisson noise."""
+    rng = np.random.default_rng(9)
+    n, s, temp, copies = 1500, 0.004, 0.02**2, 2
+    x, u = 0.2 + rng.normal(0, s, n), rng.normal(0, math.sqrt(temp), n)
+    z = np.zeros(n)
+    left, right = (lambda y: np.full_like(y, -10.0), lambda y: np.full_like(y, 10.0))
+    model = ParticleKinetic(left, right, e=1.0, e_w=1.0, p_of_t=lambda t: p, copies=copies,
+                            seed=3)  # fmt: skip
+    for t, st in model.run(x, z, u, z, [0.1, 0.3], 0.0).items():
+        free = np.repeat(x + u * t, copies)
+        np.testing.assert_allclose(np.sort(st.x), np.sort(free), rtol=0, atol=1e-12)
+        var = s * s + temp * t * t
+        edges = np.linspace(0.2 - 4 * math.sqrt(var), 0.2 + 4 * math.sqrt(var), 41)
+        counts = np.histogram(st.x, bins=edges)[0] / copies  # grains per bin
+        width = edges[1] - edges[0]
+        mid = 0.5 * (edges[1:] + edges[:-1])
+        exact = n * width * np.exp(-((mid - 0.2) ** 2) / (2 * var)) / math.sqrt(2 * math.pi * var)
+        # a count's mean deviation is sqrt(2 c / pi); the midpoint rule's error is second
+        # order in the bin and far below it
+        dist = np.abs(counts - exact).sum()
+        noise = math.sqrt(2 / math.pi) * np.sqrt(exact).sum()
+        assert dist < 1.5 * noise, (t, dist, noise)
+    if p > 0:  # the collisions did happen: the velocities were exchanged, not kept
+        assert not np.allclose(st.u, np.repeat(u, copies))
+
+
+@pytest.mark.parametrize("m", [2, 3, 4])
+def test_sticky_grains_cluster_at_the_falling_roots_app_b(m: int) -> None:
+    """Case 6: grains evenly spread with u = A cos(2 pi x / (m d)), P = 1, e = 0.01:
+    clusters at the roots where u falls, m d apart (App. B: 4, 6, 8 mm for m = 2, 3,
+    4); each root's grains lie symmetric about it, so their cluster is at rest on it
+    (the spacing of the clusters, m d, follows). Without collisions the grains cross at
+    the roots and part again."""
+    d, amp, per_wave = 0.002, 0.05, 40
+    lam = m * d
+    width = 8 * lam
+    x = (np.arange(8 * per_wave) + 0.5) * lam / per_wave
+    u, z = amp * np.cos(2 * math.pi * x / lam), np.zeros(x.size)
+    left, right = straight(width)
+    roots = lam / 4 + lam * np.arange(8)
+    inner = roots[(roots > lam) & (roots < width - lam)]  # away from the walls
+    near_root = {}
+    for p in (1.0, 0.0):
+        model = ParticleKinetic(left, right, e=0.01, e_w=1.0, p_of_t=lambda t, p=p: p, copies=1)
+        got = model.run(x, z, u, z, [0.05], 0.0)[0.05].x
+        near_root[p] = [got[np.abs(got - r) < d / 20] for r in inner]  # within 0.1 mm
+    for r, grains in zip(inner, near_root[1.0], strict=True):
+        # closed form: a grain of the root's wave flies freely until it reaches the root,
+        # where the cluster sits at rest, and stays; the rest are where flight puts them
+        wave = np.abs(x - r) < lam / 2
+        arrival = (r - x[wave]) / u[wave]
+        at = np.where(arrival <= 0.05, r, x[wave] + u[wave] * 0.05)
+        assert grains.size == np.count_nonzero(np.abs(at - r) < d / 20) >= per_wave // 2
+        assert abs(grains.mean() - r) < 1e-9  # symmetric about the root
+        # a cluster's grains rebound from it at most e A: within e A t of the root
+        recoil = 0.01 * amp * 0.05
+        arrived = grains[np.abs(grains - r) <= recoil]
+        assert arrived.size == np.count_nonzero(np.abs(at - r) <= recoil)
+    # free flight: the grains have crossed at the roots and parted, a few are near one
+    assert max(g.size for g in near_root[0.0]) <= per_wave // 8
