@@ -437,31 +437,29 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def compare_table(out: dict[str, Any]) -> str:
     """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
     each model and reference."""
-    cols = [("kinetic", None), ("particles", "particles"), ("thesis", "thesis"),
-            ("constant", "l1_baseline"), ("others", "l1_ensemble"),
-            ("free", "l1_ballistic")]  # fmt: skip
+    cols = ["particles", "classes", "thesis", "constant", "others", "free"]
     from ..draw.compare import PARTICLE_RULE_LABELS
 
     rules = {r.get("models", {}).get("particles", {}).get("collisions") for r in out.values()}
     rule = "".join(sorted({PARTICLE_RULE_LABELS.get(str(k), "") for k in rules}))
-    lines = ["L1 distance / grains (lower is better): kinetic model (velocity classes), "
-             f"particle model{rule}, thesis model, "
+    lines = ["L1 distance / grains (lower is better): the kinetic equation solved with "
+             f"particles{rule} (the default model) and on velocity classes, the thesis model, "
              "constant density, the other batches' mean, free flight of the batch's grains; "
-             "corr: the kinetic model's pattern"]  # fmt: skip
-    head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c, _ in cols) + f"{'corr':>7}"
+             "corr: the default model's pattern"]  # fmt: skip
+    head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c in cols) + f"{'corr':>7}"
     lines += [head, "-" * len(head)]
     for name, r in out.items():
         if "skipped" in r:
             lines.append(f"{name:<10}  skipped: {r['skipped']}")
             continue
         thesis = r["models"]["thesis"].get("l1")
-        part = r["models"].get("particles", {}).get("l1")
+        classes = r["models"]["kinetic"]["l1"]
         n = len(r["times"])
         for k in sorted({n // 3, (2 * n) // 3, n - 1}):
-            vals = [r["l1"][k], part[k] if part else math.nan,
+            vals = [r["l1"][k], classes[k],
                     thesis[k] if thesis and k < len(thesis) else math.nan,
                     r["l1_baseline"][k], r["l1_ensemble"][k], r["l1_ballistic"][k]]  # fmt: skip
-            corr = r["models"]["kinetic"]["correlation"][k]
+            corr = r["models"][r["default_model"]]["correlation"][k]
             cells = "".join(f"{v:>10.3f}" if math.isfinite(v) else f"{'-':>10}" for v in vals)
             lines.append(f"{name:<10}{r['times'][k]:>7.2f}{cells}{corr:>7.2f}")
     return "\n".join(lines)

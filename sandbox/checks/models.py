@@ -32,8 +32,11 @@ P_RULE = COLLISION_RULES["batch"]
 @dataclass(frozen=True)
 class ModelsComparison:
     """Every model against one chute's simulation, and the references: the kinetic
-    model (the default, ``l1``) with the particle model (``kinetic.particles``), and
-    the thesis's (``thesis``)."""
+    equation on velocity classes (``kinetic.kinetic``) and with particles
+    (``kinetic.particles``, the default: ``l1`` is its distance), and the thesis's
+    (``thesis``). The particle model is the default because it carries each grain's
+    down-chute speed and depth, which the bent chute needs (docs/theory.md §9.7), and
+    is ahead of the class model on every default chute."""
 
     kinetic: KineticCheck
     thesis: Any  # compare.Comparison
@@ -45,9 +48,9 @@ class ModelsComparison:
         out: dict[str, Any] = {
             "times": k.times,
             "batches": k.batches,
-            "default_model": "kinetic",
-            "l1": k.kinetic.l1,
-            "l1_se": k.kinetic.l1_se,
+            "default_model": "particles",
+            "l1": k.particles.l1,
+            "l1_se": k.particles.l1_se,
             "l1_baseline": k.baseline.l1,
             "l1_baseline_se": k.baseline.l1_se,
             "l1_ensemble": k.ensemble.l1,

@@ -32,8 +32,8 @@ def models_figure(name: str, result: Any) -> Figure:
     vmax = float(max(sim.max(), pred.max(), part.max()))
     for a, data, title in (
         (ax[0], sim, "simulation (first batch)"),
-        (ax[1], pred, "kinetic model (velocity classes)"),
-        (ax[2], part, particle_label),
+        (ax[1], part, particle_label + " (the default)"),
+        (ax[2], pred, "kinetic model (velocity classes)"),
     ):
         im = a.imshow(data, origin="lower", aspect="auto", extent=extent, vmin=0, vmax=vmax,
                       cmap="viridis", interpolation="nearest")  # fmt: skip
@@ -44,10 +44,11 @@ def models_figure(name: str, result: Any) -> Figure:
     # titled above, not labelled at its side: there the label would run into the
     # distance panel's own axis label and read as one
     bar.ax.set_title("grains\nper unit xi", fontsize=9)
-    particles = d["models"]["particles"]
+    particles, classes = d["models"]["particles"], d["models"]["kinetic"]
     curves = [
-        ("kinetic model", d["l1"], d["l1_se"], "tab:green", "-"),
-        (particle_label, particles["l1"], particles["l1_se"], "tab:orange", "-"),
+        (particle_label + " (the default)", particles["l1"], particles["l1_se"], "tab:orange",
+         "-"),
+        ("kinetic model (velocity classes)", classes["l1"], classes["l1_se"], "tab:green", "-"),
         ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
          "tab:red", "-"),
         ("constant density", d["l1_baseline"], d["l1_baseline_se"], "0.4", "--"),
@@ -65,8 +66,8 @@ def models_figure(name: str, result: Any) -> Figure:
     ax[3].set_ylim(bottom=0)
     ax[3].set_title(f"{d['batches']} batches (lower is better)")
     ax[3].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    for label, key, colour in (("kinetic model", "kinetic", "tab:green"),
-                               (particle_label, "particles", "tab:orange"),
+    for label, key, colour in ((particle_label + " (the default)", "particles", "tab:orange"),
+                               ("kinetic model (velocity classes)", "kinetic", "tab:green"),
                                ("thesis model", "thesis", "tab:red")):  # fmt: skip
         c = d["models"][key].get("correlation")
         if c is not None:

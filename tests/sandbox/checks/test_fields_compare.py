@@ -170,11 +170,14 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
     assert set(out) == {"straight", "widening", "tapered", "bent"}  # none skipped
     for name, r in out.items():
         n = len(r["times"])
-        assert n >= 5 and r["default_model"] == "kinetic" and r["batches"] == 3
+        assert n >= 5 and r["default_model"] == "particles" and r["batches"] == 3
         for key in ("l1", "l1_baseline", "l1_ensemble", "l1_ballistic"):
             assert len(r[key]) == n, (name, key)
-        assert r["l1"] == r["models"]["kinetic"]["l1"]
-        assert len(r["models"]["kinetic"]["correlation"]) == n
+        assert r["l1"] == r["models"]["particles"]["l1"]  # the default model's
+        assert r["l1_se"] == r["models"]["particles"]["l1_se"]
+        for model in ("particles", "kinetic"):
+            assert len(r["models"][model]["correlation"]) == n
+            assert r["models"][model]["l1"][0] == pytest.approx(0.0, abs=1e-9)  # its start
         assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
         assert r["l1_ballistic"][0] == pytest.approx(0.0, abs=1e-9)
         assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
@@ -192,58 +195,88 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
 
 
 @pytest.fixture(scope="module")
-def default_run_fixed_step(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The default experiment at the fixed 20 us step it had before the step adapted:
-    the run on which the README's kinetic-model figures were measured. The adaptive
-    default run passes the distance checks too, but its straight chute's correlation
-    at the last frame is 0.68, against the 0.7 asserted here."""
+def issue_18_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The default experiment as it was when issue 18 set its targets: each chute fed
+    what its own feed line holds (150 grains a batch, 75 on the narrower widening
+    chute), not all at the shortest line's rate."""
     from sandbox.app.cli import main
 
-    folder = tmp_path_factory.mktemp("fixed-step")
-    config = folder / "default_fixed_step.toml"
-    config.write_text("[physics]\ndt_s = 2e-5\n")
+    folder = tmp_path_factory.mktemp("issue-18")
+    config = folder / "own_lines.toml"
+    config.write_text("[feed]\nequal_throughput = false\n")
     out = folder / "run"
     assert main(["run", str(config), "--out", str(out), "--quiet"]) == 0
     return out
 
 
+def _frame(times: list[float], t: float) -> int:
+    return min(range(len(times)), key=lambda k: abs(times[k] - t))
+
+
 @pytest.mark.slow
-def test_the_kinetic_model_follows_the_default_run(default_run_fixed_step: Path) -> None:
-    """Issue 18's check on the default experiment (at its former fixed step, see the
-    fixture): the kinetic model below a constant density at every compared frame on
-    every chute, and its pattern correlated with the simulation's on the straight
-    chute; the thesis model behind it at the last frame on every chute."""
+def test_the_kinetic_models_follow_the_default_run(default_run: Path) -> None:
+    """Issue 18's check on the default experiment: the default model (the kinetic
+    equation with particles) and the class model below a constant density at every
+    compared frame on every chute, every grain kept, and the default's pattern
+    correlated with the simulation's on the straight chute; the thesis model behind it
+    at the last frame on every chute. (The issue's 0.33 at the last frame is not met
+    here on the straight and tapered chutes, 0.405 and 0.445: 75-grain batches, see the
+    test below and the README.)"""
     import json
 
     from sandbox.app.cli import main
 
-    run = default_run_fixed_step
-    assert main(["compare", str(run)]) == 0
-    out = json.loads((run / "compare.json").read_text())["chutes"]
+    assert main(["compare", str(default_run)]) == 0
+    out = json.loads((default_run / "compare.json").read_text())["chutes"]
     for name, r in out.items():
-        assert all(a < b for a, b in zip(r["l1"][1:], r["l1_baseline"][1:], strict=True)), name
-        # every grain kept: walls that push faster than the initial classes once let grains
-        # out through them (a third of the tapered chute's batch, half of the bent one's)
-        assert max(abs(m) for m in r["models"]["kinetic"]["mass_lost"]) < 1e-9, name
-        # the particle model, which carries each grain's down-chute speed and depth
-        part = r["models"]["particles"]
-        assert all(a < b for a, b in zip(part["l1"][1:], r["l1_baseline"][1:], strict=True)), name
-        assert max(abs(m) for m in part["mass_lost"]) < 1e-9, name
-    # on the bent chute, where one depth per batch fails, it is far ahead (0.49 against 0.94)
-    assert out["bent"]["models"]["particles"]["l1"][-1] < 0.7 * out["bent"]["l1"][-1]
-    straight = out["straight"]
-    assert straight["models"]["kinetic"]["correlation"][-1] >= 0.7
+        part, classes = r["models"]["particles"], r["models"]["kinetic"]
+        assert r["l1"] == part["l1"], name  # the default model's
+        for model in (part, classes):
+            assert all(a < b for a, b in zip(model["l1"][1:], r["l1_baseline"][1:],
+                                             strict=True)), name  # fmt: skip
+            # every grain kept: walls that push faster than the initial classes once let
+            # grains out through them (a third of the tapered chute's batch, half the bent's)
+            assert max(abs(m) for m in model["mass_lost"]) < 1e-9, name
+    # on the bent chute, where one depth per batch fails, particles are far ahead
+    assert out["bent"]["l1"][-1] < 0.7 * out["bent"]["models"]["kinetic"]["l1"][-1]
+    assert out["straight"]["models"]["particles"]["correlation"][-1] >= 0.7
     for name, r in out.items():  # the thesis model, between moving walls where need be
         assert r["models"]["thesis"]["l1"][-1] > r["l1"][-1], name
     # collisions by the grains' own depths: ahead of P(t) at every frame on the straight
     # and widening chutes, and the issue's 0.33 met on the straight one
-    assert main(["compare", str(run), "--particle-collisions", "depth"]) == 0
-    depth = json.loads((run / "compare.json").read_text())["chutes"]
+    assert main(["compare", str(default_run), "--particle-collisions", "depth"]) == 0
+    depth = json.loads((default_run / "compare.json").read_text())["chutes"]
     for name in ("straight", "widening"):
         by_depth = depth[name]["models"]["particles"]["l1"][1:]
         by_p = out[name]["models"]["particles"]["l1"][1:]
         assert all(a < b for a, b in zip(by_depth, by_p, strict=True)), name
     assert depth["straight"]["models"]["particles"]["l1"][-1] <= 0.33
+
+
+@pytest.mark.slow
+def test_the_issue_18_targets_on_the_feed_they_were_set_on(issue_18_run: Path) -> None:
+    """Issue 18's targets were set on 150-grain batches (its constant-density baseline
+    at 0.42 s, 0.468, is this run's 0.470); on them, at the issue's last frame (0.42
+    s): the default model below a constant density at every frame on every chute, at
+    most 0.33 on the straight, widening and tapered chutes, and correlated at least 0.7
+    on the straight one. (Not asserted, because not met: the bent chute below the other
+    batches' mean, the issue's goal beyond: 0.385 against 0.319 at 0.42 s.)"""
+    import json
+
+    from sandbox.app.cli import main
+
+    assert main(["compare", str(issue_18_run)]) == 0
+    out = json.loads((issue_18_run / "compare.json").read_text())["chutes"]
+    for name, r in out.items():
+        assert r["default_model"] == "particles"
+        assert all(a < b for a, b in zip(r["l1"][1:], r["l1_baseline"][1:], strict=True)), name
+    for name in ("straight", "widening", "tapered"):
+        r = out[name]
+        k = _frame(r["times"], 0.42)
+        assert abs(r["times"][k] - 0.42) < 0.011 and r["l1"][k] <= 0.33, name
+    straight = out["straight"]
+    k = _frame(straight["times"], 0.42)
+    assert straight["models"]["particles"]["correlation"][k] >= 0.7
 
 
 def test_a_diagram_in_its_own_units_is_scaled_to_the_measured_one() -> None:
