@@ -425,3 +425,36 @@ def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
     assert not np.array_equal(members[0], members[1])  # the starts were moved
     sim = [xi_profile(bg.frames[k0 + m], chute, s.cells, s.width_m) for m in range(taus.size)]
     assert l1(got, np.array(sim), 1.0 / s.cells, bg.count).max() <= 0.05
+
+
+def test_the_compare_table_leads_with_the_default_model() -> None:
+    """The terminal's table: per chute a few frames, the default model's L1 (``l1``)
+    first, then the class model's and the thesis's, the references, and the default
+    model's correlation; a skipped chute says why."""
+    from sandbox.app.commands import compare_table
+
+    n = 6
+    times = [0.04 + 0.02 * k for k in range(n)]
+    bases = {"particles": 0.1, "kinetic": 0.2, "thesis": 0.3, "baseline": 0.4,
+             "ensemble": 0.5, "ballistic": 0.6}  # fmt: skip
+    series = {name: [base + 0.001 * k for k in range(n)] for name, base in bases.items()}
+    chute = {
+        "times": times, "default_model": "particles", "l1": series["particles"],
+        "l1_baseline": series["baseline"], "l1_ensemble": series["ensemble"],
+        "l1_ballistic": series["ballistic"],
+        "models": {
+            "particles": {"l1": series["particles"], "correlation": [0.9] * n,
+                          "collisions": "batch"},
+            "kinetic": {"l1": series["kinetic"], "correlation": [0.1] * n},
+            "thesis": {"l1": series["thesis"], "correlation": [0.0] * n},
+        },
+    }  # fmt: skip
+    lines = compare_table({"straight": chute, "odd": {"skipped": "one row"}}).splitlines()
+    assert "particles" in lines[0] and "(the default model)" in lines[0]
+    assert lines[1].split()[3:6] == ["particles", "classes", "thesis"]
+    rows = [line.split() for line in lines if line.startswith("straight")]
+    assert [r[1] for r in rows] == ["0.08", "0.12", "0.14"]  # frames n//3, 2n//3, n-1
+    last = rows[-1]
+    assert last[2:8] == ["0.105", "0.205", "0.305", "0.405", "0.505", "0.605"]
+    assert last[8] == "0.90"  # the default model's correlation, not the class model's
+    assert any("odd" in line and "skipped: one row" in line for line in lines)
