@@ -15,8 +15,8 @@ mean over batches, at the last frame all batches share):
   starts, ``f = physics.overlap_fraction``).
 
 And ``meet``: the grains of a batch that are within 1.2 d of another batch's grain at
-some recorded frame up to that last frame (mean per batch): collisions that no model of
-one batch has.
+some recorded frame up to that last frame (mean per batch; ``batches_meet_grains`` in
+``compare.json``): collisions that no model of one batch has.
 
 Prints a line per chute, then NAME=VALUE lines: ``self_restart_l1_<chute>``,
 ``self_forecast_l1_<chute>``, ``batches_meet_grains_<chute>``.
@@ -34,10 +34,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from sandbox import config as cfgmod
-from sandbox.checks.batches import BatchGrains, batch_grains
+from sandbox.checks.batches import batch_grains, batches_meet
 from sandbox.checks.compare import CompareSettings, usable_batches
 from sandbox.checks.kinetic_compare import l1_xi, xi_profile
 from sandbox.geometry import Chute
@@ -48,7 +47,6 @@ Array = Any
 MEMBERS = 8
 RESTART_DT_S = 5e-6
 MEMBER_DT_S = 1e-5
-MEET_D = 1.2
 
 
 def restart(
@@ -100,27 +98,6 @@ def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
     return name, l1_xi(single, sim, n), l1_xi(mean, sim, n)
 
 
-def meeting(
-    traj: dict[str, Array], usable: list[tuple[BatchGrains, int]], n_t: int, d: float, delay: float
-) -> float:
-    """Grains per batch within ``MEET_D d`` of another batch's grain at a recorded frame
-    up to the last compared one."""
-    last = {bg.batch: float(bg.tau[k0 + n_t - 1]) for bg, k0 in usable}
-    near: dict[int, set[int]] = {b: set() for b in last}
-    batch = traj["batch"].astype(int)
-    for t in np.unique(traj["t"]):
-        here = traj["t"] == t
-        pos = np.c_[traj["x"][here], traj["y"][here]].astype(float)
-        if len(pos) < 2:
-            continue
-        pairs = cKDTree(pos).query_pairs(MEET_D * d, output_type="ndarray")
-        b, gid = batch[here], traj["grain_id"][here].astype(int)
-        for i in pairs[b[pairs[:, 0]] != b[pairs[:, 1]]].ravel():
-            if b[i] in near and float(t) - b[i] * delay <= last[b[i]] + 1e-9:
-                near[b[i]].add(int(gid[i]))
-    return float(np.mean([len(v) for v in near.values()]))
-
-
 def main(argv: list[str]) -> int:
     members = int(argv[2]) if len(argv) > 2 else MEMBERS
     if len(argv) > 1:
@@ -137,8 +114,7 @@ def main(argv: list[str]) -> int:
     for chute in config.chutes:
         usable = usable_batches(batch_grains(traj[chute.name], config), settings.tau0_s)
         n_t = min(bg.tau.size - k0 for bg, k0 in usable)
-        meets[chute.name] = meeting(traj[chute.name], usable, n_t, config.grains.diameter_m,
-                                    config.feed.delay_s)  # fmt: skip
+        meets[chute.name] = batches_meet(traj[chute.name], config, settings.tau0_s)
         tasks += [(chute.name, bg, k0, n_t, chute, config, members, settings.cells,
                    settings.width_m) for bg, k0 in usable]  # fmt: skip
     with ProcessPoolExecutor() as pool:

@@ -9,13 +9,14 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from continuum.kinetic_frame import Frame
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError
 from ..geometry import Chute
-from .compare import BatchFields, CompareSettings
+from .compare import BatchFields, CompareSettings, usable_batches
 
 Array = NDArray[np.float64]
 
@@ -72,6 +73,38 @@ def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[Batch
         if len(frames) >= 3:
             out.append(BatchGrains(int(b), np.array(taus), tuple(frames)))
     return out
+
+
+MEET_DIAMETERS = 1.2
+"""Two grains of different batches this many diameters apart or closer at a frame
+have met, or are about to (:func:`batches_meet`)."""
+
+
+def batches_meet(
+    traj: dict[str, Array], config: ExperimentConfig, tau0_s: float
+) -> float:  # fmt: skip
+    """Grains per batch (the mean over the compared batches) within
+    :data:`MEET_DIAMETERS` diameters of another batch's grain at some recorded frame up
+    to the last frame the comparison uses: collisions between batches, which no model
+    of one batch has (README, *Simulation against the continuum model*)."""
+    usable = usable_batches(batch_grains(traj, config), tau0_s)
+    n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+    last = {bg.batch: float(bg.tau[k0 + n_t - 1]) for bg, k0 in usable}
+    near: dict[int, set[int]] = {b: set() for b in last}
+    batch = traj["batch"].astype(int)
+    reach = MEET_DIAMETERS * config.grains.diameter_m
+    for t in np.unique(traj["t"]):
+        here = traj["t"] == t
+        if np.count_nonzero(here) < 2:
+            continue
+        pos = np.c_[traj["x"][here], traj["y"][here]].astype(float)
+        b, gid = batch[here], traj["grain_id"][here].astype(int)
+        pairs = np.asarray(cKDTree(pos).query_pairs(reach, output_type="ndarray"), dtype=int)
+        for i in pairs[b[pairs[:, 0]] != b[pairs[:, 1]]].ravel() if pairs.size else ():
+            k = int(b[i])
+            if k in near and float(t) - k * config.feed.delay_s <= last[k] + 1e-9:
+                near[k].add(int(gid[i]))
+    return float(np.mean([len(v) for v in near.values()]))
 
 
 def walls_at(chute: Chute, y: Array | float) -> tuple[Array, Array]:

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
+from .batches import batches_meet
 from .kinetic_compare import (
     CLASSES,
     COLLISION_RULES,
@@ -41,6 +42,7 @@ class ModelsComparison:
     kinetic: KineticCheck
     thesis: Any  # compare.Comparison
     collisions: str = "batch"  # the particle model's rule (kinetic_compare.COLLISION_RULES)
+    batches_meet: float = 0.0  # batches.batches_meet: grains a batch that met another's
 
     def as_dict(self) -> dict[str, Any]:
         k = self.kinetic
@@ -57,6 +59,7 @@ class ModelsComparison:
             "l1_ensemble_se": k.ensemble.l1_se,
             "l1_ballistic": k.ballistic.l1,
             "l1_ballistic_se": k.ballistic.l1_se,
+            "batches_meet_grains": self.batches_meet,
             "models": {
                 "kinetic": {
                     **k.kinetic.as_dict(),
@@ -147,7 +150,8 @@ def compare_models(
         parts = done[j * shares : (j + 1) * shares]  # consecutive runs of the batches
         outs = [o for os, _ in parts for o in os]
         kin = summarise(outs, [n for _, ns in parts for n in ns], classes, refine)
-        out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j], collisions)
+        meet = batches_meet(trajectories[chute.name], config, settings.tau0_s)
+        out[chute.name] = ModelsComparison(kin, done[len(todo) * shares + j], collisions, meet)
     return out
 
 

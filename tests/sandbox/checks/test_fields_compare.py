@@ -181,6 +181,9 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
         assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
         assert r["l1_ballistic"][0] == pytest.approx(0.0, abs=1e-9)
         assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
+    # batches meet on the bent chute (11 grains a batch in all 16), never on the straight
+    assert out["straight"]["batches_meet_grains"] == 0.0
+    assert out["bent"]["batches_meet_grains"] > 1.0
     for r in out.values():  # the thesis model too, between moving walls where need be
         thesis = r["models"]["thesis"]
         assert len(thesis["l1"]) == len(thesis["correlation"]) == len(r["times"])
@@ -458,3 +461,27 @@ def test_the_compare_table_leads_with_the_default_model() -> None:
     assert last[2:8] == ["0.105", "0.205", "0.305", "0.405", "0.505", "0.605"]
     assert last[8] == "0.90"  # the default model's correlation, not the class model's
     assert any("odd" in line and "skipped: one row" in line for line in lines)
+
+
+def test_batches_meet_counts_each_batchs_grains_near_another_batch_up_to_the_last_frame() -> None:
+    """Two batches 0.02 s apart, frames every 0.02 s from tau = 0.04 (batch 0 has one
+    frame more than batch 1, so the frames compared end at tau = 0.10 for both). Grain
+    0 (batch 0) and grain 2 (batch 1) are 0.5 mm apart at t = 0.08: both count. Grains
+    1 and 3 meet at t = 0.12, which is batch 1's tau 0.10 but batch 0's tau 0.12: grain
+    3 counts, grain 1 does not. Two grains of one batch close together never count."""
+    from sandbox import config as cfgmod
+    from sandbox.checks.batches import batches_meet
+
+    config = cfgmod.from_dict({})
+    rows = []  # grain_id, batch, t, x, y
+    for t in (0.04, 0.06, 0.08, 0.10, 0.12):
+        rows += [(0, 0, t, 0.010, 0.5), (1, 0, t, 0.0104 if t == 0.06 else 0.100, 0.5)]
+    for t in (0.06, 0.08, 0.10, 0.12):
+        rows += [(2, 1, t, 0.0105 if t == 0.08 else 0.200, 0.5),
+                 (3, 1, t, 0.1005 if t == 0.12 else 0.300, 0.5)]  # fmt: skip
+    cols = np.array(rows)
+    traj = {"grain_id": cols[:, 0], "batch": cols[:, 1], "t": cols[:, 2], "x": cols[:, 3],
+            "y": cols[:, 4], "vx": 0 * cols[:, 0], "vy": 0 * cols[:, 0]}  # fmt: skip
+    assert batches_meet(traj, config, 0.04) == pytest.approx((1 + 2) / 2)  # {0}, {2, 3}
+    far = {**traj, "x": np.where(traj["batch"] == 1, traj["x"] + 1.0, traj["x"])}
+    assert batches_meet(far, config, 0.04) == 0.0
