@@ -17,6 +17,7 @@ from continuum.kinetic import (
     wall_table,
 )
 from continuum.kinetic_frame import Frame
+from tests.helpers import exact_flight
 
 W = 0.1  # m
 
@@ -96,19 +97,7 @@ def test_inelastic_walls_against_exact_free_flight_of_particles() -> None:
     np.add.at(start, (np.clip((x / model.dx).astype(int), 0, model.cells - 1), j), 1 / model.dx)
     t_end = 0.6
     got = model.density(model.run(start, [t_end])[t_end])
-    # exact free flight with the wall law, event by event
-    pos, vel, t_left = x.copy(), u.copy(), np.full(x.size, t_end)
-    for _ in range(100):
-        hit_time = np.where(
-            vel > 0, (W - pos) / np.where(vel > 0, vel, 1), -pos / np.where(vel < 0, vel, -1)
-        )
-        hits = hit_time < t_left
-        if not hits.any():
-            break
-        pos = np.where(hits, np.where(vel > 0, W, 0.0), pos + vel * t_left)
-        t_left = np.where(hits, t_left - hit_time, 0.0)
-        vel = np.where(hits, -0.5 * vel, vel)
-    pos = pos + vel * t_left
+    pos, _ = exact_flight(x, u, t_end, W, 0.5)  # exact free flight with the wall law
     counts = np.histogram(pos, bins=model.cells, range=(0, W))[0]
     grains = x.size
     dist = np.abs(got * model.dx - counts).sum() / grains

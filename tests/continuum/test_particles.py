@@ -10,6 +10,7 @@ import pytest
 
 from continuum.errors import ContinuumError
 from continuum.particles import ParticleKinetic
+from tests.helpers import exact_flight
 
 W = 0.1
 
@@ -363,18 +364,7 @@ def test_inelastic_walls_against_exact_free_flight_event_by_event() -> None:
     left, right = straight()
     model = ParticleKinetic(left, right, e=1.0, e_w=e_w, p_of_t=lambda t: 0.0, copies=1)
     got = model.run(x, z, u, z, [t_end], 0.0)[t_end]
-    pos, vel, t_left = x.copy(), u.copy(), np.full(n, t_end)
-    for _ in range(200):
-        hit_time = np.where(
-            vel > 0, (W - pos) / np.where(vel > 0, vel, 1), -pos / np.where(vel < 0, vel, -1)
-        )
-        hits = hit_time < t_left
-        if not hits.any():
-            break
-        pos = np.where(hits, np.where(vel > 0, W, 0.0), pos + vel * t_left)
-        t_left = np.where(hits, t_left - hit_time, 0.0)
-        vel = np.where(hits, -e_w * vel, vel)
-    pos = pos + vel * t_left
+    pos, vel = exact_flight(x, u, t_end, W, e_w)
     assert np.count_nonzero(vel != u) > n // 2  # most struck a wall, many more than once
     np.testing.assert_allclose(got.u, vel, rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(got.x, pos, rtol=0, atol=1e-12)
