@@ -38,7 +38,7 @@ import numpy as np
 from sandbox import config as cfgmod
 from sandbox.checks.batches import batch_grains, batches_meet
 from sandbox.checks.compare import CompareSettings, usable_batches
-from sandbox.checks.kinetic_compare import l1_xi, xi_profile
+from sandbox.checks.kinetic_compare import l1_xi, moved_start, xi_profile
 from sandbox.geometry import Chute
 from sandbox.model import world
 from sandbox.store.folder import read_trajectories
@@ -88,11 +88,9 @@ def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
         return np.array([xi_profile(s, chute, cells, kernel_m) for s in states])
 
     single = profiles(restart(g0, taus, chute, config, RESTART_DT_S))
-    sd = config.physics.overlap_fraction * config.grains.diameter_m
     mean = np.zeros_like(single)
     for m in range(members):
-        noise = np.random.default_rng([bg.batch, m]).normal(0.0, sd, (2, g0["x"].size))
-        g = {**g0, "x": g0["x"] + noise[0], "y": g0["y"] + noise[1]}
+        g = moved_start(g0, config, bg.batch, m)
         mean += profiles(restart(g, taus, chute, config, MEMBER_DT_S)) / members
     n = g0["x"].size
     return name, l1_xi(single, sim, n), l1_xi(mean, sim, n)

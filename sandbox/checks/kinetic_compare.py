@@ -232,6 +232,17 @@ def predict_batch(
     return KineticOutcome(simulated, predicted, np.array(ball), taus, particles)
 
 
+def moved_start(
+    g: dict[str, Array], config: ExperimentConfig, batch: int, member: int
+) -> dict[str, Array]:
+    """A batch's grains ``g`` moved by normal noise of sd ``f d`` in ``x`` and ``y`` (``f =
+    physics.overlap_fraction``): a start the simulation cannot tell apart from its own,
+    the ``member``-th of the batch's (seeded by both numbers)."""
+    sd = config.physics.overlap_fraction * config.grains.diameter_m
+    noise = np.random.default_rng([batch, member]).normal(0.0, sd, (2, g["x"].size))
+    return {**g, "x": g["x"] + noise[0], "y": g["y"] + noise[1]}
+
+
 def particle_prediction(
     bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
     kernel_m: float, collisions: str = "batch", copies: int | None = None,
@@ -248,11 +259,9 @@ def particle_prediction(
     seeded by the batch's and the member's numbers (:data:`COLLISION_RULES`)."""
     g = bg.frames[k0]
     if collisions == "forecast":  # the members' mean, each from its own moved start
-        sd = config.physics.overlap_fraction * config.grains.diameter_m
         members = []
         for m in range(FORECAST_MEMBERS):
-            noise = np.random.default_rng([bg.batch, m]).normal(0.0, sd, (2, g["x"].size))
-            start = {**g, "x": g["x"] + noise[0], "y": g["y"] + noise[1]}
+            start = moved_start(g, config, bg.batch, m)
             moved = dataclasses.replace(bg, frames=(*bg.frames[:k0], start, *bg.frames[k0 + 1 :]))
             members.append(particle_prediction(moved, k0, taus, chute, config, cells, kernel_m,
                                                "disks"))  # fmt: skip
