@@ -95,12 +95,10 @@ def batches_meet(
     reach = MEET_DIAMETERS * config.grains.diameter_m
     for t in np.unique(traj["t"]):
         here = traj["t"] == t
-        if np.count_nonzero(here) < 2:
-            continue
         pos = np.c_[traj["x"][here], traj["y"][here]].astype(float)
         b, gid = batch[here], traj["grain_id"][here].astype(int)
-        pairs = np.asarray(cKDTree(pos).query_pairs(reach, output_type="ndarray"), dtype=int)
-        for i in pairs[b[pairs[:, 0]] != b[pairs[:, 1]]].ravel() if pairs.size else ():
+        pairs = cKDTree(pos).query_pairs(reach, output_type="ndarray")  # (k, 2), k may be 0
+        for i in pairs[b[pairs[:, 0]] != b[pairs[:, 1]]].ravel():
             k = int(b[i])
             if k in near and float(t) - k * config.feed.delay_s <= last[k] + 1e-9:
                 near[k].add(int(gid[i]))
