@@ -36,8 +36,8 @@ from typing import Any
 import numpy as np
 
 from sandbox import config as cfgmod
-from sandbox.checks.batches import batch_grains, batches_meet
-from sandbox.checks.compare import CompareSettings, usable_batches
+from sandbox.checks.batches import batches_meet, compared_batches
+from sandbox.checks.compare import CompareSettings
 from sandbox.checks.kinetic_compare import l1_xi, moved_start, xi_profile
 from sandbox.geometry import Chute
 from sandbox.model import world
@@ -110,8 +110,7 @@ def main(argv: list[str]) -> int:
     settings = CompareSettings()
     tasks, meets, started = [], {}, time.perf_counter()
     for chute in config.chutes:
-        usable = usable_batches(batch_grains(traj[chute.name], config), settings.tau0_s)
-        n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+        usable, n_t = compared_batches(traj[chute.name], config, settings.tau0_s)
         meets[chute.name] = batches_meet(traj[chute.name], config, settings.tau0_s)
         tasks += [(chute.name, bg, k0, n_t, chute, config, members, settings.cells,
                    settings.width_m) for bg, k0 in usable]  # fmt: skip

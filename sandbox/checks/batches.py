@@ -75,6 +75,16 @@ def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[Batch
     return out
 
 
+def compared_batches(
+    traj: dict[str, Array], config: ExperimentConfig, tau0_s: float
+) -> tuple[list[tuple[BatchGrains, int]], int]:  # fmt: skip
+    """The batches a comparison with the models takes (every batch with two frames after
+    ``tau0_s``, with the index of its first frame there) and the number of frames all of
+    them share from there."""
+    usable = usable_batches(batch_grains(traj, config), tau0_s)
+    return usable, min(bg.tau.size - k0 for bg, k0 in usable)
+
+
 MEET_DIAMETERS = 1.2
 """Two grains of different batches this many diameters apart or closer at a frame
 have met, or are about to (:func:`batches_meet`)."""
@@ -87,8 +97,7 @@ def batches_meet(
     :data:`MEET_DIAMETERS` diameters of another batch's grain at some recorded frame up
     to the last frame the comparison uses: collisions between batches, which no model
     of one batch has (README, *Simulation against the continuum model*)."""
-    usable = usable_batches(batch_grains(traj, config), tau0_s)
-    n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+    usable, n_t = compared_batches(traj, config, tau0_s)
     last = {bg.batch: float(bg.tau[k0 + n_t - 1]) for bg, k0 in usable}
     near: dict[int, set[int]] = {b: set() for b in last}
     batch = traj["batch"].astype(int)

@@ -42,8 +42,7 @@ from continuum.particles import ParticleKinetic, wall_slope
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
-from .batches import BatchGrains, batch_frame, batch_grains, walls_at
-from .compare import usable_batches
+from .batches import BatchGrains, batch_frame, compared_batches, walls_at
 
 Array = NDArray[np.float64]
 
@@ -367,8 +366,7 @@ def predict_batches(
     """The batches of :func:`check_chute` predicted, with their grains; ``share = (i,
     k)``: only the ``i``-th of ``k`` consecutive runs of them (a share of the work for
     one process; the shares in order are all the batches in order)."""
-    usable = usable_batches(batch_grains(traj, config), tau0)
-    n_t = min(bg.tau.size - k0 for bg, k0 in usable)
+    usable, n_t = compared_batches(traj, config, tau0)
     i, k = share
     mine = usable[i * len(usable) // k : (i + 1) * len(usable) // k]
     outs = [predict_batch(bg, k0, n_t, chute, config, cells, kernel_m, classes, refine,
