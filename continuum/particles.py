@@ -25,8 +25,9 @@ v)`` (docs/theory.md §9.7):
   approach again and could collide again: a spurious recollision).
 
 With ``contact = "disks"`` the grains collide in the plane instead, as frictionless
-inelastic disks wherever two touch (:func:`disk_step`, docs/theory.md §9.9): a
-hard-disk gas, the many-body system the kinetic equation averages.
+inelastic disks wherever two touch, and strike the walls where they do
+(``continuum.disks``, docs/theory.md §9.9): a hard-disk gas, the many-body system the
+kinetic equation averages.
 
 Number is kept exactly, momentum by every collision to round-off, and no collision
 raises the energy. Validation: ``tests/continuum/test_particles.py``.
@@ -41,21 +42,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .disks import Wall, disk_step, wall_slope, window_pairs
 from .errors import bad
 from .kinetic import output_times
 
 Array = NDArray[np.float64]
-Wall = Callable[[Array], Array]
-"""Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
 
-__all__ = [
-    "ParticleKinetic",
-    "ParticleState",
-    "crossings",
-    "disk_step",
-    "wall_slope",
-    "window_pairs",
-]
+__all__ = ["ParticleKinetic", "ParticleState", "crossings"]
 
 
 @dataclass(frozen=True)
@@ -142,12 +135,11 @@ class ParticleKinetic:
         for target in output_times(times, t0):
             while target - t > 1e-12:
                 dt = min(self.dt, target - t)
-                if self.contact == "disks":
-                    disk_step(px, py, pu, pv, dt, float(self.depth_m or 0.0), self.e)
-                    py += 0.5 * self.g_along * dt * dt
-                    pv += self.g_along * dt
+                if self.contact == "disks":  # the walls within the step, and after it
+                    disk_step(px, py, pu, pv, dt, float(self.depth_m or 0.0), self.e,
+                              (self.left, self.right), self.e_w, self.g_along)  # fmt: skip
                     t += dt
-                    self._walls(px, py, pu, pv)
+                    self._walls(px, py, pu, pv)  # a disk the step could not hold
                     continue
                 order = np.argsort(px, kind="stable")
                 x_old = px[order]
@@ -253,88 +245,3 @@ def crossings(
     first, second = window_pairs(x_old, reach)
     crossed = x_new[first] > x_new[second]
     return first[crossed], second[crossed]
-
-
-def window_pairs(xs: Array, reach: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Every pair ``a < b`` of the ascending ``xs`` with ``xs[b] <= xs[a] + reach``: their
-    indices, by ``a`` then ``b``."""
-    n = xs.size
-    ahead = np.searchsorted(xs, xs + reach, side="right") - np.arange(n) - 1
-    total = int(ahead.sum())
-    if total == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
-    first = np.repeat(np.arange(n), ahead)
-    start = np.repeat(np.cumsum(ahead) - ahead, ahead)
-    return first, first + 1 + (np.arange(total) - start)
-
-
-def wall_slope(wall: Wall, y: Array) -> Array:
-    """``dx/dy`` of a wall at depths ``y``, by a central difference 10 um each side."""
-    h = 1e-5
-    return (np.asarray(wall(y + h), dtype=float) - np.asarray(wall(y - h), dtype=float)) / (2 * h)
-
-
-def disk_step(x: Array, y: Array, u: Array, v: Array, dt: float, d: float, e: float) -> None:
-    """Free flight over ``dt`` of disks of diameter ``d`` (in place), with every pair
-    that touches on the way colliding, in the order they touch, by the inelastic law of
-    frictionless disks: the relative velocity's part along the line of centres ``n`` is
-    reversed and scaled by ``e``, ``(u, v)_i -= (1 + e)/2 (w . n) n`` and the opposite
-    for ``j``. Each disk follows a straight line from its last collision; a pair is
-    struck if it touches after the later of its two last collisions and within the
-    step, and pairs that already overlap at the step's start and approach are struck at
-    once. Pairs that only meet because a collision earlier in the step turned one of
-    them are found at the next step (they then overlap and approach)."""
-    n = x.size
-    if n < 2:
-        x += u * dt
-        y += v * dt
-        return
-    reach = d + dt * float(np.sqrt(u * u + v * v).max()) * 2.0
-    order = np.argsort(x, kind="stable")
-    first, second = window_pairs(x[order], reach)
-    i, j = order[first], order[second]
-    when = _touch(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], d, 0.0)
-    soon = np.flatnonzero(when <= dt)
-    # each disk's line, x = x0 + u t, kept as its place at t = 0 and its speed
-    x0, y0, last = x.copy(), y.copy(), np.zeros(n)
-    k = 0.5 * (1.0 + e)
-    for q in soon[np.argsort(when[soon], kind="stable")].tolist():
-        p, r = int(i[q]), int(j[q])
-        after = max(last[p], last[r])
-        dx, dy, du, dv = (np.array([col[p] - col[r]]) for col in (x0, y0, u, v))
-        tc = float(_touch(dx, dy, du, dv, d, after)[0])
-        if tc > dt:
-            continue
-        xp, yp = x0[p] + u[p] * tc, y0[p] + v[p] * tc
-        xr, yr = x0[r] + u[r] * tc, y0[r] + v[r] * tc
-        nx, ny = xp - xr, yp - yr
-        size = math.hypot(nx, ny)
-        if size == 0.0:
-            continue
-        nx, ny = nx / size, ny / size
-        wn = (u[p] - u[r]) * nx + (v[p] - v[r]) * ny
-        if wn >= 0:
-            continue
-        u[p] -= k * wn * nx
-        v[p] -= k * wn * ny
-        u[r] += k * wn * nx
-        v[r] += k * wn * ny
-        for m, xm, ym in ((p, xp, yp), (r, xr, yr)):
-            x0[m], y0[m], last[m] = xm - u[m] * tc, ym - v[m] * tc, tc
-    x[:] = x0 + u * dt
-    y[:] = y0 + v * dt
-
-
-def _touch(dx: Array, dy: Array, du: Array, dv: Array, d: float, after: float) -> Array:
-    """The first time ``>= after`` at which two disks ``d`` across, at relative place
-    ``(dx, dy)`` at time 0 and relative velocity ``(du, dv)``, are ``d`` apart and
-    approaching (``after`` if they overlap and approach then); ``inf`` if never."""
-    rx, ry = dx + du * after, dy + dv * after
-    aa = du * du + dv * dv
-    bb = rx * du + ry * dv  # half the linear coefficient
-    cc = rx * rx + ry * ry - d * d
-    disc = bb * bb - aa * cc
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ahead = (-bb - np.sqrt(np.maximum(disc, 0.0))) / aa
-    out = np.where((bb < 0) & (disc >= 0) & (aa > 0), after + np.maximum(ahead, 0.0), np.inf)
-    return np.where((cc < 0) & (bb < 0), after, out)

@@ -36,9 +36,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from analysis.fields import correlation, kernel_profile, kernel_weights, l1
+from continuum.disks import wall_slope
 from continuum.kinetic import VelocityClasses
 from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
-from continuum.particles import ParticleKinetic, wall_slope
+from continuum.particles import ParticleKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
@@ -59,7 +60,8 @@ convergence table)."""
 
 PARTICLE_DT_S = 1e-3
 """The particle model's step: crossings are found exactly whatever the step, and a
-sloped wall's mirror image is exact to first order in it."""
+sloped wall's mirror image is exact to first order in it; the hard-disk gas
+(``"disks"``) is event-driven, walls included, and does not depend on it."""
 FORECAST_MEMBERS = 8
 """Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""
 COLLISION_RULES = {

@@ -248,7 +248,7 @@ D = 1e-3
 
 
 def test_two_disks_head_on_meet_and_leave_by_the_closed_form() -> None:
-    from continuum.particles import disk_step
+    from continuum.disks import disk_step
 
     e, t = 0.5, 0.01
     x, y = np.array([0.0, 0.01]), np.zeros(2)
@@ -265,7 +265,7 @@ def test_an_oblique_impact_turns_both_along_the_line_of_centres(b: float) -> Non
     # A at the origin moving +x at 1 m/s, B at rest ahead, b d off the line of motion:
     # at contact the unit normal from B to A is n = (-sqrt(1 - b^2), -b), and A's new
     # velocity is (1, 0) - (1+e)/2 (w . n) n with w = (1, 0)
-    from continuum.particles import disk_step
+    from continuum.disks import disk_step
 
     e = 0.8
     x, y = np.array([0.0, 0.005]), np.array([0.0, b * D])
@@ -282,7 +282,7 @@ def test_an_oblique_impact_turns_both_along_the_line_of_centres(b: float) -> Non
 
 
 def test_disks_that_pass_at_more_than_a_diameter_do_not_touch() -> None:
-    from continuum.particles import disk_step
+    from continuum.disks import disk_step
 
     x, y = np.array([0.0, 0.005]), np.array([0.0, 1.001 * D])
     u, v = np.array([1.0, 0.0]), np.zeros(2)
@@ -292,7 +292,7 @@ def test_disks_that_pass_at_more_than_a_diameter_do_not_touch() -> None:
 
 
 def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_1() -> None:
-    from continuum.particles import disk_step
+    from continuum.disks import disk_step
 
     rng = np.random.default_rng(11)
     n = 400  # a 4 cm square at a packing fraction of 0.2, speeds of 0.3 m/s
@@ -317,7 +317,7 @@ def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_
 
 def test_the_first_collision_of_a_gas_is_the_brute_force_first_touch() -> None:
     # the pair search (a window in x) against every pair's contact time
-    from continuum.particles import _touch, disk_step
+    from continuum.disks import _touch, disk_step
 
     rng = np.random.default_rng(12)
     # a 20 x 15 lattice 2.5 mm apart, each disk moved by up to 0.7 mm: none overlap
@@ -439,3 +439,133 @@ def test_sticky_grains_cluster_at_the_falling_roots_app_b(m: int) -> None:
         assert arrived.size == np.count_nonzero(np.abs(at - r) <= recoil)
     # free flight: the grains have crossed at the roots and parted, a few are near one
     assert max(g.size for g in near_root[0.0]) <= per_wave // 8
+
+
+def test_a_newton_cradle_passes_the_blow_down_the_line_within_one_step() -> None:
+    # three disks in a row 2 mm apart, the first at 1 m/s: at e = 1 it stops at the
+    # second, which stops at the third, which leaves at 1 m/s, all within one step
+    # (the second collision is caused by the first: it was not on the lines at the
+    # step's start)
+    from continuum.disks import disk_step
+
+    x, y = np.array([0.0, 0.002, 0.004]), np.zeros(3)
+    u, v = np.array([1.0, 0.0, 0.0]), np.zeros(3)
+    t = 0.01
+    disk_step(x, y, u, v, t, D, 1.0)
+    np.testing.assert_allclose(u, [0.0, 0.0, 1.0], atol=1e-15)
+    # the first is stopped at 1 mm from the second, the second 1 mm from the third
+    np.testing.assert_allclose(x, [0.001, 0.003, 0.004 + (t - 0.002)], atol=1e-15)
+
+
+def _brute_disks(x: np.ndarray, y: np.ndarray, u: np.ndarray, v: np.ndarray, t_end: float,
+                 e: float) -> int:  # fmt: skip
+    """An independent event-driven gas: at each event every pair's contact time from the
+    present places, all disks moved to the earliest, that pair struck. Returns the
+    collisions."""
+    t, struck = 0.0, 0
+    i, j = np.triu_indices(x.size, 1)
+    while True:
+        rx, ry, wx, wy = x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j]
+        b, ww, rr = rx * wx + ry * wy, wx * wx + wy * wy, rx * rx + ry * ry
+        disc = b * b - ww * (rr - D * D)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            s = np.where((b < 0) & (disc >= 0), (-b - np.sqrt(np.maximum(disc, 0))) / ww, np.inf)
+        q = int(np.argmin(s))
+        if t + s[q] > t_end:
+            x += u * (t_end - t)
+            y += v * (t_end - t)
+            return struck
+        struck += 1
+        x += u * s[q]
+        y += v * s[q]
+        t += s[q]
+        p, r = i[q], j[q]
+        nx, ny = x[p] - x[r], y[p] - y[r]
+        nn = math.hypot(nx, ny)
+        nx, ny = nx / nn, ny / nn
+        wn = (u[p] - u[r]) * nx + (v[p] - v[r]) * ny
+        for m, sign in ((p, -1.0), (r, 1.0)):
+            u[m] += sign * 0.5 * (1 + e) * wn * nx
+            v[m] += sign * 0.5 * (1 + e) * wn * ny
+
+
+@pytest.mark.parametrize("steps", [1, 7, 50])
+def test_a_dense_gas_is_the_brute_force_event_driven_gas_whatever_the_step(steps: int) -> None:
+    # 64 disks on an 8 x 8 lattice 1.6 mm apart (packing 0.31), moved by up to 0.25
+    # mm, at 0.3 m/s: 116 collisions in 20 ms as the lattice flies apart, many of them
+    # caused within a step by an earlier one; the same end state in one step, 7 or 50
+    from continuum.disks import disk_step
+
+    rng = np.random.default_rng(19)
+    gx, gy = np.meshgrid(np.arange(8) * 1.6e-3, np.arange(8) * 1.6e-3)
+    x = gx.ravel() + rng.uniform(-2.5e-4, 2.5e-4, 64)
+    y = gy.ravel() + rng.uniform(-2.5e-4, 2.5e-4, 64)
+    u, v = rng.normal(0, 0.3, 64), rng.normal(0, 0.3, 64)
+    e, t_end = 0.7, 0.02
+    bx, by, bu, bv = x.copy(), y.copy(), u.copy(), v.copy()
+    assert _brute_disks(bx, by, bu, bv, t_end, e) > 100
+    for _ in range(steps):
+        disk_step(x, y, u, v, t_end / steps, D, e)
+    for got, want in ((x, bx), (y, by), (u, bu), (v, bv)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+
+
+def test_a_disk_falling_onto_a_sloped_wall_leaves_it_by_the_closed_form() -> None:
+    # the left wall x = a + s y (for the disk's centre), a disk moving into it while
+    # accelerated down the chute: it touches at the root of x0 + u t = a + s y(t), is
+    # sent back by the 2-D law there, and flies on; the same in one step and in 13
+    from continuum.disks import disk_step
+
+    a, s, g, e_w, t_end = 0.01, 0.25, 8.5, 0.4, 0.02
+    x0, y0, u0, v0 = 0.0135, 0.002, -0.3, 0.1
+    # 0.5 g s t^2 + (s v0 - u0) t + (s y0 + a - x0) = 0, the smaller positive root
+    qa, qb, qc = 0.5 * g * s, s * v0 - u0, s * y0 + a - x0
+    tc = (-qb + math.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
+    assert 0 < tc < t_end
+    xc, yc, vc = x0 + u0 * tc, y0 + v0 * tc + 0.5 * g * tc * tc, v0 + g * tc
+    normal = u0 - s * vc
+    du = (1 + e_w) * normal / (1 + s * s)
+    u1, v1 = u0 - du, vc + s * du
+    rest = t_end - tc
+    want = [xc + u1 * rest, yc + v1 * rest + 0.5 * g * rest * rest, u1, v1 + g * rest]
+
+    def left(y: np.ndarray) -> np.ndarray:
+        return a + s * y
+
+    def right(y: np.ndarray) -> np.ndarray:
+        return 1.0 + 0 * y
+
+    for steps in (1, 13):
+        x, y, u, v = (np.array([c]) for c in (x0, y0, u0, v0))
+        for _ in range(steps):
+            disk_step(x, y, u, v, t_end / steps, D, 0.5, (left, right), e_w, g)
+        np.testing.assert_allclose([x[0], y[0], u[0], v[0]], want, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("steps", [1, 9, 60])
+def test_a_gas_in_a_funnel_does_not_depend_on_the_step(steps: int) -> None:
+    # 40 disks falling into converging walls, striking them and each other: the same end
+    # state in one step of 40 ms, in 9 or in 60 (every wall strike and every collision
+    # done where it happens, whatever the step)
+    from continuum.disks import disk_step
+
+    rng = np.random.default_rng(23)
+    gx, gy = np.meshgrid(np.arange(8) * 2.2e-3, np.arange(5) * 2.2e-3)
+    x = 0.006 + gx.ravel() + rng.uniform(-3e-4, 3e-4, 40)
+    y = gy.ravel() + rng.uniform(-3e-4, 3e-4, 40)
+    u, v = rng.normal(0, 0.3, 40), 0.2 + rng.normal(0, 0.1, 40)
+
+    def left(y: np.ndarray) -> np.ndarray:
+        return 0.0025 + 0.25 * y
+
+    def right(y: np.ndarray) -> np.ndarray:
+        return 0.0245 - 0.25 * y
+
+    ref = [c.copy() for c in (x, y, u, v)]
+    disk_step(*ref, 0.04, D, 0.7, (left, right), 0.4, 8.5)
+    assert np.all(ref[0] >= left(ref[1]) - 1e-12) and np.all(ref[0] <= right(ref[1]) + 1e-12)
+    assert float(np.abs(ref[2]).max()) > 0  # and they moved across
+    for _ in range(steps):
+        disk_step(x, y, u, v, 0.04 / steps, D, 0.7, (left, right), 0.4, 8.5)
+    for got, want in zip((x, y, u, v), ref, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
