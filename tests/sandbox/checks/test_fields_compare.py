@@ -359,14 +359,20 @@ def test_first_batches_keeps_the_rows_of_the_lowest_batch_numbers() -> None:
     assert first_batches(traj, 9)["c"]["batch"].size == 7  # more than there are: all
 
 
-def test_the_hard_disk_gas_reproduces_the_default_runs_straight_and_widening_chutes(
+def test_the_hard_disk_gas_reproduces_the_default_runs_chutes_up_to_their_horizon(
     default_run: Path,
 ) -> None:
     """An independent code path for the simulation: the batch's grains at tau0 as a
     frictionless hard-disk gas (``--particle-collisions disks``, theory §9.9) follow
-    pymunk's grains at every later frame of both chutes: L1 / grains at most 0.05
-    (measured at most 0.009; free flight of the same grains reads 0.39-0.44 at the last
-    frame, and the best kinetic model 0.22-0.28). Four batches a chute."""
+    pymunk's grains at every later frame of the straight and widening chutes, and up to
+    0.30 s on the tapered and bent ones, where their walls converge and bend and strike
+    the disks within the gas's steps: L1 / grains at most 0.05 (measured at most 0.002
+    to 0.36 s and 0.001 at the last frame on the straight and widening chutes, for
+    batches 0-3; up to 0.30 s at most 0.0012 on the tapered
+    chute and 0.038 on the bent one over all 16 batches, whose chaos parts them from the
+    simulation from 0.32-0.42 s, as it parts the simulation from itself; free flight of
+    the same grains reads 0.39-0.44 at the last frame on the straight and widening
+    chutes). Four batches a chute."""
     from analysis.fields import l1
     from sandbox import config as cfgmod
     from sandbox.checks.batches import batch_grains
@@ -377,15 +383,17 @@ def test_the_hard_disk_gas_reproduces_the_default_runs_straight_and_widening_chu
     config = cfgmod.load(default_run / "config.toml")
     traj = read_trajectories(default_run / "trajectories.npz")
     s = CompareSettings()
-    for chute in config.chutes[:2]:
-        assert chute.name in ("straight", "widening")
+    for chute in config.chutes:
+        horizon = 0.30 if chute.name in ("tapered", "bent") else math.inf
         for bg, k0 in usable_batches(batch_grains(traj[chute.name], config), s.tau0_s)[:4]:
             taus = bg.tau[k0:]
+            taus = taus[taus <= horizon + 1e-3]  # frames are 1e-5 s off the 0.02 s grid
             got = particle_prediction(bg, k0, taus, chute, config, s.cells, s.width_m, "disks")
             sim = [xi_profile(bg.frames[k0 + m], chute, s.cells, s.width_m)
                    for m in range(taus.size)]  # fmt: skip
             dist = l1(got, np.array(sim), 1.0 / s.cells, bg.count)
-            assert taus[-1] > 0.4 and dist.max() <= 0.05, (chute.name, bg.batch, dist.max())
+            assert taus[-1] > min(0.4, horizon - 0.01), (chute.name, taus[-1])
+            assert dist.max() <= 0.05, (chute.name, bg.batch, dist.max())
 
 
 def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
