@@ -27,19 +27,15 @@ from __future__ import annotations
 
 import math
 import sys
-import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _batches import per_batch, run_folder
 
-from sandbox import config as cfgmod
-from sandbox.checks.batches import BatchGrains, compared_batches
+from sandbox.checks.batches import BatchGrains
 from sandbox.checks.compare import CompareSettings
 from sandbox.checks.kinetic_compare import l1_xi, particle_prediction, xi_profile
-from sandbox.store.folder import read_trajectories
 
 Array = Any
 SPLITS = 2
@@ -56,9 +52,10 @@ def scores(bg: BatchGrains, k0: int, n_t: int, chute: Any, config: Any) -> Array
     return np.array([l1_xi(model, sim, n), l1_xi(np.full_like(sim, n), sim, n)])
 
 
-def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
-    """One batch's scores whole and its halves' mean: each shape (2, n_t)."""
-    name, bg, k0, n_t, chute, config, splits = args
+def one_batch(args: tuple[Any, ...]) -> tuple[Array, Array, int]:
+    """One batch's scores whole and its halves' mean (each shape (2, n_t)), and its
+    grains."""
+    bg, k0, n_t, chute, config, splits = args
     rng = np.random.default_rng([bg.batch, 18])
     halves = []
     for _ in range(splits):
@@ -68,7 +65,7 @@ def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
                 bg.batch, bg.tau, tuple({k: v[idx] for k, v in f.items()} for f in bg.frames)
             )
             halves.append(scores(half, k0, n_t, chute, config))
-    return name, scores(bg, k0, n_t, chute, config), np.mean(halves, axis=0)
+    return scores(bg, k0, n_t, chute, config), np.mean(halves, axis=0), bg.count
 
 
 def mean_se(a: Array) -> str:
@@ -78,31 +75,14 @@ def mean_se(a: Array) -> str:
 
 def main(argv: list[str]) -> int:
     splits = int(argv[2]) if len(argv) > 2 else SPLITS
-    if len(argv) > 1:
-        run = Path(argv[1])
-    else:
-        from sandbox.app.cli import main as chute_command
-
-        folder = Path(tempfile.mkdtemp(prefix="half-batches-"))
-        (folder / "own_lines.toml").write_text("[feed]\nequal_throughput = false\n")
-        run = folder / "run"
-        assert chute_command(["run", str(folder / "own_lines.toml"), "--out", str(run),
-                              "--quiet"]) == 0  # fmt: skip
-    config = cfgmod.load(run / "config.toml")
-    traj = read_trajectories(run / "trajectories.npz")
-    tau0 = CompareSettings().tau0_s
-    tasks, counts, started = [], {}, time.perf_counter()
-    for chute in config.chutes:
-        usable, n_t = compared_batches(traj[chute.name], config, tau0)
-        counts[chute.name] = sorted({bg.count for bg, _ in usable})
-        tasks += [(chute.name, bg, k0, n_t, chute, config, splits) for bg, k0 in usable]
-    with ProcessPoolExecutor() as pool:
-        results = list(pool.map(one_batch, tasks))
+    run = run_folder(argv, "half-batches-", "[feed]\nequal_throughput = false\n")
+    started = time.perf_counter()
+    config, _, results = per_batch(run, one_batch, splits)
     lines = []
     for chute in config.chutes:
-        whole = np.array([w[:, -1] for name, w, _ in results if name == chute.name])
-        half = np.array([h[:, -1] for name, _, h in results if name == chute.name])
-        grains = "/".join(str(c) for c in counts[chute.name])
+        whole = np.array([w[:, -1] for w, _, _ in results[chute.name]])
+        half = np.array([h[:, -1] for _, h, _ in results[chute.name]])
+        grains = "/".join(str(c) for c in sorted({n for _, _, n in results[chute.name]}))
         print(f"{chute.name}: {whole.shape[0]} batches of {grains} grains, last frame: the default "
               f"model {mean_se(whole[:, 0])} whole, {mean_se(half[:, 0])} halved; the "
               f"constant density {mean_se(whole[:, 1])} whole, {mean_se(half[:, 1])} "

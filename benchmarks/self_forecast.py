@@ -27,21 +27,17 @@ Run: python benchmarks/self_forecast.py [RUN_DIR] [MEMBERS]
 from __future__ import annotations
 
 import sys
-import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _batches import per_batch, run_folder
 
-from sandbox import config as cfgmod
-from sandbox.checks.batches import batches_meet, compared_batches
+from sandbox.checks.batches import batches_meet
 from sandbox.checks.compare import CompareSettings
 from sandbox.checks.kinetic_compare import l1_xi, moved_start, xi_profile
 from sandbox.geometry import Chute
 from sandbox.model import world
-from sandbox.store.folder import read_trajectories
 
 Array = Any
 MEMBERS = 8
@@ -77,9 +73,9 @@ def restart(
     return out
 
 
-def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
+def one_batch(args: tuple[Any, ...]) -> tuple[Array, Array]:
     """One batch's distance per frame: the single restart's and the members' mean's."""
-    name, bg, k0, n_t, chute, config, members, cells, kernel_m = args
+    bg, k0, n_t, chute, config, members, cells, kernel_m = args
     g0 = bg.frames[k0]
     taus = [float(t) for t in bg.tau[k0 : k0 + n_t]]
     sim = np.array([xi_profile(bg.frames[k0 + m], chute, cells, kernel_m) for m in range(n_t)])
@@ -93,32 +89,18 @@ def one_batch(args: tuple[Any, ...]) -> tuple[str, Array, Array]:
         g = moved_start(g0, config, bg.batch, m)
         mean += profiles(restart(g, taus, chute, config, MEMBER_DT_S)) / members
     n = g0["x"].size
-    return name, l1_xi(single, sim, n), l1_xi(mean, sim, n)
+    return l1_xi(single, sim, n), l1_xi(mean, sim, n)
 
 
 def main(argv: list[str]) -> int:
     members = int(argv[2]) if len(argv) > 2 else MEMBERS
-    if len(argv) > 1:
-        run = Path(argv[1])
-    else:
-        from sandbox.app.cli import main as chute_command
-
-        run = Path(tempfile.mkdtemp(prefix="self-forecast-")) / "run"
-        assert chute_command(["run", "--out", str(run), "--quiet"]) == 0
-    config = cfgmod.load(run / "config.toml")
-    traj = read_trajectories(run / "trajectories.npz")
-    settings = CompareSettings()
-    tasks, meets, started = [], {}, time.perf_counter()
-    for chute in config.chutes:
-        usable, n_t = compared_batches(traj[chute.name], config, settings.tau0_s)
-        meets[chute.name] = batches_meet(traj[chute.name], config, settings.tau0_s)
-        tasks += [(chute.name, bg, k0, n_t, chute, config, members, settings.cells,
-                   settings.width_m) for bg, k0 in usable]  # fmt: skip
-    with ProcessPoolExecutor() as pool:
-        results = list(pool.map(one_batch, tasks))
+    run = run_folder(argv, "self-forecast-")
+    settings, started = CompareSettings(), time.perf_counter()
+    config, traj, results = per_batch(run, one_batch, members, settings.cells, settings.width_m)
+    meets = {c.name: batches_meet(traj[c.name], config, settings.tau0_s) for c in config.chutes}
     lines = []
     for chute in config.chutes:
-        mine = [(a, b) for name, a, b in results if name == chute.name]
+        mine = results[chute.name]
         single = np.mean([a[-1] for a, _ in mine])
         mean = np.mean([b[-1] for _, b in mine])
         print(f"{chute.name}: {len(mine)} batches, last frame: one restart at "
