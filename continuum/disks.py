@@ -156,8 +156,7 @@ class _Gas:
         wall, sign = (self.walls[0], 1.0) if side == 0 else (self.walls[1], -1.0)
         u, v, g = self.u, self.v, self.g
         xm, ym = self.x0[m] + u[m] * tc, self.y0[m] + v[m] * tc
-        s = float(wall_slope(wall, np.array([ym + 0.5 * g * tc * tc]))[0])
-        normal = u[m] - s * (v[m] + g * tc)  # the lab's down-chute speed
+        s, normal = _across(wall, tc, self.y0[m], u[m], v[m], g)
         if sign * normal >= 0:
             return []  # moving away from it, or along it
         du = (1.0 + e_w) * normal / (1.0 + s * s)
@@ -207,8 +206,7 @@ def _wall_time(
         return sign * (x0 + u * t - float(wall(np.array([y0 + v * t + 0.5 * g * t * t]))[0]))
 
     if inside(lo) <= 0.0:
-        y_lo = np.array([y0 + v * lo + 0.5 * g * lo * lo])
-        if sign * (u - float(wall_slope(wall, y_lo)[0]) * (v + g * lo)) < 0:
+        if sign * _across(wall, lo, y0, u, v, g)[1] < 0:
             return lo
         times = np.linspace(lo, hi, 17)[1:-1]
         away = [t for t in times.tolist() if inside(t) > 0.0]
@@ -216,6 +214,14 @@ def _wall_time(
             return None
         lo = away[-1]
     return float(brentq(inside, lo, hi, xtol=1e-15))
+
+
+def _across(wall: Wall, t: float, y0: float, u: float, v: float, g: float) -> tuple[float, float]:
+    """The wall's slope ``s`` where the line ``(x0 + u t, y0 + v t + g t^2 / 2)`` is at
+    ``t``, and the line's speed across the wall there times ``sqrt(1 + s^2)``, ``u - s
+    v_lab`` with the lab's down-chute speed ``v_lab = v + g t``."""
+    s = float(wall_slope(wall, np.array([y0 + v * t + 0.5 * g * t * t]))[0])
+    return s, u - s * (v + g * t)
 
 
 def _touch(dx: Array, dy: Array, du: Array, dv: Array, d: float, after: Array | float) -> Array:

@@ -375,8 +375,7 @@ def test_the_hard_disk_gas_reproduces_the_default_runs_chutes_up_to_their_horizo
     chutes). Four batches a chute."""
     from analysis.fields import l1
     from sandbox import config as cfgmod
-    from sandbox.checks.batches import batch_grains
-    from sandbox.checks.compare import usable_batches
+    from sandbox.checks.batches import compared_batches
     from sandbox.checks.kinetic_compare import particle_prediction, xi_profile
     from sandbox.store.folder import read_trajectories
 
@@ -385,7 +384,7 @@ def test_the_hard_disk_gas_reproduces_the_default_runs_chutes_up_to_their_horizo
     s = CompareSettings()
     for chute in config.chutes:
         horizon = 0.30 if chute.name in ("tapered", "bent") else math.inf
-        for bg, k0 in usable_batches(batch_grains(traj[chute.name], config), s.tau0_s)[:4]:
+        for bg, k0 in compared_batches(traj[chute.name], config, s.tau0_s)[0][:4]:
             taus = bg.tau[k0:]
             taus = taus[taus <= horizon + 1e-3]  # frames are 1e-5 s off the 0.02 s grid
             got = particle_prediction(bg, k0, taus, chute, config, s.cells, s.width_m, "disks")
@@ -408,8 +407,7 @@ def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
 
     from analysis.fields import l1
     from sandbox import config as cfgmod
-    from sandbox.checks.batches import batch_grains
-    from sandbox.checks.compare import usable_batches
+    from sandbox.checks.batches import compared_batches
     from sandbox.checks.kinetic_compare import FORECAST_MEMBERS, particle_prediction, xi_profile
     from sandbox.store.folder import read_trajectories
 
@@ -419,7 +417,7 @@ def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
     chute = config.chutes[0]
     sd = config.physics.overlap_fraction * config.grains.diameter_m
     assert chute.name == "straight" and sd == pytest.approx(1e-5)
-    bg, k0 = usable_batches(batch_grains(traj[chute.name], config), s.tau0_s)[1]
+    bg, k0 = compared_batches(traj[chute.name], config, s.tau0_s)[0][1]
     taus = bg.tau[k0:]
     got = particle_prediction(bg, k0, taus, chute, config, s.cells, s.width_m, "forecast")
     members = []
