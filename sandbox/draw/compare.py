@@ -13,7 +13,9 @@ PARTICLE_RULE_LABELS = {
     "disks": " (hard disks)",
     "forecast": " (8 hard-disk gases)",
 }
-"""What the particle model's label adds for a collision rule other than ``P(t)``."""
+"""What the particle model's label adds for a collision rule other than ``P(t)``, the
+default, which it names instead (the figure shows the rule the model ran, and calls it
+the default only when it is)."""
 
 __all__ = ["models_figure"]
 
@@ -25,14 +27,15 @@ def models_figure(name: str, result: Any) -> Figure:
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example
-    particle_label = "particle model" + PARTICLE_RULE_LABELS.get(result.collisions, "")
+    particle_label = "particle model" + PARTICLE_RULE_LABELS.get(result.collisions,
+                                                                 " (the default)")  # fmt: skip
     fig = Figure(figsize=(19, 4.8), layout="constrained")
     ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))
     vmax = float(max(sim.max(), pred.max(), part.max()))
     for a, data, title in (
         (ax[0], sim, "simulation (first batch)"),
-        (ax[1], part, particle_label + " (the default)"),
+        (ax[1], part, particle_label),
         (ax[2], pred, "kinetic model (velocity classes)"),
     ):
         im = a.imshow(data, origin="lower", aspect="auto", extent=extent, vmin=0, vmax=vmax,
@@ -46,7 +49,7 @@ def models_figure(name: str, result: Any) -> Figure:
     bar.ax.set_title("grains\nper unit xi", fontsize=9)
     particles, classes = d["models"]["particles"], d["models"]["kinetic"]
     curves = [
-        (particle_label + " (the default)", particles["l1"], particles["l1_se"], "tab:orange",
+        (particle_label, particles["l1"], particles["l1_se"], "tab:orange",
          "-"),
         ("kinetic model (velocity classes)", classes["l1"], classes["l1_se"], "tab:green", "-"),
         ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
@@ -66,7 +69,7 @@ def models_figure(name: str, result: Any) -> Figure:
     ax[3].set_ylim(bottom=0)
     ax[3].set_title(f"{d['batches']} batches (lower is better)")
     ax[3].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2)
-    for label, key, colour in ((particle_label + " (the default)", "particles", "tab:orange"),
+    for label, key, colour in ((particle_label, "particles", "tab:orange"),
                                ("kinetic model (velocity classes)", "kinetic", "tab:green"),
                                ("thesis model", "thesis", "tab:red")):  # fmt: skip
         c = d["models"][key].get("correlation")
