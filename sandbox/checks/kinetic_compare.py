@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from analysis.fields import correlation, kernel_profile, kernel_weights, l1
 from continuum.disks import wall_slope
@@ -242,6 +243,27 @@ def moved_start(
     sd = config.physics.overlap_fraction * config.grains.diameter_m
     noise = np.random.default_rng([batch, member]).normal(0.0, sd, (2, g["x"].size))
     return {**g, "x": g["x"] + noise[0], "y": g["y"] + noise[1]}
+
+
+def depth_blind_start(
+    g: dict[str, Array], diameter_m: float, batch: int, member: int
+) -> dict[str, Array]:  # fmt: skip
+    """A batch's grains ``g`` with each grain's place and speed across the chute kept and
+    the depths and down-chute speeds, ``(y, vy)`` in pairs, dealt out among them again at
+    random, no two grains closer than ``diameter_m`` (a grain that would be is dealt
+    another's): what a model knows that does not know which grain is at which depth
+    (docs/theory.md §9.10), the ``member``-th start of the batch's (seeded by both
+    numbers)."""
+    rng = np.random.default_rng([batch, member, 2])
+    n = g["x"].size
+    order = rng.permutation(n)
+    for _ in range(100 * n):
+        close = cKDTree(np.c_[g["x"], g["y"][order]]).query_pairs(diameter_m, output_type="ndarray")
+        if close.size == 0:
+            return {**g, "y": g["y"][order], "vy": g["vy"][order]}
+        i, j = int(close[0, 0]), int(rng.integers(n))
+        order[i], order[j] = order[j], order[i]
+    raise ValueError(f"batch {batch}: no dealing of its {n} depths leaves the grains apart")
 
 
 def particle_prediction(
