@@ -95,10 +95,11 @@ def one_batch(args: tuple[Any, ...]) -> dict[str, Array]:
 
 
 def main(argv: list[str]) -> int:
-    members = int(argv[2]) if len(argv) > 2 else MEMBERS
-    if members < 4:
-        print(f"MEMBERS = {members} is not allowed: a whole number >= 4")
+    text = argv[2] if len(argv) > 2 else str(MEMBERS)
+    if not text.isdigit() or int(text) < 4:
+        print(f"MEMBERS = {text!r} is not allowed: a whole number >= 4")
         return 2
+    members = int(text)
     run = run_folder(argv, "depth-blind-")
     started = time.perf_counter()
     config, _, results = per_batch(run, one_batch, members)
