@@ -5,6 +5,9 @@ For the four chutes of the default experiment and the rice example
 equal-throughput line of the default experiment), at seeds 1..SEEDS, under:
 
 - ``ref``: a fixed 5 us step (the reference);
+- ``fixed2.5``: a fixed 2.5 us step, the control: a step more accurate than the
+  reference, so its shifts are what the measure reads for a step with no error of its
+  own (on a chaotic chute, the seed-to-seed chance alone);
 - ``fixed20``: the old default, a fixed 20 us step;
 - ``f=<f>``: the adaptive step at ``physics.overlap_fraction = f``, for each f in FS.
 
@@ -62,7 +65,7 @@ def cases() -> dict[str, ExperimentConfig]:
 
 
 def settings() -> dict[str, dict[str, float]]:
-    out = {"ref": {"dt_s": 5e-6}, "fixed20": {"dt_s": 2e-5}}
+    out = {"ref": {"dt_s": 5e-6}, "fixed2.5": {"dt_s": 2.5e-6}, "fixed20": {"dt_s": 2e-5}}
     for f in FS:
         out[f"f={f:g}"] = {"dt_s": 0.0, "overlap_fraction": f}
     return out
@@ -107,7 +110,7 @@ def run_all(seeds: int, out: Path) -> dict[tuple[str, str, int], dict[str, Any]]
         for case in cases()
     ]
     # the slowest first, so that the pool ends together
-    jobs.sort(key=lambda j: (j[1] != "ref", j[0] != "bent"))
+    jobs.sort(key=lambda j: (j[1] != "fixed2.5", j[1] != "ref", j[0] != "bent"))
     done = 0
     with ProcessPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
         for case, setting, seed in pool.map(_job, jobs):
