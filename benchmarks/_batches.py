@@ -1,9 +1,10 @@
-"""What the batch studies (``self_forecast.py``, ``half_batches.py``) share: the run
-folder they read, and every batch ``chute compare`` takes put through one function in a
-process pool."""
+"""What the batch studies (``self_forecast.py``, ``half_batches.py``, ``depth_blind.py``)
+share: the run folder they read, every batch ``chute compare`` takes put through one
+function in a process pool, and how a mean over batches is printed."""
 
 from __future__ import annotations
 
+import math
 import tempfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
@@ -52,3 +53,8 @@ def per_batch(
     for name, r in zip(names, results, strict=True):
         out[name].append(r)
     return config, traj, out
+
+
+def mean_se(a: Any) -> str:
+    """The mean over batches of ``a`` (a 1-D array) and its standard error."""
+    return f"{a.mean():.3f} +- {a.std(ddof=1) / math.sqrt(a.size):.3f}"

@@ -33,14 +33,13 @@ Run: python benchmarks/depth_blind.py [RUN_DIR] [MEMBERS]
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
 import time
 from typing import Any
 
 import numpy as np
-from _batches import per_batch, run_folder
+from _batches import mean_se, per_batch, run_folder
 
 from sandbox.checks.batches import BatchGrains
 from sandbox.checks.compare import CompareSettings
@@ -82,8 +81,7 @@ def one_batch(args: tuple[Any, ...]) -> dict[str, Array]:
     gases = []
     for m in range(members):
         start = depth_blind_start(bg.frames[k0], config.grains.diameter_m, bg.batch, m)
-        gases.append(gas(dataclasses.replace(bg, frames=(*bg.frames[:k0], start,
-                                                         *bg.frames[k0 + 1 :]))))  # fmt: skip
+        gases.append(gas(bg.with_frame(k0, start)))
     g = np.array(gases)
     out = {"default": score(particle_prediction(bg, k0, taus, chute, config, s.cells,
                                                 s.width_m)),
@@ -109,9 +107,6 @@ def main(argv: list[str]) -> int:
 
         def last(key: str, rows: list[dict[str, Array]] = rows) -> Array:
             return np.array([r[key][-1] for r in rows])
-
-        def mean_se(a: Array) -> str:
-            return f"{a.mean():.3f} +- {a.std(ddof=1) / math.sqrt(a.size):.3f}"
 
         print(f"{chute.name}: {len(rows)} batches, last frame, L1 / grains: the default "
               f"model {mean_se(last('default'))}, the gas from the batch's own depths "

@@ -25,13 +25,12 @@ Run: python benchmarks/half_batches.py [RUN_DIR] [SPLITS]
 
 from __future__ import annotations
 
-import math
 import sys
 import time
 from typing import Any
 
 import numpy as np
-from _batches import per_batch, run_folder
+from _batches import mean_se, per_batch, run_folder
 
 from sandbox.checks.batches import BatchGrains
 from sandbox.checks.compare import CompareSettings
@@ -66,11 +65,6 @@ def one_batch(args: tuple[Any, ...]) -> tuple[Array, Array, int]:
             )
             halves.append(scores(half, k0, n_t, chute, config))
     return scores(bg, k0, n_t, chute, config), np.mean(halves, axis=0), bg.count
-
-
-def mean_se(a: Array) -> str:
-    """The mean over batches and its standard error."""
-    return f"{a.mean():.3f} +- {a.std(ddof=1) / math.sqrt(a.size):.3f}"
 
 
 def main(argv: list[str]) -> int:

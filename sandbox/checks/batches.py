@@ -5,6 +5,7 @@ varying width are drawn here in the batch's frame, docs/theory.md §9.5)."""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,6 +54,11 @@ class BatchGrains:
     @property
     def count(self) -> int:
         return int(self.frames[0]["x"].size)
+
+    def with_frame(self, k: int, grains: dict[str, Array]) -> BatchGrains:
+        """This batch with its frame ``k`` replaced by ``grains``: a model started there
+        from another start (``kinetic_compare.moved_start``, ``depth_blind_start``)."""
+        return dataclasses.replace(self, frames=(*self.frames[:k], grains, *self.frames[k + 1 :]))
 
 
 def batch_grains(traj: dict[str, Array], config: ExperimentConfig) -> list[BatchGrains]:

@@ -27,7 +27,6 @@ this does not).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -284,8 +283,7 @@ def particle_prediction(
     if collisions == "forecast":  # the members' mean, each from its own moved start
         members = []
         for m in range(FORECAST_MEMBERS):
-            start = moved_start(g, config, bg.batch, m)
-            moved = dataclasses.replace(bg, frames=(*bg.frames[:k0], start, *bg.frames[k0 + 1 :]))
+            moved = bg.with_frame(k0, moved_start(g, config, bg.batch, m))
             members.append(particle_prediction(moved, k0, taus, chute, config, cells, kernel_m,
                                                "disks"))  # fmt: skip
         return np.mean(members, axis=0)
