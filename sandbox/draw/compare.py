@@ -49,8 +49,7 @@ def models_figure(name: str, result: Any) -> Figure:
     bar.ax.set_title("grains\nper unit xi", fontsize=9)
     particles, classes = d["models"]["particles"], d["models"]["kinetic"]
     curves = [
-        (particle_label, particles["l1"], particles["l1_se"], "tab:orange",
-         "-"),
+        (particle_label, particles["l1"], particles["l1_se"], "tab:orange", "-"),
         ("kinetic model (velocity classes)", classes["l1"], classes["l1_se"], "tab:green", "-"),
         ("thesis model", d["models"]["thesis"].get("l1"), d["models"]["thesis"].get("l1_se"),
          "tab:red", "-"),
