@@ -17,7 +17,9 @@
 - :mod:`continuum.steady`: steady states computed without marching (oracles).
 - :mod:`continuum.kinetic`: the kinetic model, inelastic hard rods on a line with a
   distribution of velocities at each place (docs/theory.md §9), and
-  :mod:`continuum.kinetic_frame`, the same between walls that move; and
+  :mod:`continuum.kinetic_frame`, the same between walls that move
+  (:mod:`continuum.kinetic_jit`: its loops compiled where numba is installed, the
+  same numbers bit for bit); and
   :mod:`continuum.particles`, the same equation solved with particles that carry
   their down-chute speed and depth, between the chute's own walls (§9.7).
 - :mod:`continuum.api`: :func:`solve_riemann` and :func:`run_case`, for scripts.

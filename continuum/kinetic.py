@@ -48,6 +48,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
+from . import kinetic_jit
 from .errors import bad
 
 Array = NDArray[np.float64]
@@ -166,42 +167,69 @@ def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side:
     ``v_wall``: a grain at ``u`` comes back at ``V - e_w (u - V)``, split between the two
     classes either side so that its number and its energy in the wall's frame are kept.
     A rebound slower (in the wall's frame) than the slowest class moving away comes back
-    in that class, one faster than the fastest in that one.
+    in that class, one faster than the fastest in that one (:func:`wall_split`, as a
+    matrix).
 
     >>> moving_wall_table(VelocityClasses(4, 1.0), 1.0, 0.5, "left")[:, 1].tolist()
     [0.0, 0.0, 0.0, 1.0]
     """
+    into, lo, hi, wgt = wall_split(classes, e_w, v_wall, side)
+    out = np.zeros((classes.count, classes.count))
+    out[lo, into] += wgt  # each column once per line: no repeated index
+    out[hi, into] += 1.0 - wgt
+    return out
+
+
+WallSplit = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64], Array]
+"""``(into, lo, hi, w)``: the classes moving into a wall, in increasing order, and for
+each the two classes its grains come back in, a share ``w`` in ``lo`` and ``1 - w`` in
+``hi``."""
+
+
+def wall_split(classes: VelocityClasses, e_w: float, v_wall: float, side: str) -> WallSplit:
+    """Where a wall moving at ``v_wall`` sends the grains of each class moving into it
+    (:data:`WallSplit`); the rule of :func:`moving_wall_table`, whose matrix it is.
+    :mod:`continuum.kinetic_jit` repeats this arithmetic step for step."""
     if not (math.isfinite(e_w) and 0.0 <= e_w <= 1.0):
         raise bad("e_w", e_w, "a restitution coefficient from 0 to 1")
     u = classes.u
-    m = classes.count
-    out = np.zeros((m, m))
     sign = 1.0 if side == "left" else -1.0  # away from the left wall: u > V
     rel = sign * (u - v_wall)  # > 0: moving away from this wall
     away = np.flatnonzero(rel > 0)
     into = np.flatnonzero(rel < 0)
     if into.size == 0:
-        return out
+        none = np.zeros(0, dtype=np.int64)
+        return none, none, none, np.zeros(0)
     if away.size == 0:  # every class moves into the wall: none could carry a grain back
         raise bad(
             "v_wall", v_wall, f"a wall speed below the fastest velocity class, "
             f"{float(np.abs(u).max()):.4g} m/s: classes that span the walls' speeds",
         )  # fmt: skip
-    order = np.argsort(rel[away])
-    away, speeds = away[order], rel[away][order]
-    speed = e_w * -rel[into]
+    away = away if sign > 0 else away[::-1]  # slowest away from the wall first
+    speeds = rel[away]
     if away.size == 1:
-        out[away[0], into] = 1.0
-        return out
+        one = np.full(into.size, away[0], dtype=np.int64)
+        return into, one, one, np.ones(into.size)
+    speed = e_w * -rel[into]
     hi = np.clip(np.searchsorted(speeds, speed), 1, away.size - 1)
     lo = hi - 1
     s_lo, s_hi = speeds[lo], speeds[hi]
-    wgt = np.clip((s_hi**2 - speed**2) / (s_hi**2 - s_lo**2), 0.0, 1.0)
+    wgt = np.clip((s_hi * s_hi - speed * speed) / (s_hi * s_hi - s_lo * s_lo), 0.0, 1.0)
     # slower than the slowest class moving away: all in it; faster than the fastest: all in it
     wgt = np.where(speed <= speeds[0], 1.0, np.where(speed >= speeds[-1], 0.0, wgt))
-    out[away[lo], into] += wgt  # each column once per line: no repeated index
-    out[away[hi], into] += 1.0 - wgt
-    return out
+    return into, away[lo], away[hi], wgt
+
+
+def reflect(out: Array, split: WallSplit, count: int) -> Array:
+    """The flux per class that a wall sends back of the flux ``out`` (per class) going
+    into it: each class's share in its ``lo`` and then its ``hi`` class, summed in that
+    order (the compiled path sums in the same order, so the two agree bit for bit)."""
+    into, lo, hi, wgt = split
+    gone = out[into]
+    back = np.bincount(
+        np.concatenate([lo, hi]), np.concatenate([wgt * gone, (1.0 - wgt) * gone]), count
+    )
+    return np.asarray(back, dtype=float)
 
 
 def remap(f: Array, old: VelocityClasses, new: VelocityClasses) -> Array:
@@ -332,8 +360,11 @@ class KineticModel:
 
     # collisions --------------------------------------------------------------
     def collision_rate(self, f: Array) -> Array:
-        """``df/dt`` of the collisions at ``P = 1`` (per cell and class)."""
+        """``df/dt`` of the collisions at ``P = 1`` (per cell and class); compiled where
+        numba is installed (:mod:`continuum.kinetic_jit`, the same numbers bit for bit)."""
         t = self.table
+        if kinetic_jit.enabled():
+            return kinetic_jit.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
         pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
         return np.asarray((self.gain @ pairs.T).T, dtype=float)
 

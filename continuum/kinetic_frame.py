@@ -22,14 +22,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kinetic_jit
 from .errors import bad
 from .kinetic import (
     KineticModel,
     VelocityClasses,
+    WallSplit,
     _minmod,
-    moving_wall_table,
     output_times,
+    reflect,
     remap,
+    wall_split,
 )
 
 Array = NDArray[np.float64]
@@ -51,7 +54,7 @@ class FrameKinetic(KineticModel):
     ``width_m`` is unused but for the checks (give the initial width)."""
 
     frame: Frame = field(default_factory=lambda: fixed_frame(1.0))
-    _tables: dict[tuple[float, float], tuple[Array, Array]] = field(
+    _tables: dict[tuple[float, float], tuple[WallSplit, WallSplit]] = field(
         default_factory=dict, init=False, repr=False
     )
 
@@ -67,15 +70,15 @@ class FrameKinetic(KineticModel):
     def xi_faces(self) -> Array:
         return np.asarray(np.arange(self.cells + 1) * self.dxi, dtype=float)
 
-    def _wall_tables(self, dl: float, dw: float) -> tuple[Array, Array]:
+    def _wall_tables(self, dl: float, dw: float) -> tuple[WallSplit, WallSplit]:
         """Where the grains each wall sends back go, for walls moving at ``dl`` and
         ``dl + dw``: the last two kept (a step's second stage is the next one's first)."""
         key = (dl, dw)
         if key not in self._tables:
             if len(self._tables) >= 2:
                 self._tables.pop(next(iter(self._tables)))
-            left = moving_wall_table(self.classes, self.e_w, dl, "left")
-            self._tables[key] = (left, moving_wall_table(self.classes, self.e_w, dl + dw, "right"))
+            left = wall_split(self.classes, self.e_w, dl, "left")
+            self._tables[key] = (left, wall_split(self.classes, self.e_w, dl + dw, "right"))
         return self._tables[key]
 
     def _fluxes_at(self, r: Array, t: float) -> Array:
@@ -92,8 +95,8 @@ class FrameKinetic(KineticModel):
         out_left = np.where(a[0] < 0, lo_face[0] * a[0], 0.0)
         out_right = np.where(a[-1] > 0, hi_face[-1] * a[-1], 0.0)
         back_left, back_right = self._wall_tables(dl, dw)
-        flux[0] = out_left - back_left @ out_left
-        flux[-1] = out_right - back_right @ out_right
+        flux[0] = out_left - reflect(out_left, back_left, u.size)
+        flux[-1] = out_right - reflect(out_right, back_right, u.size)
         return flux
 
     def _rate_at(self, r: Array, t: float) -> Array:
@@ -101,7 +104,16 @@ class FrameKinetic(KineticModel):
         return -(flux[1:] - flux[:-1]) / self.dxi
 
     def transport_at(self, r: Array, t: float, dt: float) -> Array:
-        """One Heun step of the streaming in the moving frame, from ``t``."""
+        """One Heun step of the streaming in the moving frame, from ``t``: compiled
+        where numba is installed (:mod:`continuum.kinetic_jit`, the same numbers bit
+        for bit), in numpy otherwise."""
+        if kinetic_jit.enabled():
+            u = self.classes.u
+            fast = kinetic_jit.heun_step(
+                r, u, self.xi_faces, self.frame(t), self.frame(t + dt), dt, self.e_w
+            )
+            if fast is not None:
+                return fast
         r1 = r + dt * self._rate_at(r, t)
         r2 = r1 + dt * self._rate_at(r1, t + dt)
         return np.asarray(0.5 * (r + r2), dtype=float)
