@@ -31,11 +31,16 @@ except ImportError:  # pragma: no cover - the numpy path is the fallback
     numba = None  # type: ignore[assignment]
 
 
-def _plain(fn: Any) -> Any:  # pragma: no cover - without numba the loops are not used
-    return fn
-
-
-_compile = numba.njit(cache=True) if numba is not None else _plain  # lazy: at first call
+def _compile(fn: Any) -> Any:
+    """``fn`` compiled by numba at its first call, and cached on disk where numba finds
+    a place to (compiling costs some 6 s a process, loading 0.4 s); ``fn`` itself
+    without numba."""
+    if numba is None:  # pragma: no cover - without numba the loops are not used
+        return fn
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:  # pragma: no cover - no writable cache folder anywhere
+        return numba.njit(cache=False)(fn)
 
 
 def enabled() -> bool:

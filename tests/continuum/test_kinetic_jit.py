@@ -101,3 +101,25 @@ def test_a_whole_staged_march_is_the_same_on_both_paths(monkeypatch) -> None:
     for t in slow:
         np.testing.assert_array_equal(fast[t], slow[t])
     assert slow[0.08].sum() == pytest.approx(slow[0.02].sum(), rel=1e-12)  # grains kept
+
+
+def test_with_nowhere_to_cache_the_loops_still_compile(monkeypatch) -> None:
+    """numba refuses ``cache=True`` when it finds no writable folder (a read-only
+    install and home): the loops are then compiled uncached, not an import error."""
+    import importlib
+
+    from numba.core import caching
+
+    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # its name in numba < 0.61
+    monkeypatch.setattr(impl, "_locator_classes", [])
+    fresh = importlib.reload(kinetic_jit)
+    try:
+        assert fresh._heun._cache.__class__.__name__ == "NullCache"
+        model = KineticModel(0.1, 6, VelocityClasses.spanning(4, 0.5), 0.5, 0.9)
+        f = sparse_state(np.random.default_rng(1), (6, 4))
+        out = fresh.collision_rate(f, model.table.j, model.table.k, model.table.g, model.gain)
+        monkeypatch.setenv("CHUTE_NO_JIT", "1")
+        np.testing.assert_array_equal(out, model.collision_rate(f))
+    finally:
+        monkeypatch.undo()
+        importlib.reload(kinetic_jit)
