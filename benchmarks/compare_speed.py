@@ -59,9 +59,9 @@ def main(argv: list[str]) -> None:
     equal = True
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats):
-            order = (True, False) if i % 2 == 0 or not compiled else (False, True)
+            sides = ((True, False) if i % 2 == 0 else (False, True)) if compiled else (True,)
             got = {}
-            for numpy_only in order if compiled else (True,):
+            for numpy_only in sides:
                 wall, got[numpy_only] = timed(run, Path(tmp), numpy_only)
                 walls[numpy_only].append(wall)
                 print(f"repeat {i + 1}: {'numpy' if numpy_only else 'numba'} {wall:.1f} s")

@@ -21,14 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import jit
+from .jit import numba  # None without numba: the numpy path is the fallback
 
 Array = NDArray[np.float64]
 Ints = NDArray[np.int64]
-
-try:  # optional
-    import numba
-except ImportError:  # pragma: no cover - the numpy path is the fallback
-    numba = None  # type: ignore[assignment]
 
 
 def _compile(fn: Any) -> Any:
