@@ -38,7 +38,7 @@ Array = NDArray[np.float64]
 Wall = Callable[[Array], Array]
 """Depth ``y`` (m down the chute) -> the wall's ``x`` (m)."""
 
-__all__ = ["Wall", "disk_step", "wall_slope", "window_pairs"]
+__all__ = ["Wall", "disk_step", "wall_kick", "wall_slope", "window_pairs"]
 
 
 def window_pairs(xs: Array, reach: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
@@ -159,7 +159,7 @@ class _Gas:
         s, normal = _across(wall, tc, self.y0[m], u[m], v[m], g)
         if sign * normal >= 0:
             return []  # moving away from it, or along it
-        du = (1.0 + e_w) * normal / (1.0 + s * s)
+        du = wall_kick(normal, s, e_w)
         u[m] -= du
         v[m] += s * du
         self._moved(m, tc, xm, ym)
@@ -189,6 +189,15 @@ class _Gas:
         self._moved(p, tc, xp, yp)
         self._moved(r, tc, xr, yr)
         return [p, r]
+
+
+def wall_kick(normal: Array | float, s: Array | float, e_w: float) -> Array | float:
+    """The 2-D wall law for a wall of slope ``s = dx/dy`` (docs/theory.md §9.7): a grain
+    moving into it with ``normal = u - s v`` (its speed across the wall times
+    ``sqrt(1 + s^2)``) leaves with ``u - du`` and ``v + s du``, ``du`` returned here; its
+    speed along the wall is kept and its speed across it reversed and scaled by
+    ``e_w``."""
+    return (1.0 + e_w) * normal / (1.0 + s * s)
 
 
 def _wall_time(

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .disks import Wall, disk_step, wall_slope, window_pairs
+from .disks import Wall, disk_step, wall_kick, wall_slope, window_pairs
 from .errors import bad
 from .kinetic import output_times
 
@@ -176,7 +176,7 @@ class ParticleKinetic:
             s = wall_slope(wall, y[past])
             normal = u[past] - s * v[past]  # across the wall, times sqrt(1 + s^2)
             into = sign * normal < 0
-            du = np.where(into, (1.0 + self.e_w) * normal / (1.0 + s * s), 0.0)
+            du = np.where(into, wall_kick(normal, s, self.e_w), 0.0)
             u[past] -= du
             v[past] += s * du
             # mirrored back, the distance past the wall scaled as the speed across it:

@@ -510,6 +510,25 @@ def test_a_dense_gas_is_the_brute_force_event_driven_gas_whatever_the_step(steps
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
 
 
+def test_the_wall_law_keeps_the_speed_along_the_wall_and_scales_the_one_across_it() -> None:
+    # wall_kick against the geometry, by another path: the velocity split into its
+    # parts along the wall's tangent (s, 1) / sqrt(1 + s^2) and its normal
+    # (1, -s) / sqrt(1 + s^2); the first is kept, the second becomes -e_w times itself
+    from continuum.disks import wall_kick
+
+    rng = np.random.default_rng(5)
+    s, u, v = rng.uniform(-2, 2, 200), rng.normal(0, 1, 200), rng.normal(0, 3, 200)
+    for e_w in (0.0, 0.55, 1.0):
+        du = wall_kick(u - s * v, s, e_w)
+        u1, v1 = u - du, v + s * du
+        root = np.sqrt(1 + s * s)
+        along0, across0 = (s * u + v) / root, (u - s * v) / root
+        along1, across1 = (s * u1 + v1) / root, (u1 - s * v1) / root
+        np.testing.assert_allclose(along1, along0, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(across1, -e_w * across0, rtol=0, atol=1e-12)
+    assert wall_kick(-0.4, 0.0, 0.5) == pytest.approx(-0.6)  # a wall along the chute
+
+
 def test_a_disk_falling_onto_a_sloped_wall_leaves_it_by_the_closed_form() -> None:
     # the left wall x = a + s y (for the disk's centre), a disk moving into it while
     # accelerated down the chute: it touches at the root of x0 + u t = a + s y(t), is
