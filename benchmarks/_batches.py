@@ -12,8 +12,8 @@ from pathlib import Path
 from typing import Any
 
 from sandbox import config as cfgmod
-from sandbox.checks.batches import compared_batches
-from sandbox.checks.compare import CompareSettings
+from sandbox.compare.batches import compared_batches
+from sandbox.compare.settings import CompareSettings
 from sandbox.store.folder import read_trajectories
 
 

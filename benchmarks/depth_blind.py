@@ -41,14 +41,14 @@ from typing import Any
 import numpy as np
 from _batches import mean_se, per_batch, run_folder
 
-from sandbox.checks.batches import BatchGrains
-from sandbox.checks.compare import CompareSettings
-from sandbox.checks.kinetic_compare import (
+from sandbox.compare.batches import BatchGrains
+from sandbox.compare.kinetic import (
     depth_blind_start,
     l1_xi,
     particle_prediction,
     xi_profile,
 )
+from sandbox.compare.settings import CompareSettings
 
 Array = Any
 MEMBERS = 32

@@ -32,9 +32,9 @@ from typing import Any
 import numpy as np
 from _batches import mean_se, per_batch, run_folder
 
-from sandbox.checks.batches import BatchGrains
-from sandbox.checks.compare import CompareSettings
-from sandbox.checks.kinetic_compare import l1_xi, particle_prediction, xi_profile
+from sandbox.compare.batches import BatchGrains
+from sandbox.compare.kinetic import l1_xi, particle_prediction, xi_profile
+from sandbox.compare.settings import CompareSettings
 
 Array = Any
 SPLITS = 2

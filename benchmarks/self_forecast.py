@@ -33,9 +33,9 @@ from typing import Any
 import numpy as np
 from _batches import per_batch, run_folder
 
-from sandbox.checks.batches import batches_meet
-from sandbox.checks.compare import CompareSettings
-from sandbox.checks.kinetic_compare import l1_xi, moved_start, xi_profile
+from sandbox.compare.batches import batches_meet
+from sandbox.compare.kinetic import l1_xi, moved_start, xi_profile
+from sandbox.compare.settings import CompareSettings
 from sandbox.geometry import Chute
 from sandbox.model import world
 

@@ -386,9 +386,9 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     import os
 
-    from ..checks.batches import first_batches
-    from ..checks.compare import CompareSettings
-    from ..checks.models import ModelsComparison, compare_models
+    from ..compare.batches import first_batches
+    from ..compare.models import ModelOptions, ModelsComparison, compare_models
+    from ..compare.settings import CompareSettings
     from ..draw.compare import models_figure
     from ..store.folder import load_run, read_trajectories, save_figure, write_json
 
@@ -410,16 +410,8 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         if not diagram.closed:
             raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
     workers = min(os.cpu_count() or 1, 4)
-    results = compare_models(
-        config,
-        traj,
-        settings,
-        diagram,
-        workers=workers,
-        classes=args.classes,
-        refine=args.refine,
-        collisions=args.particle_collisions,
-    )
+    options = ModelOptions(args.classes, args.refine, args.particle_collisions)
+    results = compare_models(config, traj, settings, diagram, workers, options)
     out = {name: r.as_dict() for name, r in results.items()}
     summary = {"format_version": 2, "settings": dataclasses.asdict(settings), "chutes": out}
     write_json(run_dir / "compare.json", summary)
@@ -438,10 +430,10 @@ def compare_table(out: dict[str, Any]) -> str:
     """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
     each model and reference."""
     cols = ["particles", "classes", "thesis", "constant", "others", "free"]
-    from ..draw.compare import PARTICLE_RULE_LABELS
+    from ..compare.rules import COLLISION_RULES
 
     rules = {r.get("models", {}).get("particles", {}).get("collisions") for r in out.values()}
-    rule = "".join(sorted({PARTICLE_RULE_LABELS.get(str(k), "") for k in rules}))
+    rule = "".join(sorted({COLLISION_RULES[k].label for k in rules if k in COLLISION_RULES}))
     lines = ["L1 distance / grains (lower is better): the kinetic equation solved with "
              f"particles{rule} (the default model) and on velocity classes, the thesis model, "
              "constant density, the other batches' mean, free flight of the batch's grains; "

@@ -7,6 +7,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..compare.rules import COLLISION_RULES, DEFAULT_RULE, rules_help
+
 DESCRIPTION = """\
 Chute flow of grains: simulate grains sliding down inclined chutes (pymunk,
 SI units: metres, seconds, kilograms), record every grain leaving at the
@@ -389,12 +391,9 @@ def _add_compare(sub: Any) -> None:
     )
     m.add_argument(
         "--particle-collisions",
-        choices=("batch", "depth", "disks", "forecast"),
-        default="batch",
-        help="the particle model's collisions: at the batch's P(t) (batch, the default); "
-        "where two grains cross with depths within a diameter (depth); where they touch "
-        "in the plane, as disks (disks, a hard-disk gas); or the mean of 8 hard-disk gases "
-        "from starts moved by f d (forecast); one particle a grain for the last three",
+        choices=tuple(COLLISION_RULES),
+        default=DEFAULT_RULE,
+        help=rules_help(),
     )
     m.add_argument(
         "--batches",

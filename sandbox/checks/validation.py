@@ -29,6 +29,7 @@ from ..geometry import ChannelledChute, StraightChute, thesis_chutes
 from ..model import world
 from ..model.pool import simulate_all
 from ..model.run import simulate_chute
+from ..model.step import step_rule
 
 
 class Bounces(NamedTuple):
@@ -350,10 +351,11 @@ def run_cases(
     )
     if not quick:
         note("oblique impacts at each chute's 99th-percentile approach speed, default step")
-        ph = PhysicsConfig()
+        base = ExperimentConfig()
+        rule = step_rule(base, base.chutes[0])
+        assert rule is not None  # the default step adapts
         for chute, speed in p99.items():
-            # the adaptive step a contact forming at this speed gets: f d / w
-            dt = min(ph.dt_max_s, ph.overlap_fraction * GrainConfig().diameter_m / speed)
+            dt = rule.contact_step(speed)  # the step a contact forming at this speed gets
             out[f"oblique impact error at {chute}'s p99 approach {speed:.2g} m/s"] = _case(
                 oblique_error(speed, dt), 0.0, 0.01, v_rel_dt_over_d=speed * dt / 1e-3
             )

@@ -1,34 +1,27 @@
 """``compare_<chute>.png``: the simulation against every continuum model, and the
-references (:mod:`sandbox.checks.kinetic_compare`)."""
+references (:mod:`sandbox.compare.kinetic`)."""
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-PARTICLE_RULE_LABELS = {
-    "depth": " (own depths)",
-    "disks": " (hard disks)",
-    "forecast": " (8 hard-disk gases)",
-}
-"""What the particle model's label adds for a collision rule other than ``P(t)``, the
-default, which it names instead (the figure shows the rule the model ran, and calls it
-the default only when it is)."""
+from ..compare.models import ModelsComparison
+from ..compare.rules import collision_rule
 
 __all__ = ["models_figure"]
 
 
-def models_figure(name: str, result: Any) -> Figure:
+def models_figure(name: str, result: ModelsComparison) -> Figure:
     """The first batch simulated and predicted (x-tau images, per unit xi), the L1
     distance of each model and reference against tau, and the correlation of the
     models' fluctuations with the simulation's."""
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example
-    particle_label = "particle model" + PARTICLE_RULE_LABELS.get(result.collisions,
-                                                                 " (the default)")  # fmt: skip
+    # the rule the model ran, called the default only when it is
+    rule = collision_rule(result.collisions).label or " (the default)"
+    particle_label = "particle model" + rule
     fig = Figure(figsize=(19, 4.8), layout="constrained")
     ax = fig.subplots(1, 5)
     extent = (0.0, 1.0, float(taus[0]), float(taus[-1]))

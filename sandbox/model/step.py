@@ -159,16 +159,22 @@ class StepRule:
             approach = max(self._pairs(state, horizon, kick), wall)
         if release_in <= horizon:
             approach = max(approach, self.inlet_m_s)
-        bounds = {
-            "dt_max": self.dt_max,
-            "tunnel": tunnel,
-            "overlap": self.overlap * self.thin / approach if approach > 0 else math.inf,
-        }
+        bounds = {"dt_max": self.dt_max, "tunnel": tunnel, "overlap": self.overlap_bound(approach)}
         bound = min(bounds, key=lambda k: bounds[k])
         target = bounds[bound]
         if target < self.dt_min:
             target, bound = self.dt_min, "dt_min"
         return Choice(target, steps_within(dt, target, budget), bound, approach)
+
+    def overlap_bound(self, approach: float) -> float:
+        """The longest step that lets a contact forming at normal speed ``approach``
+        overlap at most ``f d`` before it is resolved: ``f d / approach``."""
+        return self.overlap * self.thin / approach if approach > 0 else math.inf
+
+    def contact_step(self, approach: float) -> float:
+        """The step a contact forming at ``approach`` gets from this rule, away from any
+        other bound: the overlap bound within ``[dt_min, dt_max]``."""
+        return max(self.dt_min, min(self.dt_max, self.overlap_bound(approach)))
 
     def horizon(self, dt: float, between: float) -> float:
         """How far ahead (s) the overlap bound looks for steps ``dt`` with at most

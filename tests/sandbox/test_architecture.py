@@ -1,5 +1,5 @@
 """The house rules, read from the code's own imports and shapes: imports flow one way
-(app -> draw -> checks -> store -> model -> config -> geometry -> errors), no import
+(app -> draw -> compare -> checks -> store -> model -> config -> geometry -> errors), no import
 cycle, pymunk only in ``sandbox.model.world``, ``analysis`` and ``continuum`` free of
 the packages above them, and no module or function longer than a reader can hold."""
 
@@ -13,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 PACKAGES = ("sandbox", "analysis", "continuum")
 
-LAYERS = ("errors", "geometry", "config", "model", "store", "checks", "draw", "app")
+LAYERS = ("errors", "geometry", "config", "model", "store", "checks", "compare", "draw", "app")
 """The rooms of ``sandbox``, bottom first: each imports only from its own and lower ones."""
 
 MODULE_LINES = 500

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from continuum.kinetic import VelocityClasses
-from sandbox.checks.kinetic_compare import (
+from sandbox.compare.kinetic import (
     ballistic,
     batch_frame,
     class_grids,

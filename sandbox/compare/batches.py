@@ -1,7 +1,6 @@
 """The grains of each batch, frame by frame, and the walls at the batch's depth: what
-both comparisons of a run with the continuum models start from (the kinetic model's,
-``kinetic_compare``, and the thesis model's, ``compare``, whose fields on a chute of
-varying width are drawn here in the batch's frame, docs/theory.md §9.5)."""
+both comparisons of a run with the continuum models start from (the kinetic models',
+:mod:`sandbox.compare.kinetic`, and the thesis model's, :mod:`sandbox.compare.thesis`)."""
 
 from __future__ import annotations
 
@@ -17,7 +16,7 @@ from continuum.kinetic_frame import Frame
 from ..config import ExperimentConfig
 from ..errors import ConfigError
 from ..geometry import Chute
-from .compare import BatchFields, CompareSettings, usable_batches
+from .settings import usable_batches
 
 Array = NDArray[np.float64]
 
@@ -146,38 +145,3 @@ def batch_frame(
         )
 
     return frame
-
-
-def reference_width(chute: Chute) -> float:
-    """The width the fields of a chute of varying width are drawn on: its exit's."""
-    return float(chute.right_x(chute.exit_y) - chute.left_x(chute.exit_y))
-
-
-def frame_fields(
-    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
-) -> list[BatchFields]:
-    """Fields of every batch of a chute whose width varies, per unit ``xi * W_ref``
-    (``xi`` each grain's place between the walls at its own depth, ``W_ref`` the exit's
-    width: :func:`reference_width`), at every frame with the whole batch on the chute;
-    each batch with the walls at its depth predicted from its mean depth and speed at
-    tau0 (free fall, the kinetic comparison's rule), which the thesis model follows."""
-    w_ref = reference_width(chute)
-    g = config.physics.g_along_m_s2
-    out = []
-    for bg in batch_grains(traj, config):
-        k0 = min(int(np.searchsorted(bg.tau, settings.tau0_s - 1e-9)), bg.tau.size - 1)
-        g0 = bg.frames[k0]
-        frame = batch_frame(chute, float(g0["y"].mean()), float(g0["vy"].mean()), g,
-                            float(bg.tau[k0]), float(bg.tau[-1]))  # fmt: skip
-        dens, flux = [], []
-        for fr in bg.frames:
-            left, width = walls_at(chute, fr["y"])
-            xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
-            f = settings.coarse_grain(xi * w_ref, fr["vx"], w_ref)
-            dens.append(f.density)
-            flux.append(f.flux)
-        stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
-        fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
-                             frame=frame, stretch=stretch)  # fmt: skip
-        out.append(fields)
-    return out

@@ -44,6 +44,7 @@ from continuum.particles import ParticleKinetic
 from ..config import ExperimentConfig
 from ..geometry import Chute
 from .batches import BatchGrains, batch_frame, compared_batches, walls_at
+from .rules import DEFAULT_RULE, CollisionRule, collision_rule
 
 Array = NDArray[np.float64]
 
@@ -54,34 +55,10 @@ REFINE = 2
 """The kinetic model's cells per comparison cell: a kernel as wide as a comparison cell
 would otherwise be smeared by the transport scheme within a few steps."""
 
-COPIES = 20
-"""Particles per grain of the particle model (``continuum.particles``; the README's
-convergence table)."""
-
 PARTICLE_DT_S = 1e-3
 """The particle model's step: crossings are found exactly whatever the step, and a
 sloped wall's mirror image is exact to first order in it; the hard-disk gas
 (``"disks"``) is event-driven, walls included, and does not depend on it."""
-FORECAST_MEMBERS = 8
-"""Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""
-COLLISION_RULES = {
-    "batch": "P(t) = min(1, d / (sqrt(pi) sd_y(t))), sd_y(t)^2 = var(y + (t - tau0) v_y) at tau0",
-    "depth": "two grains collide where they cross in x with depths within d (one particle a grain)",
-    "disks": "two grains collide where they touch in the chute plane, as frictionless disks of "
-    "diameter d (one particle a grain)",
-    "forecast": f"the mean of {FORECAST_MEMBERS} hard-disk gases (disks), each from the "
-    "batch's grains moved by normal noise of sd f d in x and y (f: physics.overlap_fraction)",
-}
-"""The particle model's collision rules: the batch's ``P(t)``, of which the other is the
-unaveraged form (docs/theory.md §9.8); the hard-disk gas, and its ensemble forecast
-(§9.9)."""
-
-
-def particle_copies(collisions: str) -> int:
-    """Particles a grain under a collision rule: :data:`COPIES` at ``P(t)``, one by the
-    grains' own depths (copies of a grain at one depth would meet a near grain's copies
-    all at once, theory §9.8)."""
-    return 1 if collisions in ("depth", "disks", "forecast") else COPIES
 
 
 def xi_profile(
@@ -191,7 +168,7 @@ class KineticOutcome:
 def predict_batch(
     bg: BatchGrains, k0: int, n_t: int, chute: Chute, config: ExperimentConfig, cells: int,
     kernel_m: float, classes_count: int = CLASSES, refine: int = REFINE,
-    collisions: str = "batch",
+    collisions: str = DEFAULT_RULE,
 ) -> KineticOutcome:  # fmt: skip
     """The kinetic prediction and the ballistic reference of one batch, from frame
     ``k0`` over ``n_t`` frames (``collisions``: the particle model's rule, see
@@ -267,33 +244,42 @@ def depth_blind_start(
 
 def particle_prediction(
     bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
-    kernel_m: float, collisions: str = "batch", copies: int | None = None,
+    kernel_m: float, collisions: str = DEFAULT_RULE, copies: int | None = None,
 ) -> Array:  # fmt: skip
     """The particle model's profiles per unit ``xi`` (at each particle's own depth), from
-    the batch's grains at frame ``k0``: each grain ``copies`` particles (by default
-    :func:`particle_copies` of the rule) with its place, depth and velocity, the chute's
-    own walls, and the random numbers seeded by the batch's number. ``collisions``:
+    the batch's grains at frame ``k0``: each grain ``copies`` particles (by default the
+    rule's :attr:`~sandbox.compare.rules.CollisionRule.copies`) with its place, depth and
+    velocity, the chute's own walls, and the random numbers seeded by the batch's number.
+    ``collisions`` names a rule of :data:`~sandbox.compare.rules.COLLISION_RULES`:
     ``"batch"``, crossings collide at the class model's ``P(t)``; ``"depth"``, when the
     two grains' depths are within a diameter; ``"disks"``, where two grains touch in the
     plane, as disks whose centres stay half a diameter from the walls; ``"forecast"``,
-    the mean of :data:`FORECAST_MEMBERS` such hard-disk gases, each from the grains
-    moved by normal noise of sd ``f d`` (how far the simulation's contacts may overlap),
-    seeded by the batch's and the member's numbers (:data:`COLLISION_RULES`)."""
+    the mean of its members' hard-disk gases, each from the grains moved by normal noise
+    of sd ``f d`` (how far the simulation's contacts may overlap), seeded by the batch's
+    and the member's numbers."""
+    rule = collision_rule(collisions)
     g = bg.frames[k0]
-    if collisions == "forecast":  # the members' mean, each from its own moved start
+    if rule.member is not None:  # the members' mean, each from its own moved start
         members = []
-        for m in range(FORECAST_MEMBERS):
+        for m in range(rule.members):
             moved = bg.with_frame(k0, moved_start(g, config, bg.batch, m))
             members.append(particle_prediction(moved, k0, taus, chute, config, cells, kernel_m,
-                                               "disks"))  # fmt: skip
+                                               rule.member))  # fmt: skip
         return np.mean(members, axis=0)
-    phys = config.physics
-    by_depth = collisions in ("depth", "disks")
-    copies = particle_copies(collisions) if copies is None else copies
+    return _one_model(bg, k0, taus, chute, config, cells, kernel_m, rule,
+                      rule.copies if copies is None else copies)  # fmt: skip
 
+
+def _one_model(
+    bg: BatchGrains, k0: int, taus: Array, chute: Chute, config: ExperimentConfig, cells: int,
+    kernel_m: float, rule: CollisionRule, copies: int,
+) -> Array:  # fmt: skip
+    """:func:`particle_prediction` of one model under ``rule`` (no members)."""
+    g = bg.frames[k0]
+    phys = config.physics
     # disks keep their centres half a diameter from a wall, along its normal; the other
     # rules' particles are points, as the class model's grains
-    inset = 0.5 * config.grains.diameter_m if collisions == "disks" else 0.0
+    inset = 0.5 * config.grains.diameter_m if rule.disks else 0.0
 
     def wall(side: Any, sign: float) -> Any:
         def at(y: Array) -> Array:
@@ -310,8 +296,9 @@ def particle_prediction(
         wall(chute.left_x, 1.0), wall(chute.right_x, -1.0), e=phys.restitution_grain_grain,
         e_w=phys.restitution_grain_wall, g_along=phys.g_along_m_s2,
         p_of_t=collision_fraction(g, config.grains.diameter_m, float(taus[0])), copies=copies,
-        dt=PARTICLE_DT_S, seed=bg.batch, depth_m=config.grains.diameter_m if by_depth else None,
-        contact="disks" if collisions == "disks" else "rods",
+        dt=PARTICLE_DT_S, seed=bg.batch,
+        depth_m=config.grains.diameter_m if rule.by_depth else None,
+        contact="disks" if rule.disks else "rods",
     )  # fmt: skip
     out = model.run(g["x"], g["y"], g["vx"], g["vy"], [float(t) for t in taus], float(taus[0]))
     return np.array(
@@ -383,7 +370,7 @@ def check_chute(
 def predict_batches(
     traj: dict[str, Array], chute: Chute, config: ExperimentConfig, cells: int, kernel_m: float,
     tau0: float, classes: int = CLASSES, refine: int = REFINE, share: tuple[int, int] = (0, 1),
-    collisions: str = "batch",
+    collisions: str = DEFAULT_RULE,
 ) -> tuple[list[KineticOutcome], list[int]]:  # fmt: skip
     """The batches of :func:`check_chute` predicted, with their grains; ``share = (i,
     k)``: only the ``i``-th of ``k`` consecutive runs of them (a share of the work for

@@ -11,7 +11,8 @@ import pytest
 
 from analysis.fields import coarse_grain, measured_diagram, velocity_roots
 from continuum import diagrams
-from sandbox.checks.compare import BatchFields, CompareSettings, compare_fields
+from sandbox.compare.settings import CompareSettings
+from sandbox.compare.thesis import BatchFields, compare_fields
 
 
 @pytest.mark.parametrize("kernel", ["gaussian", "lucy"])
@@ -152,7 +153,7 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
 
     from sandbox import config as cfgmod
     from sandbox.app.cli import main
-    from sandbox.checks.compare import batch_fields
+    from sandbox.compare.thesis import batch_fields
     from sandbox.store.folder import read_trajectories
 
     config = cfgmod.load(default_run / "config.toml")
@@ -314,14 +315,13 @@ def test_compare_with_collisions_by_the_grains_own_depths(default_run, capsys) -
     the command itself refuses a rule it does not know)."""
     from sandbox import config as cfgmod
     from sandbox.app.cli import main
-    from sandbox.checks.models import compare_models
+    from sandbox.compare.models import ModelOptions, compare_models
     from sandbox.store.folder import read_trajectories
 
     config = cfgmod.load(default_run / "config.toml")
     config = dataclasses.replace(config, chutes=config.chutes[:1])
     traj = read_trajectories(default_run / "trajectories.npz")
-    got = compare_models(config, traj, CompareSettings(), classes=8, refine=1,
-                         collisions="depth")  # fmt: skip
+    got = compare_models(config, traj, CompareSettings(), options=ModelOptions(8, 1, "depth"))
     r = got["straight"].as_dict()
     part = r["models"]["particles"]
     assert part["collisions"] == "depth" and part["copies"] == 1
@@ -348,7 +348,7 @@ def test_compare_refuses_fewer_than_two_batches(default_run, capsys, count: str)
 
 
 def test_first_batches_keeps_the_rows_of_the_lowest_batch_numbers() -> None:
-    from sandbox.checks.batches import first_batches
+    from sandbox.compare.batches import first_batches
 
     batch = np.array([3, 1, 2, 1, 3, 0, 2])
     traj = {"c": {"batch": batch, "x": np.arange(7.0)}}
@@ -375,8 +375,8 @@ def test_the_hard_disk_gas_reproduces_the_default_runs_chutes_up_to_their_horizo
     chutes). Four batches a chute."""
     from analysis.fields import l1
     from sandbox import config as cfgmod
-    from sandbox.checks.batches import compared_batches
-    from sandbox.checks.kinetic_compare import particle_prediction, xi_profile
+    from sandbox.compare.batches import compared_batches
+    from sandbox.compare.kinetic import particle_prediction, xi_profile
     from sandbox.store.folder import read_trajectories
 
     config = cfgmod.load(default_run / "config.toml")
@@ -407,8 +407,9 @@ def test_the_forecast_is_the_mean_of_hard_disk_gases_from_moved_starts(
 
     from analysis.fields import l1
     from sandbox import config as cfgmod
-    from sandbox.checks.batches import compared_batches
-    from sandbox.checks.kinetic_compare import FORECAST_MEMBERS, particle_prediction, xi_profile
+    from sandbox.compare.batches import compared_batches
+    from sandbox.compare.kinetic import particle_prediction, xi_profile
+    from sandbox.compare.rules import FORECAST_MEMBERS
     from sandbox.store.folder import read_trajectories
 
     config = cfgmod.load(default_run / "config.toml")
@@ -476,7 +477,7 @@ def test_batches_meet_counts_each_batchs_grains_near_another_batch_up_to_the_las
     1 and 3 meet at t = 0.12, which is batch 1's tau 0.10 but batch 0's tau 0.12: grain
     3 counts, grain 1 does not. Two grains of one batch close together never count."""
     from sandbox import config as cfgmod
-    from sandbox.checks.batches import batches_meet
+    from sandbox.compare.batches import batches_meet
 
     config = cfgmod.from_dict({})
     rows = []  # grain_id, batch, t, x, y

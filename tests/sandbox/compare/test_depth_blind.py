@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sandbox.checks.kinetic_compare import depth_blind_start
+from sandbox.compare.kinetic import depth_blind_start
 
 D = 1e-3
 

@@ -39,9 +39,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, NamedTuple, Protocol, TypeVar
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,7 +48,6 @@ from scipy import optimize
 
 from analysis.fields import (
     MeasuredDiagram,
-    coarse_grain,
     correlation,
     density_extrema,
     l1,
@@ -67,43 +65,10 @@ from continuum.thesis_frame import march_frame
 from ..config import ExperimentConfig
 from ..errors import ConfigError
 from ..geometry import Chute
+from .batches import batch_frame, batch_grains, walls_at
+from .settings import CompareSettings, usable_batches
 
 Array = NDArray[np.float64]
-
-
-@dataclass(frozen=True, kw_only=True)
-class CompareSettings:
-    """How fields are made and compared."""
-
-    cells: int = 150
-    width_m: float = 0.002
-    kernel: str = "gaussian"
-    tau0_s: float = 0.04
-    bins: int = 24
-    fit_batches: int = 3
-
-    def coarse_grain(self, x: Array, vx: Array, width: float) -> Any:
-        """The density and flux fields of grains at ``x`` in ``[0, width]`` moving at
-        ``vx`` across (``analysis.fields.coarse_grain`` with these settings)."""
-        return coarse_grain(
-            x, vx, window=(0.0, width), cells=self.cells, width=self.width_m, kernel=self.kernel
-        )
-
-    def __post_init__(self) -> None:
-        if (
-            isinstance(self.cells, bool)
-            or not isinstance(self.cells, int)
-            or not 10 <= self.cells <= 100_000
-        ):
-            raise ConfigError(
-                f"cells = {self.cells!r} is not allowed: a whole number from 10 to 100000"
-            )
-        if not (self.width_m > 0):
-            raise ConfigError(f"width_m = {self.width_m!r} is not allowed: > 0 (metres)")
-        if self.kernel not in ("gaussian", "lucy"):
-            raise ConfigError(f"kernel = {self.kernel!r} is not allowed: gaussian or lucy")
-        if not (self.tau0_s >= 0):
-            raise ConfigError(f"tau0_s = {self.tau0_s!r} is not allowed: >= 0 (seconds)")
 
 
 @dataclass(frozen=True)
@@ -164,6 +129,41 @@ def batch_fields(
             flux.append(f.flux)
         if len(taus) >= 3:
             out.append(BatchFields(int(b), n, np.array(taus), np.array(dens), np.array(flux)))
+    return out
+
+
+def reference_width(chute: Chute) -> float:
+    """The width the fields of a chute of varying width are drawn on: its exit's."""
+    return float(chute.right_x(chute.exit_y) - chute.left_x(chute.exit_y))
+
+
+def frame_fields(
+    traj: dict[str, Array], chute: Chute, config: ExperimentConfig, settings: CompareSettings
+) -> list[BatchFields]:
+    """Fields of every batch of a chute whose width varies, per unit ``xi * W_ref``
+    (``xi`` each grain's place between the walls at its own depth, ``W_ref`` the exit's
+    width: :func:`reference_width`), at every frame with the whole batch on the chute;
+    each batch with the walls at its depth predicted from its mean depth and speed at
+    tau0 (free fall, the kinetic comparison's rule), which the thesis model follows."""
+    w_ref = reference_width(chute)
+    g = config.physics.g_along_m_s2
+    out = []
+    for bg in batch_grains(traj, config):
+        k0 = min(int(np.searchsorted(bg.tau, settings.tau0_s - 1e-9)), bg.tau.size - 1)
+        g0 = bg.frames[k0]
+        frame = batch_frame(chute, float(g0["y"].mean()), float(g0["vy"].mean()), g,
+                            float(bg.tau[k0]), float(bg.tau[-1]))  # fmt: skip
+        dens, flux = [], []
+        for fr in bg.frames:
+            left, width = walls_at(chute, fr["y"])
+            xi = np.clip((fr["x"] - left) / width, 0.0, 1.0)
+            f = settings.coarse_grain(xi * w_ref, fr["vx"], w_ref)
+            dens.append(f.density)
+            flux.append(f.flux)
+        stretch = np.array([frame(float(t))[1] / w_ref for t in bg.tau])
+        fields = BatchFields(bg.batch, bg.count, bg.tau, np.array(dens), np.array(flux),
+                             frame=frame, stretch=stretch)  # fmt: skip
+        out.append(fields)
     return out
 
 
@@ -337,27 +337,6 @@ def compare_fields(
     if nu is None:
         nu = _fit_nu(predict, usable[: settings.fit_batches], dx)
     return _compare_batches(predict, usable, nu, settings, md, rho_max)
-
-
-_B = TypeVar("_B", bound="_HasTau")
-
-
-class _HasTau(Protocol):
-    @property
-    def tau(self) -> Array: ...
-
-
-def usable_batches(fields: Sequence[_B], tau0_s: float) -> list[tuple[_B, int]]:
-    """The batches (anything with frame times ``tau``) with at least two frames after
-    tau0, each with tau0's frame index."""
-    usable = []
-    for f in fields:
-        k0 = int(np.searchsorted(f.tau, tau0_s - 1e-9))
-        if f.tau.size - k0 >= 3:
-            usable.append((f, k0))
-    if not usable:
-        raise ConfigError(f"no batch has two frames after tau0 = {tau0_s} s")
-    return usable
 
 
 def _fit_nu(predict: _Predictor, batches: list[tuple[BatchFields, int]], dx: float) -> float:
