@@ -175,7 +175,7 @@ class MeasuredDiagram(NamedTuple):
     moving right (q > 0) / left (q < 0); ``q_fit`` is the one-maximum curve
     fitted to the binned mean of |q| (isotonic up to the peak, down after),
     with ``q_fit = 0`` at 0 and at ``rho_max``: a table for
-    ``continuum.diagrams.from_table``.
+    ``continuum.wave.diagrams.from_table``.
     """
 
     rho: Array  # bin centres
@@ -228,7 +228,7 @@ def measured_diagram(
     up = isotonic_regression(qc[: peak + 1], weights=wc[: peak + 1], increasing=True).x
     down = isotonic_regression(qc[peak:], weights=wc[peak:], increasing=False).x
     fit = np.concatenate([up[:-1], [max(up[-1], down[0])], down[1:]])
-    # flat runs are fine: continuum.diagrams counts only strict rises and falls
+    # flat runs are fine: continuum.wave.diagrams counts only strict rises and falls
     rho_fit = np.concatenate([[0.0], rc, [rho_max]])
     q_fit = np.concatenate([[0.0], fit, [0.0]])
     return MeasuredDiagram(centres, q_r, q_l, n_r, n_l, rho_fit, q_fit)

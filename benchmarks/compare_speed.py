@@ -1,5 +1,5 @@
 """The cost of ``chute compare`` on the default run, with the class model's compiled
-loops (``continuum.kinetic_jit``, where numba is installed) and without them.
+loops (``continuum.kinetic.compiled``, where numba is installed) and without them.
 
 Issue 18 asks that ``chute compare`` on the default run stay under a minute on two
 cores. Each repeat runs the command twice in fresh processes, on the numpy path
@@ -31,7 +31,7 @@ from pathlib import Path
 
 from _batches import run_folder
 
-from continuum import kinetic_jit
+from continuum.kinetic import compiled as kinetic_jit
 
 
 def timed(run: Path, folder: Path, numpy_only: bool) -> tuple[float, str]:

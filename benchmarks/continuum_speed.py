@@ -30,10 +30,10 @@ import time
 import numpy as np
 
 from continuum import jit
-from continuum.diagrams import FundamentalDiagram
-from continuum.grid import Dirichlet, Grid
-from continuum.march import initial_state
-from continuum.schemes import GodunovScheme, Problem, diffuse
+from continuum.wave.diagrams import FundamentalDiagram
+from continuum.wave.grid import Dirichlet, Grid
+from continuum.wave.march import initial_state
+from continuum.wave.schemes import GodunovScheme, Problem, diffuse
 
 STEPS = 200
 REPEATS = 5

@@ -9,9 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from . import case as casemod
-from . import diagrams
-from .march import MarchResult
-from .riemann import RiemannSolution, RiemannState, parse_state, solve
+from .wave import diagrams
+from .wave.march import MarchResult
+from .wave.riemann import RiemannSolution, RiemannState, parse_state, solve
 
 
 def solve_riemann(

@@ -51,13 +51,13 @@ from typing import Any
 
 import numpy as np
 
-from . import diagrams
 from .errors import ContinuumError, bad
-from .grid import Boundary, Dirichlet, Flux, Grid, State, Wall
-from .march import MarchResult, initial_state, march
-from .riemann import parse_state
-from .schemes import Problem, Scheme, make_scheme
-from .steady import two_way_steady
+from .wave import diagrams
+from .wave.grid import Boundary, Dirichlet, Flux, Grid, State, Wall
+from .wave.march import MarchResult, initial_state, march
+from .wave.riemann import parse_state
+from .wave.schemes import Problem, Scheme, make_scheme
+from .wave.steady import two_way_steady
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 

@@ -1,142 +1,58 @@
-"""An optional compiled path for the Godunov fluxes of
-:class:`continuum.godunov.GodunovScheme` (``jit=True``).
+"""The one policy of every compiled path of :mod:`continuum`: the Godunov fluxes of
+:class:`continuum.wave.godunov.GodunovScheme` (:mod:`continuum.wave.compiled`) and the
+class model's loops (:mod:`continuum.kinetic.compiled`).
 
-With numba installed (``pip install numba``; not a dependency), the face fluxes of the
-common case (one branch in every cell, the MUSCL-Hancock or first-order scheme, no
-positivity limiting) are computed in one compiled loop instead of some twenty numpy
-passes; the formulas are the numpy path's, term by term, so the two agree to
-round-off (``tests/continuum/test_jit.py``). The diagram's ``Q`` must compile too: a
-curve numba cannot compile (a table, a Python branch it does not know) keeps the
-numpy path, as does ``CHUTE_NO_JIT=1`` in the environment.
-
-:func:`path` says which path a diagram gets ("numba" or "numpy").
+- **Automatic.** Where numba is installed (the ``jit`` and ``test`` extras bring it; it
+  is not a dependency) a compiled loop is used; without it, the numpy path.
+- **One switch.** ``CHUTE_NO_JIT=1`` in the environment keeps every numpy path
+  (:func:`enabled`); ``GodunovScheme(jit=False)`` does so for one scheme.
+- **The same numbers.** Each loop repeats its numpy path's arithmetic operation for
+  operation and in its order, so the two agree bit for bit, not only to round-off
+  (``tests/continuum/wave/test_compiled.py`` and
+  ``tests/continuum/kinetic/test_compiled.py`` assert equality). Where that cannot hold
+  (a fundamental diagram whose curve uses ``exp`` or a power, which numba's library and
+  numpy's compute to different last bits), the numpy path is kept: a curve's compiled
+  values are checked bit for bit against numpy's on :data:`PROBES` densities before
+  its loop is used.
+- **Caching.** A loop that takes only arrays and numbers is cached on disk where numba
+  finds a writable place (compiling costs seconds a process, loading a fraction of
+  one), and compiled uncached where it finds none (a read-only install and home).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from typing import Any
-
-import numpy as np
-from numpy.typing import NDArray
 
 try:  # optional
     import numba
 except ImportError:  # pragma: no cover - the numpy path is the fallback
     numba = None  # type: ignore[assignment]
 
-Array = NDArray[np.float64]
+SWITCH = "CHUTE_NO_JIT"
+"""The environment variable that keeps every numpy path (any value but "" and "0")."""
 
-_COMPILED: dict[int, tuple[Any, Any]] = {}  # id of a curve -> (its flux loop or None, it)
+PROBES = 4097
+"""Densities at which a curve's compiled values must equal numpy's, bit for bit."""
 
 
 def enabled() -> bool:
-    """numba is installed and not switched off by ``CHUTE_NO_JIT``."""
-    return numba is not None and os.environ.get("CHUTE_NO_JIT", "") in ("", "0")
+    """numba is installed and not switched off by :data:`SWITCH`."""
+    return numba is not None and os.environ.get(SWITCH, "") in ("", "0")
 
 
-def compiled(curve: Any) -> Any:
-    """The flux loop compiled for ``curve`` (``Q`` of one float), or None if ``Q``
-    does not compile. ``Q`` is built into the loop, so a call passes only arrays and
-    numbers (a compiled function passed as an argument is type-checked at every call,
-    which at 10^3 cells costs more than the loop)."""
-    key = id(curve)
-    if key not in _COMPILED:
-        try:
-            kernel = numba.njit(cache=False)(_loop(numba.njit(cache=False)(curve)))
-            kernel(np.array([0.1, 0.2, 0.3]), 0.1, 0.3, 2, False, 0.1, 1.0, 0.5, 1.0)
-        except Exception:  # noqa: BLE001  # any failure to compile: the numpy path
-            kernel = None
-        _COMPILED[key] = (kernel, curve)  # keep the curve alive: its id stays its own
-    return _COMPILED[key][0]
+def compile_loop(fn: Callable[..., Any], cache: bool = True) -> Callable[..., Any]:
+    """``fn`` compiled by numba at its first call (cached on disk where numba finds a
+    place to, with ``cache``); ``fn`` itself without numba."""
+    if numba is None:  # pragma: no cover - without numba the loops are not used
+        return fn
+    if not cache:
+        return numba.njit(cache=False)(fn)
+    try:
+        return numba.njit(cache=True)(fn)
+    except RuntimeError:  # pragma: no cover - no writable cache folder anywhere
+        return numba.njit(cache=False)(fn)
 
 
-def path(diagram: Any) -> str:
-    """Which path the fluxes of ``diagram`` take: "numba" or "numpy"."""
-    if not enabled():
-        return "numpy"
-    return "numba" if compiled(diagram._q) is not None else "numpy"
-
-
-def fluxes(
-    diagram: Any,
-    rho: Array,
-    left: float,
-    right: float,
-    order: int,
-    mc: bool,
-    hancock_k: float,
-    sign: int,
-) -> Array | None:
-    """Face fluxes (n+1) of the numpy path's ``_face_states`` + ``godunov`` for one
-    branch ``sign``; ``left``/``right`` the ghost densities, ``hancock_k`` =
-    ``dt / (2 dx)`` for MUSCL-Hancock (0: no half step). None: use the numpy path."""
-    if not enabled():
-        return None
-    kernel = compiled(diagram._q)
-    if kernel is None:
-        return None
-    top = diagram.rho_max
-    return kernel(rho, left, right, order, mc, hancock_k, float(sign), diagram.rho_t, top)
-
-
-def _loop(q: Any) -> Any:
-    """The flux loop with ``q`` built in (compiled by the caller)."""
-
-    def fluxes(
-        rho: Array,
-        left: float,
-        right: float,
-        order: int,
-        mc: bool,
-        k: float,
-        sign: float,
-        rho_t: float,
-        top: float,
-    ) -> Array:  # pragma: no cover - runs compiled
-        n = rho.size
-        rl = np.empty(n + 1)
-        rr = np.empty(n + 1)
-        rl[0] = left
-        rr[n] = right
-        if order == 2 and n >= 3:
-            rl[1] = rho[0]
-            rr[0] = rho[0]
-            rl[n] = rho[n - 1]
-            rr[n - 1] = rho[n - 1]
-            for i in range(1, n - 1):
-                a = rho[i] - rho[i - 1]
-                b = rho[i + 1] - rho[i]
-                if mc:
-                    c = 0.5 * (a + b)
-                    lo = min(min(2 * a, 2 * b), c)
-                    hi = max(max(2 * a, 2 * b), c)
-                    s = max(0.0, lo) + min(0.0, hi)
-                else:
-                    s = max(0.0, min(a, b)) + min(0.0, max(a, b))
-                s *= 0.5
-                east = rho[i] + s
-                west = rho[i] - s
-                if k != 0.0:
-                    move = q(east)
-                    move -= q(west)
-                    move *= k * sign
-                    east = min(max(east - move, 0.0), top)
-                    west = min(max(west - move, 0.0), top)
-                rl[i + 1] = east
-                rr[i] = west
-        else:
-            for i in range(n):
-                rl[i + 1] = rho[i]
-                rr[i] = rho[i]
-        f = np.empty(n + 1)
-        for j in range(n + 1):
-            lo, hi = (rl[j], rr[j]) if sign > 0 else (rr[j], rl[j])
-            g = min(q(min(lo, rho_t)), q(max(hi, rho_t)))
-            f[j] = g if sign > 0 else -g
-        return f
-
-    return fluxes
-
-
-__all__ = ["enabled", "fluxes", "path"]
+__all__ = ["PROBES", "SWITCH", "compile_loop", "enabled", "numba"]

@@ -19,9 +19,9 @@ import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from .diagrams import FundamentalDiagram
-from .march import MarchResult
-from .riemann import RiemannSolution
+from .wave.diagrams import FundamentalDiagram
+from .wave.march import MarchResult
+from .wave.riemann import RiemannSolution
 
 BRANCH_COLOUR = {1: "tab:blue", -1: "tab:orange"}
 
@@ -79,7 +79,7 @@ def riemann_xt_axes(
     constant states (grey), fan rays (green), shocks (red), up to time ``t``.
 
     >>> from matplotlib.figure import Figure
-    >>> from continuum import diagrams, riemann
+    >>> from continuum.wave import diagrams, riemann
     >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))
     >>> riemann_xt_axes(Figure().subplots(), sol, 0.5).get_title()
     'characteristics (grey), fans (green), shocks (red)'
@@ -119,7 +119,7 @@ def riemann_profile_axes(
     branch in its colour.
 
     >>> from matplotlib.figure import Figure
-    >>> from continuum import diagrams, riemann
+    >>> from continuum.wave import diagrams, riemann
     >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))
     >>> riemann_profile_axes(Figure().subplots(), sol, 0.5).get_ylabel()
     'density rho'

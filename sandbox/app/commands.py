@@ -289,7 +289,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_riemann(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    from continuum import diagrams, riemann
+    from continuum.wave import diagrams, riemann
 
     d = diagrams.named(args.diagram, args.rho_max, args.rho_t)
     sol = riemann.solve(d, riemann.parse_state(args.left), riemann.parse_state(args.right))
@@ -404,7 +404,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     )
     diagram = None
     if args.diagram:
-        from continuum import diagrams as dg
+        from continuum.wave import diagrams as dg
 
         diagram = dg.named(args.diagram)
         if not diagram.closed:

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from continuum.kinetic_frame import Frame
+from continuum.kinetic.frame import Frame
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError

@@ -36,10 +36,10 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from analysis.fields import correlation, kernel_profile, kernel_weights, l1
-from continuum.disks import wall_slope
 from continuum.kinetic import VelocityClasses
-from continuum.kinetic_frame import Frame, FrameKinetic, run_staged
-from continuum.particles import ParticleKinetic
+from continuum.kinetic.disks import wall_slope
+from continuum.kinetic.frame import Frame, FrameKinetic, run_staged
+from continuum.kinetic.particles import ParticleKinetic
 
 from ..config import ExperimentConfig
 from ..geometry import Chute

@@ -11,7 +11,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from continuum.diagrams import FundamentalDiagram
+from continuum.wave.diagrams import FundamentalDiagram
 
 from ..config import ExperimentConfig
 from ..geometry import Chute

@@ -11,7 +11,7 @@ from ..errors import ConfigError
 
 COPIES = 20
 """Particles per grain of the particle model under the batch's ``P(t)``
-(``continuum.particles``; the convergence table of docs/theory.md)."""
+(``continuum.kinetic.particles``; the convergence table of docs/theory.md)."""
 
 FORECAST_MEMBERS = 8
 """Hard-disk gases averaged by the ``forecast`` rule, each from its own moved start."""

@@ -11,7 +11,7 @@ What ``chute compare RUN_DIR`` does for the thesis model, per chute:
 2. The measured fundamental diagram: all (rho, q) samples, split by the sign
    of u, binned; a closed one-maximum curve fitted to the binned |q|
    (``analysis.fields.measured_diagram``), used through
-   ``continuum.diagrams.from_table``. rho_max is 1.05 times the largest density
+   ``continuum.wave.diagrams.from_table``. rho_max is 1.05 times the largest density
    seen: a batch spreads down the chute as well as across, so its across-chute
    density (a projection) can exceed 1 / diameter where grains overlap in x.
 3. For each batch, the profile at ``tau0`` is the initial condition of the
@@ -31,7 +31,7 @@ What ``chute compare RUN_DIR`` does for the thesis model, per chute:
 On a chute whose width varies (widening, tapered) the fields are drawn per unit
 ``xi * W_ref`` (``xi`` a grain's place between the walls at its own depth, ``W_ref`` the
 exit's width), the diagram is fitted to the lab density and flux, and the model is
-marched between the walls at each batch's depth (``continuum.thesis_frame``,
+marched between the walls at each batch's depth (``continuum.wave.thesis_frame``,
 docs/theory.md §9.5).
 """
 
@@ -55,12 +55,12 @@ from analysis.fields import (
     measured_diagram,
     velocity_roots,
 )
-from continuum import diagrams
-from continuum.grid import Grid, Wall
-from continuum.kinetic_frame import Frame
-from continuum.march import initial_state, march
-from continuum.schemes import GodunovScheme, Problem
-from continuum.thesis_frame import march_frame
+from continuum.kinetic.frame import Frame
+from continuum.wave import diagrams
+from continuum.wave.grid import Grid, Wall
+from continuum.wave.march import initial_state, march
+from continuum.wave.schemes import GodunovScheme, Problem
+from continuum.wave.thesis_frame import march_frame
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError
@@ -216,7 +216,7 @@ class Comparison:
     mass_lost: list[float]
     """The fraction of a batch's grains missing from the prediction, mean over batches:
     round-off between fixed walls; where walls close on a batch, the grains the model's
-    density cap took out (``continuum.thesis_frame``)."""
+    density cap took out (``continuum.wave.thesis_frame``)."""
     nu_m2_s: float
     diagram_used: str
     scale_density: float
@@ -282,7 +282,7 @@ class _Predictor:
         return rho / self.a
 
     def _in_frame(self, frame: Frame, f: BatchFields, k0: int, nu: float, taus: Array) -> Array:
-        """The march between the batch's walls (``continuum.thesis_frame``), in the
+        """The march between the batch's walls (``continuum.wave.thesis_frame``), in the
         diagram's units (time ``t' = (a / b) t``), back per unit ``xi * W_ref``."""
         back = self.b / self.a
 

@@ -47,8 +47,8 @@ from .records import (
     crossing,
     free_flight_back,
 )
+from .schedule import AdaptiveSchedule, Schedule, schedule
 from .state import LoopState, dump_state, load_state
-from .step import AdaptiveSchedule, Schedule, schedule
 from .stop import STOP
 
 ENERGY_EVERY = 4

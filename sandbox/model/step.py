@@ -24,7 +24,8 @@ configuration and seed give the same step sequence.
 two reaches, a disk round each grain) closes within the horizon at the present closing
 speed, with a slack of a tenth of the thinnest extent. Pairs of grains are looked at
 when closer than their reaches plus :data:`PAIR_RADIUS` thinnest extents (binned on a
-grid, :func:`close_pairs`); walls and ridges for every grain.
+grid, :func:`sandbox.model.pairs.close_pairs`); walls and ridges for every grain.
+The schedules that take these steps are :mod:`sandbox.model.schedule`.
 """
 
 from __future__ import annotations
@@ -34,12 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ..config import ExperimentConfig, FeedConfig
-from ..config.feedline import max_speed_m_s, resolved_duration_s
 from ..geometry import Chute
-from .state import LoopState
+from .pairs import close_pairs
 
 TUNNEL_FRACTION = 0.25
 """The fastest grain moves at most this fraction of the thinnest extent per step
@@ -301,52 +300,6 @@ def _fastest_meeting(
     return float(w[meet].max()) if meet.any() else 0.0
 
 
-GRID_CELLS_PER_POINT = 16
-""":func:`close_pairs` bins the points on a grid unless it would have more than this
-many cells per point (a few grains far apart), when a k-d tree finds the pairs."""
-
-
-def close_pairs(pos: NDArray[np.float64], r: float) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """Every pair ``i < j`` of the points ``pos`` (n, 2) with
-    ``dx*dx + dy*dy <= r*r``, as two index arrays (in no particular order).
-
-    The points are binned on a grid of cells a hair wider than ``r``, and each point is
-    paired with the later points of its own cell and every point of four of its
-    neighbour cells (right, and the three above), so that each pair of neighbour cells
-    is looked at once. On the 3500 grains of a full chute, where most cells hold one,
-    it takes 0.48 ms against 1.25 ms for ``cKDTree.query_pairs``. A sprawling grid falls
-    back on the tree, whose pairs pass the same test."""
-    n = len(pos)
-    if n < 2:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    x, y = np.ascontiguousarray(pos[:, 0]), np.ascontiguousarray(pos[:, 1])
-    # cells a hair wider than r, so that rounding never puts a pair two cells apart
-    per_m = 1.0 / (r * (1.0 + 1e-9))
-    cx = ((x - x.min()) * per_m).astype(np.int64)
-    cy = ((y - y.min()) * per_m).astype(np.int64)
-    nx = int(cx.max()) + 3  # an empty column on each side: no wrap at dx = +-1
-    ny = int(cy.max()) + 2  # and an empty row on top
-    if nx * ny > GRID_CELLS_PER_POINT * n + 4096:
-        found = cKDTree(pos).query_pairs(r * (1.0 + 1e-9), output_type="ndarray")
-        i, j = found[:, 0].astype(np.intp), found[:, 1].astype(np.intp)
-    else:
-        key = cy * nx + cx + 1
-        order = np.argsort(key)
-        first = np.zeros(nx * ny + 1, dtype=np.int64)  # where each cell starts in order
-        np.cumsum(np.bincount(key, minlength=nx * ny), out=first[1:])
-        near = key[order][None, :] + np.array([0, 1, nx - 1, nx, nx + 1])[:, None]
-        lo, hi = first[near], first[near + 1]
-        lo[0] = np.arange(1, n + 1)  # own cell: the points after this one
-        lo, hi = lo.ravel(), hi.ravel()
-        count = hi - lo
-        i = np.repeat(np.tile(order, 5), count)
-        j = order[np.arange(i.size) + np.repeat(lo - (np.cumsum(count) - count), count)]
-    dx, dy = x[j] - x[i], y[j] - y[i]
-    keep = dx * dx + dy * dy <= r * r
-    i, j = i[keep], j[keep]
-    return np.minimum(i, j), np.maximum(i, j)
-
-
 def step_rule(config: ExperimentConfig, chute: Chute) -> StepRule | None:
     """The adaptive step of ``config`` on ``chute``; None for a fixed step."""
     ph, mix, fd = config.physics, config.mixture, config.feed
@@ -374,133 +327,3 @@ def _inlet_approach(feed: FeedConfig) -> float:
     a = feed.u_fluctuation_m_s
     across = 6.0 * a if feed.u_distribution == "normal" else 2.0 * a
     return math.hypot(across, feed.v_fluctuation_m_s)
-
-
-class FixedSchedule:
-    """A fixed step ``dt``: events on whole step numbers, as a configuration's times
-    rounded to the step (the loop of a fixed step before the step could adapt)."""
-
-    def __init__(self, config: ExperimentConfig, chute: Chute, dt: float) -> None:
-        fd, ph = config.feed, config.physics
-        self.dt = dt
-        self.feed_steps = (
-            int(round(resolved_duration_s(fd, ph) / dt)) if fd.kind == "continuous" else 0
-        )
-        self.check_every = max(
-            1, int(READ_FRACTION * config.mixture.thin_m / (max_speed_m_s(fd, ph, chute) * dt))
-        )
-        self.release_steps = [int(round(k * fd.delay_s / dt)) for k in range(fd.batches)]
-        self.snap_steps = {int(round(ts / dt)): ts for ts in config.snapshot_times_s}
-        ti = config.trajectory_interval_s
-        self.traj_every = int(round(ti / dt)) if ti else 0
-        self.max_steps = int(math.ceil(ph.t_max_s / dt))
-
-    def step(self, st: LoopState) -> float:
-        return self.dt
-
-    def advance(self, st: LoopState, h: float) -> None:
-        st.step += 1
-        st.t = st.step * self.dt
-
-    def release_due(self, st: LoopState, batch: int) -> bool:
-        return st.step >= self.release_steps[batch]
-
-    def feeding(self, st: LoopState) -> bool:
-        return st.step < self.feed_steps
-
-    def snapshot_due(self, st: LoopState) -> float | None:
-        return self.snap_steps.get(st.step)
-
-    def trajectory_due(self, st: LoopState) -> bool:
-        return self.traj_every > 0 and st.step % self.traj_every == 0
-
-    def read_due(self, st: LoopState) -> bool:
-        return st.step % self.check_every == 0
-
-    def chose(self, st: LoopState, state: NDArray[np.float64], released: bool) -> None:
-        """A fixed step has nothing to choose."""
-
-    def out_of_time(self, st: LoopState) -> bool:
-        return st.step >= self.max_steps
-
-
-class AdaptiveSchedule:
-    """The adaptive step of :class:`StepRule`: each step moves towards the target by at
-    most :data:`RAMP` up and :data:`RAMP_DOWN` down; an event (a release, a snapshot, a
-    trajectory frame, the feed's end) happens at the first step that reaches its time,
-    as with a fixed step; reads every ``Choice.read_every`` steps, each setting the
-    target."""
-
-    def __init__(self, config: ExperimentConfig, chute: Chute, rule: StepRule) -> None:
-        fd, ph = config.feed, config.physics
-        self.rule = rule
-        self.continuous = fd.kind == "continuous"
-        self.feed_end = resolved_duration_s(fd, ph) if self.continuous else 0.0
-        self.release_times = [k * fd.delay_s for k in range(fd.batches)]
-        self.snap_times = sorted(float(ts) for ts in config.snapshot_times_s)
-        self.traj_interval = config.trajectory_interval_s
-        self.t_max = ph.t_max_s
-
-    def step(self, st: LoopState) -> float:
-        """The step to take now: the last one moved towards the target."""
-        if st.dt == 0:  # the first step: the target itself
-            return st.target
-        return ramp(st.dt, st.target)
-
-    def advance(self, st: LoopState, h: float) -> None:
-        st.step += 1
-        st.t += h
-        label = st.bound if h == st.target else "ramp"
-        st.bound_steps[label] = st.bound_steps.get(label, 0) + 1
-        st.dt = h
-        st.dt_smallest = min(st.dt_smallest, h) if st.dt_smallest > 0 else h
-
-    def release_due(self, st: LoopState, batch: int) -> bool:
-        return st.t >= self.release_times[batch]
-
-    def feeding(self, st: LoopState) -> bool:
-        return st.t < self.feed_end
-
-    def snapshot_due(self, st: LoopState) -> float | None:
-        if st.snaps_taken < len(self.snap_times) and st.t >= self.snap_times[st.snaps_taken]:
-            st.snaps_taken += 1
-            return self.snap_times[st.snaps_taken - 1]
-        return None
-
-    def trajectory_due(self, st: LoopState) -> bool:
-        if self.traj_interval > 0 and st.t >= (st.traj_k + 1) * self.traj_interval:
-            st.traj_k = int(st.t / self.traj_interval)
-            return True
-        return False
-
-    def read_due(self, st: LoopState) -> bool:
-        return st.step >= st.next_read
-
-    def _release_in(self, st: LoopState) -> float:
-        """How far (s) the nearest release is, ahead or behind (0: feeding now)."""
-        if self.continuous:
-            return 0.0 if self.feeding(st) else math.inf
-        return min((abs(t - st.t) for t in self.release_times), default=math.inf)
-
-    def chose(self, st: LoopState, state: NDArray[np.float64], released: bool) -> None:
-        """Set the target from a read ``state`` (also right after a release)."""
-        fresh = released or st.choices % APPROACH_EVERY == 0
-        dt = st.dt if st.dt > 0 else self.rule.dt_max
-        c = self.rule.choose(state, dt, None if fresh else st.approach, self._release_in(st))
-        st.choices += 1
-        st.target, st.bound, st.approach = c.target, c.bound, c.approach
-        st.next_read = st.step + c.read_every
-
-    def out_of_time(self, st: LoopState) -> bool:
-        return st.t >= self.t_max
-
-
-Schedule = FixedSchedule | AdaptiveSchedule
-
-
-def schedule(config: ExperimentConfig, chute: Chute) -> Schedule:
-    """The step schedule of ``config`` on ``chute``: fixed or adaptive."""
-    rule = step_rule(config, chute)
-    if rule is None:
-        return FixedSchedule(config, chute, config.physics.dt_s)
-    return AdaptiveSchedule(config, chute, rule)

@@ -143,3 +143,24 @@ def test_the_rooms_are_what_the_layers_say() -> None:
     rooms = {p.parent.name for p in (ROOT / "sandbox").glob("*/__init__.py")}
     rooms |= {p.stem for p in (ROOT / "sandbox").glob("*.py") if p.stem[0] != "_"}
     assert rooms == set(LAYERS), rooms ^ set(LAYERS)
+
+
+def test_the_continuum_families_stand_apart() -> None:
+    """``continuum.wave`` and ``continuum.kinetic`` import nothing of each other; both
+    stand on the shared modules at the top of ``continuum``."""
+    for m, deps in GRAPH.items():
+        for mine, other in (("continuum.wave", "continuum.kinetic"),
+                            ("continuum.kinetic", "continuum.wave")):  # fmt: skip
+            if m.startswith(mine):
+                assert not [d for d in deps if d.startswith(other)], (m, deps)
+
+
+def test_importing_continuum_loads_no_plotting_library() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, continuum, continuum.wave.march, continuum.kinetic, continuum.case; "
+        "assert 'matplotlib' not in sys.modules, 'matplotlib loaded'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)

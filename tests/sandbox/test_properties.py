@@ -13,9 +13,9 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from continuum import diagrams
 from continuum.errors import ContinuumError
-from continuum.riemann import solve
+from continuum.wave import diagrams
+from continuum.wave.riemann import solve
 from sandbox import config as cfgmod
 from sandbox.errors import ConfigError
 from sandbox.geometry import CHUTE_KINDS, PolylineChute

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from analysis.fields import coarse_grain, measured_diagram, velocity_roots
-from continuum import diagrams
+from continuum.wave import diagrams
 from sandbox.compare.settings import CompareSettings
 from sandbox.compare.thesis import BatchFields, compare_fields
 

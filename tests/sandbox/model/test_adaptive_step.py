@@ -11,6 +11,7 @@ import pytest
 
 from sandbox.config import ExperimentConfig, FeedConfig, PhysicsConfig
 from sandbox.geometry import BentChute, StraightChute
+from sandbox.model import schedule as schedmod
 from sandbox.model import step as stepmod
 from sandbox.model.run import simulate_chute
 from sandbox.model.state import LoopState, dump_state, load_state
@@ -40,8 +41,8 @@ def test_a_fixed_step_has_no_rule_and_the_default_adapts() -> None:
     cfg = ExperimentConfig()
     fixed = dataclasses.replace(cfg, physics=PhysicsConfig(dt_s=2e-5))
     assert stepmod.step_rule(fixed, fixed.chutes[0]) is None
-    assert isinstance(stepmod.schedule(fixed, fixed.chutes[0]), stepmod.FixedSchedule)
-    assert isinstance(stepmod.schedule(cfg, cfg.chutes[0]), stepmod.AdaptiveSchedule)
+    assert isinstance(schedmod.schedule(fixed, fixed.chutes[0]), schedmod.FixedSchedule)
+    assert isinstance(schedmod.schedule(cfg, cfg.chutes[0]), schedmod.AdaptiveSchedule)
 
 
 def test_two_disks_meeting_head_on_set_the_overlap_bound() -> None:
@@ -150,7 +151,7 @@ def test_new_grains_of_the_feed_bound_the_step_near_a_release() -> None:
 
 def test_the_step_falls_by_at_most_five_and_rises_by_at_most_two_percent_a_step() -> None:
     cfg = ExperimentConfig()
-    sched = stepmod.schedule(cfg, cfg.chutes[0])
+    sched = schedmod.schedule(cfg, cfg.chutes[0])
     st = LoopState(space=None, rng=np.random.default_rng(0))
     st.dt, st.target = 5e-5, 5e-6
     steps = []

@@ -15,7 +15,9 @@ import pytest
 from sandbox.config import ExperimentConfig
 from sandbox.geometry import BentChute, ChannelledChute, Chute, StraightChute, TaperedChute
 from sandbox.model import energy, world
+from sandbox.model import pairs as pairsmod
 from sandbox.model import step as stepmod
+from sandbox.model.pairs import close_pairs
 
 
 def _every_pair(
@@ -172,19 +174,19 @@ def test_the_close_pairs_are_those_of_every_pair(sprawl: bool) -> None:
         if sprawl:
             pos = np.concatenate([pos, [[1e3, -1e3], [-1e3, 1e3]]])
         rng.shuffle(pos)
-        a, b = stepmod.close_pairs(pos, r)
+        a, b = close_pairs(pos, r)
         got = list(zip(a.tolist(), b.tolist(), strict=True))
         assert len(got) == len(set(got))  # each pair once
         assert set(got) == _close_by_every_pair(pos, r)
         total += len(got)
     assert total > 10_000  # the cases have pairs, so the comparison is not of empties
-    assert stepmod.close_pairs(np.zeros((1, 2)), r)[0].size == 0
+    assert close_pairs(np.zeros((1, 2)), r)[0].size == 0
 
 
 def test_the_grid_and_the_tree_find_the_same_pairs(monkeypatch: pytest.MonkeyPatch) -> None:
     rng = np.random.default_rng(5)
     pos = rng.uniform(0.0, 0.3, (2000, 2))
-    grid = set(zip(*(x.tolist() for x in stepmod.close_pairs(pos, 0.01)), strict=True))
-    monkeypatch.setattr(stepmod, "GRID_CELLS_PER_POINT", -10)  # always the tree
-    tree = set(zip(*(x.tolist() for x in stepmod.close_pairs(pos, 0.01)), strict=True))
+    grid = set(zip(*(x.tolist() for x in close_pairs(pos, 0.01)), strict=True))
+    monkeypatch.setattr(pairsmod, "GRID_CELLS_PER_POINT", -10)  # always the tree
+    tree = set(zip(*(x.tolist() for x in close_pairs(pos, 0.01)), strict=True))
     assert grid == tree and len(grid) > 1000

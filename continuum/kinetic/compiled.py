@@ -1,6 +1,5 @@
-"""Compiled loops for the class model (:mod:`continuum.kinetic`,
-:mod:`continuum.kinetic_frame`), where numba is installed (not a dependency: the
-``jit`` and ``test`` extras bring it).
+"""Compiled loops for the class model (:mod:`continuum.kinetic.classes`,
+:mod:`continuum.kinetic.frame`), under the policy of :mod:`continuum.jit`.
 
 Two loops: a Heun step of the streaming between moving walls (the MUSCL fluxes, the
 walls' rebounds and both stages), and the collision term at ``P = 1``. In numpy a step
@@ -8,9 +7,8 @@ on the default comparison's 300 cells and 32 classes is some forty passes over s
 arrays, each costing more in overhead than in arithmetic; here it is one loop. Each
 loop repeats the numpy path's arithmetic operation for operation and sums in its
 order, so the two paths give the same numbers bit for bit, not only to round-off
-(``tests/continuum/test_kinetic_jit.py`` asserts equality): a comparison reads the
-same with and without numba. ``CHUTE_NO_JIT=1`` in the environment keeps the numpy
-path, as for :mod:`continuum.jit`.
+(``tests/continuum/kinetic/test_compiled.py`` asserts equality): a comparison reads
+the same with and without numba.
 """
 
 from __future__ import annotations
@@ -20,27 +18,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import jit
-from .jit import numba  # None without numba: the numpy path is the fallback
+from .. import jit
 
 Array = NDArray[np.float64]
 Ints = NDArray[np.int64]
 
 
-def _compile(fn: Any) -> Any:
-    """``fn`` compiled by numba at its first call, and cached on disk where numba finds
-    a place to (compiling costs some 6 s a process, loading 0.4 s); ``fn`` itself
-    without numba."""
-    if numba is None:  # pragma: no cover - without numba the loops are not used
-        return fn
-    try:
-        return numba.njit(cache=True)(fn)
-    except RuntimeError:  # pragma: no cover - no writable cache folder anywhere
-        return numba.njit(cache=False)(fn)
+_compile = jit.compile_loop
 
 
 def enabled() -> bool:
-    """numba is installed and not switched off by ``CHUTE_NO_JIT``."""
+    """The policy of :mod:`continuum.jit`: numba installed, not switched off."""
     return jit.enabled()
 
 

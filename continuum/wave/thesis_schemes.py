@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_banded
 
-from .errors import ContinuumError, bad
+from ..errors import ContinuumError, bad
 from .grid import Dirichlet, State, Wall
 from .problem import Array, Problem
 

@@ -3,7 +3,7 @@
 Following pyclaw's split: the grid says where (cell centres, ``dx``), the
 :class:`State` what and when (density, branch label per cell, time), boundary
 conditions what happens at the two end faces. Schemes (how) live in
-:mod:`continuum.schemes`, the output policy in :mod:`continuum.march`.
+:mod:`continuum.wave.schemes`, the output policy in :mod:`continuum.wave.march`.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from typing import Union
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import bad
+from ..errors import bad
 
 Array = NDArray[np.float64]
 

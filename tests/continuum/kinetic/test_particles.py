@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from continuum.errors import ContinuumError
-from continuum.particles import ParticleKinetic
+from continuum.kinetic.particles import ParticleKinetic
 from tests.helpers import exact_flight
 
 W = 0.1
@@ -130,7 +130,7 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
 def test_every_crossing_is_found() -> None:
     """Against every pair: moves of all sizes, some much longer than the typical one
     (what a pushing wall's mirror does), and ties."""
-    from continuum.particles import crossings
+    from continuum.kinetic.particles import crossings
 
     rng = np.random.default_rng(11)
     x_old = np.sort(np.concatenate([rng.uniform(0, 1, 300), np.full(20, 0.5)]))
@@ -248,7 +248,7 @@ D = 1e-3
 
 
 def test_two_disks_head_on_meet_and_leave_by_the_closed_form() -> None:
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     e, t = 0.5, 0.01
     x, y = np.array([0.0, 0.01]), np.zeros(2)
@@ -265,7 +265,7 @@ def test_an_oblique_impact_turns_both_along_the_line_of_centres(b: float) -> Non
     # A at the origin moving +x at 1 m/s, B at rest ahead, b d off the line of motion:
     # at contact the unit normal from B to A is n = (-sqrt(1 - b^2), -b), and A's new
     # velocity is (1, 0) - (1+e)/2 (w . n) n with w = (1, 0)
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     e = 0.8
     x, y = np.array([0.0, 0.005]), np.array([0.0, b * D])
@@ -282,7 +282,7 @@ def test_an_oblique_impact_turns_both_along_the_line_of_centres(b: float) -> Non
 
 
 def test_disks_that_pass_at_more_than_a_diameter_do_not_touch() -> None:
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     x, y = np.array([0.0, 0.005]), np.array([0.0, 1.001 * D])
     u, v = np.array([1.0, 0.0]), np.zeros(2)
@@ -292,7 +292,7 @@ def test_disks_that_pass_at_more_than_a_diameter_do_not_touch() -> None:
 
 
 def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_1() -> None:
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     rng = np.random.default_rng(11)
     n = 400  # a 4 cm square at a packing fraction of 0.2, speeds of 0.3 m/s
@@ -317,7 +317,7 @@ def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_
 
 def test_the_first_collision_of_a_gas_is_the_brute_force_first_touch() -> None:
     # the pair search (a window in x) against every pair's contact time
-    from continuum.disks import _touch, disk_step
+    from continuum.kinetic.disks import _touch, disk_step
 
     rng = np.random.default_rng(12)
     # a 20 x 15 lattice 2.5 mm apart, each disk moved by up to 0.7 mm: none overlap
@@ -446,7 +446,7 @@ def test_a_newton_cradle_passes_the_blow_down_the_line_within_one_step() -> None
     # second, which stops at the third, which leaves at 1 m/s, all within one step
     # (the second collision is caused by the first: it was not on the lines at the
     # step's start)
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     x, y = np.array([0.0, 0.002, 0.004]), np.zeros(3)
     u, v = np.array([1.0, 0.0, 0.0]), np.zeros(3)
@@ -494,7 +494,7 @@ def test_a_dense_gas_is_the_brute_force_event_driven_gas_whatever_the_step(steps
     # 64 disks on an 8 x 8 lattice 1.6 mm apart (packing 0.31), moved by up to 0.25
     # mm, at 0.3 m/s: 116 collisions in 20 ms as the lattice flies apart, many of them
     # caused within a step by an earlier one; the same end state in one step, 7 or 50
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     rng = np.random.default_rng(19)
     gx, gy = np.meshgrid(np.arange(8) * 1.6e-3, np.arange(8) * 1.6e-3)
@@ -514,7 +514,7 @@ def test_the_wall_law_keeps_the_speed_along_the_wall_and_scales_the_one_across_i
     # wall_kick against the geometry, by another path: the velocity split into its
     # parts along the wall's tangent (s, 1) / sqrt(1 + s^2) and its normal
     # (1, -s) / sqrt(1 + s^2); the first is kept, the second becomes -e_w times itself
-    from continuum.disks import wall_kick
+    from continuum.kinetic.disks import wall_kick
 
     rng = np.random.default_rng(5)
     s, u, v = rng.uniform(-2, 2, 200), rng.normal(0, 1, 200), rng.normal(0, 3, 200)
@@ -533,7 +533,7 @@ def test_a_disk_falling_onto_a_sloped_wall_leaves_it_by_the_closed_form() -> Non
     # the left wall x = a + s y (for the disk's centre), a disk moving into it while
     # accelerated down the chute: it touches at the root of x0 + u t = a + s y(t), is
     # sent back by the 2-D law there, and flies on; the same in one step and in 13
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     a, s, g, e_w, t_end = 0.01, 0.25, 8.5, 0.4, 0.02
     x0, y0, u0, v0 = 0.0135, 0.002, -0.3, 0.1
@@ -566,7 +566,7 @@ def test_a_gas_in_a_funnel_does_not_depend_on_the_step(steps: int) -> None:
     # 40 disks falling into converging walls, striking them and each other: the same end
     # state in one step of 40 ms, in 9 or in 60 (every wall strike and every collision
     # done where it happens, whatever the step)
-    from continuum.disks import disk_step
+    from continuum.kinetic.disks import disk_step
 
     rng = np.random.default_rng(23)
     gx, gy = np.meshgrid(np.arange(8) * 2.2e-3, np.arange(5) * 2.2e-3)

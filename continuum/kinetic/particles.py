@@ -26,7 +26,7 @@ v)`` (docs/theory.md §9.7):
 
 With ``contact = "disks"`` the grains collide in the plane instead, as frictionless
 inelastic disks wherever two touch, and strike the walls where they do
-(``continuum.disks``, docs/theory.md §9.9): a hard-disk gas, the many-body system the
+(``continuum.kinetic.disks``, docs/theory.md §9.9): a hard-disk gas, the many-body system the
 kinetic equation averages.
 
 Number is kept exactly, momentum by every collision to round-off, and no collision
@@ -42,9 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import bad
+from ..loop import advance, output_times
 from .disks import Wall, disk_step, wall_kick, wall_slope, window_pairs
-from .errors import bad
-from .kinetic import output_times
 
 Array = NDArray[np.float64]
 
@@ -130,40 +130,50 @@ class ParticleKinetic:
         s = self.start(x, y, u, v)
         px, py, pu, pv = s.x.copy(), s.y.copy(), s.u.copy(), s.v.copy()
         rng = np.random.default_rng(self.seed)
-        out: dict[float, ParticleState] = {}
-        t = float(t0)
-        for target in output_times(times, t0):
-            while target - t > 1e-12:
-                dt = min(self.dt, target - t)
-                if self.contact == "disks":  # the walls within the step, and after it
-                    disk_step(px, py, pu, pv, dt, float(self.depth_m or 0.0), self.e,
-                              (self.left, self.right), self.e_w, self.g_along)  # fmt: skip
-                    t += dt
-                    self._walls(px, py, pu, pv)  # a disk the step could not hold
-                    continue
-                order = np.argsort(px, kind="stable")
-                x_old = px[order]
-                before = px.copy()
-                px += pu * dt
-                py += pv * dt + 0.5 * self.g_along * dt * dt
-                pv += self.g_along * dt
-                t += dt
-                self._walls(px, py, pu, pv)
-                if self.depth_m is not None:
-                    p = 1.0 / self.copies
-                else:
-                    p = min(1.0, max(0.0, float(self.p_of_t(t - 0.5 * dt)))) / self.copies
-                if p > 0:
-                    # two particles that crossed were at most their two moves apart (a
-                    # wall that pushes can move one further than its own flight)
-                    reach = 2.0 * float(np.abs(px - before).max())
-                    moved = self._collide(order, x_old, px, py, pu, pv, p, reach, dt, rng)
-                    if moved.size:  # a pair struck near a wall may have been moved past it
-                        sub = [a[moved] for a in (px, py, pu, pv)]
-                        self._walls(*sub)
-                        px[moved], py[moved], pu[moved], pv[moved] = sub
-            out[target] = ParticleState(px.copy(), py.copy(), pu.copy(), pv.copy(), self.copies)
-        return out
+
+        def step(st: ParticleState, t: float, target: float) -> tuple[ParticleState, float]:
+            dt = min(self.dt, target - t)
+            self._step(px, py, pu, pv, t, dt, rng)
+            return st, t + dt
+
+        def keep(st: ParticleState) -> ParticleState:
+            return ParticleState(px.copy(), py.copy(), pu.copy(), pv.copy(), self.copies)
+
+        return dict(advance(s, t0, output_times(times, t0), step, keep))
+
+    def _step(
+        self, px: Array, py: Array, pu: Array, pv: Array, t: float, dt: float,
+        rng: np.random.Generator,
+    ) -> None:  # fmt: skip
+        """One step ``dt`` from ``t`` of the particles (in place): free flight, the
+        walls and the crossings; for disks, every collision within the step in the
+        order it happens."""
+        t1 = t + dt
+        if self.contact == "disks":  # the walls within the step, and after it
+            disk_step(px, py, pu, pv, dt, float(self.depth_m or 0.0), self.e,
+                      (self.left, self.right), self.e_w, self.g_along)  # fmt: skip
+            self._walls(px, py, pu, pv)  # a disk the step could not hold
+            return
+        order = np.argsort(px, kind="stable")
+        x_old = px[order]
+        before = px.copy()
+        px += pu * dt
+        py += pv * dt + 0.5 * self.g_along * dt * dt
+        pv += self.g_along * dt
+        self._walls(px, py, pu, pv)
+        if self.depth_m is not None:
+            p = 1.0 / self.copies
+        else:
+            p = min(1.0, max(0.0, float(self.p_of_t(t1 - 0.5 * dt)))) / self.copies
+        if p > 0:
+            # two particles that crossed were at most their two moves apart (a
+            # wall that pushes can move one further than its own flight)
+            reach = 2.0 * float(np.abs(px - before).max())
+            moved = self._collide(order, x_old, px, py, pu, pv, p, reach, dt, rng)
+            if moved.size:  # a pair struck near a wall may have been moved past it
+                sub = [a[moved] for a in (px, py, pu, pv)]
+                self._walls(*sub)
+                px[moved], py[moved], pu[moved], pv[moved] = sub
 
     def _walls(self, x: Array, y: Array, u: Array, v: Array) -> None:
         """Particles past a wall mirrored back across it in ``x``, and sent back by the

@@ -17,7 +17,7 @@ each cell carries a label +1 (grains moving right, q = +Q) or -1. A face
 between equal labels carries that branch's Godunov flux; a face between
 opposite labels carries zero advective flux, which is the exact Riemann
 solution's flux there (a clash passes through rho_max, a separation through 0,
-both with q = 0 at x/t = 0; see :mod:`continuum.riemann`). A cell at a cusp
+both with q = 0 at x/t = 0; see :mod:`continuum.wave.riemann`). A cell at a cusp
 (within ``CUSP_TOL * rho_max`` of 0 or rho_max) belongs to both branches and
 takes its neighbour's label at each face (an empty cell defers first: it holds
 no grains; then a jammed one). Labels change only in cusp cells:
@@ -28,7 +28,7 @@ releasing to the left turns -1, one filling from the left turns +1).
 
 from __future__ import annotations
 
-from .errors import ContinuumError, bad
+from ..errors import ContinuumError, bad
 from .godunov import GodunovScheme
 from .problem import CUSP_TOL, DIFFUSION, LIMITERS, TIME_STEPPING, Problem, Scheme, diffuse
 from .thesis_schemes import PolarScheme, ThesisScheme

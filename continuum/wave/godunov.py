@@ -1,6 +1,6 @@
 """The conservative scheme: finite volumes with the exact Godunov flux on each branch,
 MUSCL reconstruction, implicit viscosity, and a branch label per cell for two-way flow
-(the model of the labels is stated in :mod:`continuum.schemes`)."""
+(the model of the labels is stated in :mod:`continuum.wave.schemes`)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from . import jit
-from .errors import ContinuumError, bad
+from ..errors import ContinuumError, bad
+from . import compiled
 from .grid import Dirichlet, Flux, State, Wall
 from .problem import CUSP_TOL, DIFFUSION, LIMITERS, TIME_STEPPING, Array, Problem, diffuse, ghost
 
@@ -40,10 +40,11 @@ class GodunovScheme:
         Scale face fluxes so no cell empties below 0 or fills above rho_max in
         a step (only ever active where |Q'| is unbounded, as for the circle).
     jit : bool
-        Compute the fluxes of one branch in a loop compiled by numba (optional:
-        :mod:`continuum.jit`), where numba is installed and the diagram's curve
-        compiles; otherwise, and by default, numpy. Compiling takes about a second
-        per diagram, which a long march on a fine grid pays back.
+        Compute the fluxes of one branch in a loop compiled by numba
+        (:mod:`continuum.wave.compiled`) where the policy of :mod:`continuum.jit`
+        allows: numba installed, ``CHUTE_NO_JIT`` unset, and a curve that compiles to
+        numpy's values bit for bit (the default, True); False keeps numpy for this
+        scheme. The numbers are the same either way.
     """
 
     order: int = 2
@@ -52,7 +53,7 @@ class GodunovScheme:
     cfl: float = 0.5
     positivity: bool = True
     time: str = "hancock"
-    jit: bool = False
+    jit: bool = True
     name: str = "godunov"
     explicit = True
 
@@ -202,14 +203,15 @@ class GodunovScheme:
     def _compiled_fluxes(
         self, problem: Problem, st: State, dt: float | None, one: int
     ) -> Array | None:
-        """The fluxes of one branch ``one`` through :mod:`continuum.jit` (None: numba
-        is not there, or the diagram's curve does not compile)."""
+        """The fluxes of one branch ``one`` through :mod:`continuum.wave.compiled` (None:
+        numba is not there or switched off, or the diagram's curve does not compile to
+        numpy's values)."""
         rho = st.rho
         left = ghost(problem.left, float(rho[0]), 1)[0]
         right = ghost(problem.right, float(rho[-1]), 1)[0]
         k = 0.5 * dt / problem.grid.dx if (dt is not None and self.order == 2) else 0.0
         mc = self.limiter == "mc"
-        return jit.fluxes(problem.diagram, rho, left, right, self.order, mc, k, one)
+        return compiled.fluxes(problem.diagram, rho, left, right, self.order, mc, k, one)
 
     def _limit(self, problem: Problem, rho: Array, f: Array, dt: float) -> Array:
         """Scale fluxes only where a forward-Euler step would leave [0, rho_max].

@@ -40,7 +40,7 @@ of two beams; Haff's cooling law; conservation and positivity throughout.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -48,8 +48,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import sparse
 
-from . import kinetic_jit
-from .errors import bad
+from ..errors import bad
+from ..loop import advance, output_times
+from . import compiled
 
 Array = NDArray[np.float64]
 
@@ -189,7 +190,7 @@ each the two classes its grains come back in, a share ``w`` in ``lo`` and ``1 - 
 def wall_split(classes: VelocityClasses, e_w: float, v_wall: float, side: str) -> WallSplit:
     """Where a wall moving at ``v_wall`` sends the grains of each class moving into it
     (:data:`WallSplit`); the rule of :func:`moving_wall_table`, whose matrix it is.
-    :mod:`continuum.kinetic_jit` repeats this arithmetic step for step."""
+    :mod:`continuum.kinetic.compiled` repeats this arithmetic step for step."""
     if not (math.isfinite(e_w) and 0.0 <= e_w <= 1.0):
         raise bad("e_w", e_w, "a restitution coefficient from 0 to 1")
     u = classes.u
@@ -252,17 +253,6 @@ def remap(f: Array, old: VelocityClasses, new: VelocityClasses) -> Array:
     table[np.arange(old.count), lo] = 1.0 - share
     table[np.arange(old.count), lo + 1] += share
     return np.asarray(f @ table, dtype=float)
-
-
-def output_times(times: Sequence[float] | Array, t0: float) -> list[float]:
-    """``times`` as floats, checked before any work: increasing and none before ``t0``
-    (to 1e-12 s), as every march of the kinetic equation wants them."""
-    out, last = [float(x) for x in times], float(t0)
-    for x in out:
-        if x < last - 1e-12:
-            raise bad("times", x, f"increasing output times from t0 = {t0}")
-        last = max(last, x)
-    return out
 
 
 def _minmod(a: Array, b: Array) -> Array:
@@ -361,10 +351,10 @@ class KineticModel:
     # collisions --------------------------------------------------------------
     def collision_rate(self, f: Array) -> Array:
         """``df/dt`` of the collisions at ``P = 1`` (per cell and class); compiled where
-        numba is installed (:mod:`continuum.kinetic_jit`, the same numbers bit for bit)."""
+        numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit for bit)."""
         t = self.table
-        if kinetic_jit.enabled():
-            return kinetic_jit.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
+        if compiled.enabled():
+            return compiled.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
         pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
         return np.asarray((self.gain @ pairs.T).T, dtype=float)
 
@@ -408,22 +398,21 @@ class KineticModel:
     def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
         """``f`` at each of ``times`` (s, increasing, >= ``t0``), from ``f0`` at ``t0``:
         Strang splitting, half a collision step, a transport step, half a collision
-        step, with the step shortened to land on each output time."""
-        f = self.start(f0)
-        out: dict[float, Array] = {}
-        t = float(t0)
+        step, with the step shortened to land on each output time (the loop:
+        :func:`continuum.loop.advance`)."""
         h = self.step_size()
-        for target in output_times(times, t0):
-            while target - t > 1e-12:
-                big = min(max(self.collision_dt, h), target - t)
-                f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.25 * big))
-                steps = max(1, math.ceil(big / h - 1e-9))
-                for _ in range(steps):
-                    f = self.transport(f, big / steps)
-                f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.75 * big))
-                t += big
-            out[target] = f.copy()
-        return out
+
+        def strang(f: Array, t: float, target: float) -> tuple[Array, float]:
+            big = min(max(self.collision_dt, h), target - t)
+            f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.25 * big))
+            steps = max(1, math.ceil(big / h - 1e-9))
+            for _ in range(steps):
+                f = self.transport(f, big / steps)
+            f = self.collide(f, 0.5 * big, self.p_of_t(t + 0.75 * big))
+            return f, t + big
+
+        got = advance(self.start(f0), t0, output_times(times, t0), strang, np.copy)
+        return dict(got)
 
 
 def maxwellian(classes: VelocityClasses, n: float, mean: float, temperature: float) -> Array:

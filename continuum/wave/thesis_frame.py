@@ -28,10 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import bad
+from ..frame import Frame
 from .diagrams import FundamentalDiagram
-from .errors import bad
 from .grid import Grid, State, Wall
-from .kinetic_frame import Frame
 from .march import march
 from .schemes import Problem, Scheme
 

@@ -16,35 +16,27 @@ conservative in ``xi``. The wall at ``xi = 0`` moves at ``V = l'``, the one at
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kinetic_jit
-from .errors import bad
-from .kinetic import (
+from ..errors import bad
+from ..frame import Frame, fixed_frame
+from ..loop import advance, output_times
+from . import compiled
+from .classes import (
     KineticModel,
     VelocityClasses,
     WallSplit,
     _minmod,
-    output_times,
     reflect,
     remap,
     wall_split,
 )
 
 Array = NDArray[np.float64]
-
-Frame = Callable[[float], tuple[float, float, float, float]]
-"""``t -> (l, w, l', w')``: the left wall's position and the width (m), and their rates
-(m/s)."""
-
-
-def fixed_frame(width_m: float) -> Frame:
-    """Walls at 0 and ``width_m`` that never move."""
-    return lambda t: (0.0, width_m, 0.0, 0.0)
 
 
 @dataclass
@@ -105,11 +97,11 @@ class FrameKinetic(KineticModel):
 
     def transport_at(self, r: Array, t: float, dt: float) -> Array:
         """One Heun step of the streaming in the moving frame, from ``t``: compiled
-        where numba is installed (:mod:`continuum.kinetic_jit`, the same numbers bit
+        where numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit
         for bit), in numpy otherwise."""
-        if kinetic_jit.enabled():
+        if compiled.enabled():
             u = self.classes.u
-            fast = kinetic_jit.heun_step(
+            fast = compiled.heun_step(
                 r, u, self.xi_faces, self.frame(t), self.frame(t + dt), dt, self.e_w
             )
             if fast is not None:
@@ -127,23 +119,21 @@ class FrameKinetic(KineticModel):
 
     def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
         """``R`` at each of ``times`` from ``R0 = f0`` at ``t0`` (Strang splitting as in
-        :meth:`KineticModel.run`; collisions at ``P / w``)."""
-        r = self.start(f0)
-        out: dict[float, Array] = {}
-        t = float(t0)
-        for target in output_times(times, t0):
-            while target - t > 1e-12:
-                big = min(max(self.collision_dt, self.step_size_at(t)), target - t)
-                r = self.collide(r, 0.5 * big, self._p(t + 0.25 * big))
-                end = t + big
-                while end - t > 1e-12:
-                    dt = min(self.step_size_at(t), end - t)
-                    r = self.transport_at(r, t, dt)
-                    t += dt
-                t = end
-                r = self.collide(r, 0.5 * big, self._p(end - 0.25 * big))
-            out[target] = r.copy()
-        return out
+        :meth:`KineticModel.run`, the transport in sub-steps at the Courant number of
+        the moment; collisions at ``P / w``)."""
+
+        def strang(r: Array, t: float, target: float) -> tuple[Array, float]:
+            big = min(max(self.collision_dt, self.step_size_at(t)), target - t)
+            r = self.collide(r, 0.5 * big, self._p(t + 0.25 * big))
+            end = t + big
+            while end - t > 1e-12:
+                dt = min(self.step_size_at(t), end - t)
+                r = self.transport_at(r, t, dt)
+                t += dt
+            r = self.collide(r, 0.5 * big, self._p(end - 0.25 * big))
+            return r, end
+
+        return dict(advance(self.start(f0), t0, output_times(times, t0), strang, np.copy))
 
     def _p(self, t: float) -> float:
         return self.p_of_t(t) / self.frame(t)[1]

@@ -36,8 +36,8 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import optimize
 from scipy.optimize import elementwise
 
+from ..errors import ContinuumError
 from .diagrams import FundamentalDiagram
-from .errors import ContinuumError
 from .problem import CUSP_TOL
 
 Array = NDArray[np.float64]
@@ -361,7 +361,7 @@ def solve(
     A clash of two jammed-ish states on the thesis diagram goes through rho_max
     as one fan (Q'(15) = 0 on both branches):
 
-    >>> from continuum.diagrams import thesis_piecewise
+    >>> from continuum.wave.diagrams import thesis_piecewise
     >>> sol = solve(thesis_piecewise(6.0), (12.0, +1), (13.0, -1))
     >>> [w.kind for w in sol.waves], sol.waves[0].through
     (['fan'], 'rho_max')

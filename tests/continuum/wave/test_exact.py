@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy import integrate, optimize
 
-from continuum import diagrams as dg
 from continuum.errors import ContinuumError, DiagramError
-from continuum.riemann import parse_state, solve
+from continuum.wave import diagrams as dg
+from continuum.wave.riemann import parse_state, solve
 
 THESIS = dg.thesis_piecewise(6.0)
 CIRCLE = dg.circle(2.0)
@@ -299,8 +299,8 @@ def test_json_form_of_waves() -> None:
 def test_densities_within_round_off_of_a_cusp_snap_to_it(tiny: float, name: str) -> None:
     """Found by hypothesis: 1e-10+ | 0+ on the circle gave 778 waves that failed their
     own checks. A density within CUSP_TOL * rho_max of a cusp is at the cusp."""
-    from continuum.diagrams import named
-    from continuum.problem import CUSP_TOL
+    from continuum.wave.diagrams import named
+    from continuum.wave.problem import CUSP_TOL
 
     d = named(name)
     for left, right in (((tiny, 1), (0.0, 1)), ((d.rho_max - tiny, 1), (d.rho_max, -1))):

@@ -1,4 +1,4 @@
-"""The thesis's model between moving walls (``continuum.thesis_frame``): fixed walls give
+"""The thesis's model between moving walls (``continuum.wave.thesis_frame``): fixed walls give
 the fixed-width march, the frame term alone keeps the lab density (closed forms for
 walls that move apart and that close in), and grains are kept to round-off."""
 
@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from scipy.special import erf
 
-from continuum import diagrams
-from continuum.grid import Grid, State, Wall
-from continuum.kinetic_frame import fixed_frame
-from continuum.march import march
-from continuum.schemes import GodunovScheme, Problem
-from continuum.thesis_frame import cumulative, march_frame, remap
+from continuum.kinetic.frame import fixed_frame
+from continuum.wave import diagrams
+from continuum.wave.grid import Grid, State, Wall
+from continuum.wave.march import march
+from continuum.wave.schemes import GodunovScheme, Problem
+from continuum.wave.thesis_frame import cumulative, march_frame, remap
 
 _TOP, _K = 1e6, 1e-15
 STILL = diagrams.from_formula(

@@ -12,8 +12,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import solve_banded
 
+from ..errors import bad
 from .diagrams import FundamentalDiagram
-from .errors import bad
 from .grid import Boundary, Dirichlet, Grid, State
 
 Array = NDArray[np.float64]

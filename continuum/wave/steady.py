@@ -26,8 +26,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import integrate, optimize
 
+from ..errors import ContinuumError
 from .diagrams import FundamentalDiagram
-from .errors import ContinuumError
 
 Array = NDArray[np.float64]
 

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import differentiate, optimize
 from scipy.interpolate import PchipInterpolator
 
-from .errors import DiagramError
+from ..errors import DiagramError
 
 Array = NDArray[np.float64]
 Curve = Callable[[Array], Array]
@@ -98,6 +98,12 @@ class FundamentalDiagram:
         self.infinite_cusp_slope = bool(not np.all(np.isfinite(ends)) or ends.max() > 1e8)
 
     # -- the curve ---------------------------------------------------------
+    @property
+    def curve(self) -> Callable[[Array], Array]:
+        """``Q`` as it was given (a function of an array, or of one float), which the
+        compiled path (:mod:`continuum.wave.compiled`) builds into its loop."""
+        return self._q
+
     def q(self, rho: ArrayLike) -> Array:
         """Upper-branch flux Q(rho) (grains per unit time)."""
         return np.asarray(self._q(np.asarray(rho, dtype=float)), dtype=float)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from continuum.errors import ContinuumError
-from continuum.kinetic import (
+from continuum.kinetic.classes import (
     KineticModel,
     VelocityClasses,
     collision_table,
@@ -16,7 +16,7 @@ from continuum.kinetic import (
     temperature,
     wall_table,
 )
-from continuum.kinetic_frame import Frame
+from continuum.kinetic.frame import Frame
 from tests.helpers import exact_flight
 
 W = 0.1  # m
@@ -254,7 +254,7 @@ def test_bad_settings_are_refused_with_the_field_named() -> None:
 
 # 7. moving walls: the xi map ------------------------------------------------------------
 def test_a_fixed_frame_is_the_fixed_wall_model() -> None:
-    from continuum.kinetic_frame import FrameKinetic, fixed_frame
+    from continuum.kinetic.frame import FrameKinetic, fixed_frame
 
     rng = np.random.default_rng(2)
     classes = VelocityClasses.spanning(12, 0.1)
@@ -269,7 +269,7 @@ def test_a_fixed_frame_is_the_fixed_wall_model() -> None:
 
 def diverging_walls_error(cells: int) -> float:
     """L1/N of the moving-frame solution against exact free streaming in the lab."""
-    from continuum.kinetic_frame import FrameKinetic, lab_density
+    from continuum.kinetic.frame import FrameKinetic, lab_density
 
     classes = VelocityClasses.spanning(6, 0.05)
     c, w0 = 0.08, 0.1  # the walls run away faster than any grain
@@ -299,7 +299,7 @@ def test_diverging_walls_never_touched_are_free_streaming_in_the_lab() -> None:
 
 
 def test_a_moving_wall_sends_grains_back_at_v_minus_e_w_u_minus_v() -> None:
-    from continuum.kinetic import moving_wall_table
+    from continuum.kinetic.classes import moving_wall_table
 
     classes = VelocityClasses.spanning(41, 0.2)
     u = classes.u
@@ -355,7 +355,7 @@ def test_sticky_grains_cluster_at_the_falling_roots_app_b(m: int) -> None:
 
 # walls faster than the classes: refused, or a wider grid from then on ----------------------
 def test_a_wall_faster_than_every_class_is_refused_not_leaked() -> None:
-    from continuum.kinetic import moving_wall_table
+    from continuum.kinetic.classes import moving_wall_table
 
     classes = VelocityClasses.spanning(8, 0.1)
     with pytest.raises(ContinuumError, match="v_wall = 0.2 is not allowed"):
@@ -367,7 +367,7 @@ def test_a_wall_faster_than_every_class_is_refused_not_leaked() -> None:
 
 
 def test_a_remap_keeps_grains_and_momentum_and_bounds_the_energy_it_adds() -> None:
-    from continuum.kinetic import remap
+    from continuum.kinetic.classes import remap
 
     rng = np.random.default_rng(5)
     old, new = VelocityClasses.spanning(12, 0.1), VelocityClasses.spanning(20, 0.9)
@@ -401,7 +401,7 @@ def test_walls_that_close_faster_than_the_grains_move_keep_every_grain() -> None
     march refuses (it once let the grains out through the walls); from the moment the
     walls move, classes spanning their rebound keep every grain and its momentum's
     balance with the walls, and send the struck grains back at V - e_w (u - V)."""
-    from continuum.kinetic_frame import FrameKinetic, run_staged
+    from continuum.kinetic.frame import FrameKinetic, run_staged
 
     v, e_w, cells = 0.3, 0.5, 60
     narrow = VelocityClasses.spanning(8, 0.05)
@@ -428,7 +428,7 @@ def test_walls_that_close_faster_than_the_grains_move_keep_every_grain() -> None
 
 
 def test_stages_on_one_grid_are_one_run() -> None:
-    from continuum.kinetic_frame import FrameKinetic, run_staged
+    from continuum.kinetic.frame import FrameKinetic, run_staged
 
     classes = VelocityClasses.spanning(10, 0.6)
     m = FrameKinetic(0.1, 40, classes, e=0.5, e_w=0.5, p_of_t=lambda t: 0.2,

@@ -1,4 +1,4 @@
-"""The compiled loops of the class model (``continuum.kinetic_jit``) against the numpy
+"""The compiled loops of the class model (``continuum.kinetic.compiled``) against the numpy
 path: the same arithmetic in the same order, so the same numbers bit for bit."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from continuum import kinetic_jit
 from continuum.errors import ContinuumError
 from continuum.kinetic import KineticModel, VelocityClasses
-from continuum.kinetic_frame import FrameKinetic, run_staged
+from continuum.kinetic import compiled as kinetic_jit
+from continuum.kinetic.frame import FrameKinetic, run_staged
 
 pytest.importorskip("numba")
 

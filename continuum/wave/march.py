@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import CFLError, ContinuumError, StateError
+from ..errors import CFLError, ContinuumError, StateError
+from ..loop import advance, wave_reached
 from .grid import State
 from .schemes import Problem, Scheme
 
@@ -111,9 +112,9 @@ def march(
     --------
     A closed box conserves mass to round-off:
 
-    >>> from continuum.diagrams import thesis_piecewise
-    >>> from continuum.grid import Grid, Wall
-    >>> from continuum.schemes import GodunovScheme
+    >>> from continuum.wave.diagrams import thesis_piecewise
+    >>> from continuum.wave.grid import Grid, Wall
+    >>> from continuum.wave.schemes import GodunovScheme
     >>> p = Problem(thesis_piecewise(), Grid(x_left=0, x_right=1, cells=50), 1e-3, Wall(), Wall())
     >>> s0 = initial_state(p, 5 + 4 * np.sin(6 * p.grid.centres))
     >>> res = march(p, GodunovScheme(), s0, [0.0, 0.01])
@@ -131,45 +132,16 @@ def march(
     dx = problem.grid.dx
     st = scheme.prepare(problem, state.copy())
     mass0 = float(np.sum(st.rho) * dx)
-    rhos, brs, mass, entered = [], [], [], []
-    total_in = 0.0
-    steps = retries = 0
     t0 = _time.perf_counter()
-    known: float | None = None  # max_dt of st, when the last step's check computed it
-    for target in out_t:
-        while st.t < target - 1e-14 * max(1.0, abs(target)):
-            allowed = scheme.max_dt(problem, st) if known is None else known
-            dt = min(allowed, target - st.t, dt_max or math.inf)
-            known = None
-            for _ in range(MAX_HALVINGS):
-                new, came = scheme.step(problem, st, dt)
-                if not scheme.explicit:
-                    break
-                # the step is accepted if the new state's Courant number is within 1
-                new_allowed = scheme.max_dt(problem, new)
-                limit = new_allowed / scheme.cfl
-                if dt <= limit * (1 + 1e-12) or not math.isfinite(limit):
-                    break
-                dt *= 0.5
-                retries += 1
-            else:
-                raise CFLError(
-                    f"at t = {st.t:.6g} no step down to dt = {dt:.3g} kept the Courant number "
-                    f"below 1 (dx = {dx:.3g})"
-                )
-            st, clipped = _check(problem, new)
-            if scheme.explicit and not clipped:
-                known = new_allowed  # the accepted state is the one just measured
-            if abs(target - st.t) < 1e-12 * max(1.0, abs(target)):
-                st.t = float(target)
-            total_in += came
-            steps += 1
-            if progress is not None:
-                progress(st.t, float(out_t[-1]))
-        rhos.append(st.rho.copy())
-        brs.append(st.branch.copy())
-        mass.append(float(np.sum(st.rho) * dx))
-        entered.append(total_in)
+    stepper = _Stepper(problem, scheme, dt_max, progress, float(out_t[-1]))
+
+    def keep(s: State) -> tuple[Array, NDArray[np.int8], float, float]:
+        return s.rho.copy(), s.branch.copy(), float(np.sum(s.rho) * dx), stepper.total_in
+
+    kept = [k for _, k in advance(st, st.t, [float(x) for x in out_t], stepper.step, keep,
+                                  wave_reached)]  # fmt: skip
+    rhos, brs, mass, entered = zip(*kept, strict=True)
+    steps, retries = stepper.steps, stepper.retries
     return MarchResult(
         times=out_t,
         x=problem.grid.centres,
@@ -183,3 +155,51 @@ def march(
         wall_s=_time.perf_counter() - t0,
         scheme=scheme.name,
     )
+
+
+class _Stepper:
+    """One step of :func:`march` for :func:`continuum.loop.advance`: CFL-limited and
+    shortened to land on the output time; retried at half the length while the new
+    state's Courant number is above 1; the new state checked (NaN, range)."""
+
+    def __init__(
+        self, problem: Problem, scheme: Scheme, dt_max: float | None,
+        progress: Callable[[float, float], None] | None, t_end: float,
+    ) -> None:  # fmt: skip
+        self.problem, self.scheme, self.dt_max = problem, scheme, dt_max
+        self.progress, self.t_end = progress, t_end
+        self.known: float | None = None  # max_dt of the state, when the last step found it
+        self.total_in = 0.0
+        self.steps = self.retries = 0
+
+    def step(self, st: State, t: float, target: float) -> tuple[State, float]:
+        problem, scheme = self.problem, self.scheme
+        allowed = scheme.max_dt(problem, st) if self.known is None else self.known
+        dt = min(allowed, target - st.t, self.dt_max or math.inf)
+        self.known = None
+        for _ in range(MAX_HALVINGS):
+            new, came = scheme.step(problem, st, dt)
+            if not scheme.explicit:
+                break
+            # the step is accepted if the new state's Courant number is within 1
+            new_allowed = scheme.max_dt(problem, new)
+            limit = new_allowed / scheme.cfl
+            if dt <= limit * (1 + 1e-12) or not math.isfinite(limit):
+                break
+            dt *= 0.5
+            self.retries += 1
+        else:
+            raise CFLError(
+                f"at t = {st.t:.6g} no step down to dt = {dt:.3g} kept the Courant number "
+                f"below 1 (dx = {problem.grid.dx:.3g})"
+            )
+        st, clipped = _check(problem, new)
+        if scheme.explicit and not clipped:
+            self.known = new_allowed  # the accepted state is the one just measured
+        if abs(target - st.t) < 1e-12 * max(1.0, abs(target)):
+            st.t = float(target)
+        self.total_in += came
+        self.steps += 1
+        if self.progress is not None:
+            self.progress(st.t, self.t_end)
+        return st, st.t

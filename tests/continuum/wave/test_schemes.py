@@ -13,13 +13,13 @@ import pytest
 from scipy import optimize
 from scipy.integrate import solve_bvp
 
-from continuum import diagrams as dg
 from continuum.errors import CFLError, ContinuumError, DiagramError, StateError
-from continuum.grid import Dirichlet, Flux, Grid, State, Wall
-from continuum.march import _check, initial_state, march
-from continuum.riemann import solve
-from continuum.schemes import GodunovScheme, PolarScheme, Problem, ThesisScheme, make_scheme
-from continuum.steady import linear_steady, one_way_steady, two_way_steady
+from continuum.wave import diagrams as dg
+from continuum.wave.grid import Dirichlet, Flux, Grid, State, Wall
+from continuum.wave.march import _check, initial_state, march
+from continuum.wave.riemann import solve
+from continuum.wave.schemes import GodunovScheme, PolarScheme, Problem, ThesisScheme, make_scheme
+from continuum.wave.steady import linear_steady, one_way_steady, two_way_steady
 
 THESIS = dg.thesis_piecewise(6.0)
 CIRCLE = dg.circle(2.0)
