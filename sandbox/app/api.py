@@ -39,7 +39,15 @@ from ..errors import ConfigError
 from ..geometry import Chute
 from ..model.pool import simulate_all
 from ..model.records import EXIT_COLUMNS, TRAJECTORY_COLUMNS
-from ..store import folder as results
+from ..store.folder import (
+    ResultsError,
+    column_names,
+    load_run,
+    read_exits,
+    read_json,
+    read_snapshots,
+    read_trajectories,
+)
 from . import experiment, scoring
 from .progress import ChuteProgress
 
@@ -226,18 +234,18 @@ def load_result(folder: str | Path) -> RunResult:
     (['straight'], 100)
     """
     folder = Path(folder)
-    config, _ = results.load_run(folder)
-    exits = results.read_exits(folder / "exits.csv")
+    config, _ = load_run(folder)
+    exits = read_exits(folder / "exits.csv")
     traj_path = folder / "trajectories.npz"
-    trajectories = results.read_trajectories(traj_path) if traj_path.is_file() else {}
-    summary = results.read_json(folder / "summary.json")
+    trajectories = read_trajectories(traj_path) if traj_path.is_file() else {}
+    summary = read_json(folder / "summary.json")
     if not isinstance(summary, dict) or not isinstance(summary.get("chutes"), dict):
-        raise results.ResultsError(f"{folder / 'summary.json'} holds no per-chute summary")
+        raise ResultsError(f"{folder / 'summary.json'} holds no per-chute summary")
     return RunResult(
         config=config,
         exits={n: _records(c, EXIT_DTYPE) for n, c in exits.items()},
         trajectories={n: _records(c, TRAJECTORY_DTYPE) for n, c in trajectories.items()},
-        snapshots=results.read_snapshots(folder / "snapshots.npz"),
+        snapshots=read_snapshots(folder / "snapshots.npz"),
         summary=summary,
     )
 
@@ -272,7 +280,7 @@ def score(
                 f"({names}); name the one the records left"
             )
         chute = names[0]
-    columns = {n: np.asarray(exits[n]) for n in results.column_names(exits)}
+    columns = {n: np.asarray(exits[n]) for n in column_names(exits)}
     columns.setdefault("type", np.full(len(columns["t"]), config.grains.name))
     return scoring.score_records(config, {chute: columns}, chutes=[chute])[chute]
 
@@ -354,7 +362,7 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
 
 def ladders(result: RunResult) -> dict[str, list[LadderRung]]:
     """Per chute, the count statistics against box size on its scored frames."""
-    exits = {n: {c: a[c] for c in results.column_names(a)} for n, a in result.exits.items()}
+    exits = {n: {c: a[c] for c in column_names(a)} for n, a in result.exits.items()}
     return scoring.run_ladders(result.config, exits, result.scores)
 
 

@@ -31,7 +31,7 @@ from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..config.feedline import resolved_rate_grains_s
 from ..errors import ConfigError, bad
-from ..store import folder as results
+from ..store.folder import save_figure, write_atomic
 from . import sweep as sw
 
 RATE_KEYS = {"feed.rate_t_h": "t/h", "feed.rate_grains_s": "grains/s"}
@@ -200,12 +200,12 @@ def run_capacity(
     incomplete = len({r["run"] for r in rows if r.get("status") != "complete"})
     numbers = capacity_numbers(found, target, "t/h", grains_s)
     numbers["incomplete_runs"] = incomplete
-    results.write_atomic(out_dir / "capacity.json", json.dumps(numbers, indent=2))
-    results.write_atomic(out_dir / "capacity.csv", capacity_csv(found, grains_s))
+    write_atomic(out_dir / "capacity.json", json.dumps(numbers, indent=2))
+    write_atomic(out_dir / "capacity.csv", capacity_csv(found, grains_s))
     figure = None
     if found:
         figure = out_dir / "capacity.png"
-        results.save_figure(capacity_figure(found, target, "t/h"), figure, 110)
+        save_figure(capacity_figure(found, target, "t/h"), figure, 110)
     return CapacityResult(out_dir, target, found, grains_s, incomplete, figure)
 
 

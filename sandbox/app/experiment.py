@@ -7,19 +7,14 @@
 
 from __future__ import annotations
 
-import datetime as _dt
-import platform
-import shutil
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..draw import animation, figures
 from ..errors import ResultsError
@@ -27,9 +22,9 @@ from ..model.pool import simulate_all
 from ..model.records import INVARIANT_LIMITS, ChuteResult, violations
 from ..model.run import planned_grains
 from ..model.stop import STOP, sigterm_raises
-from ..store import folder as results
-from ..store.checkpoints import Checkpoints
+from ..store import folder
 from ..store.folder import load_run, save_figure
+from ..store.run_folder import Columns, RunFolder
 from .progress import ChuteProgress
 from .scoring import (
     THROUGHPUT_TOLERANCE,
@@ -47,28 +42,11 @@ __all__ = [
     "resume_run",
     "run_experiment",
     "summarise",
-    "versions",
-    "write_records",
     "write_run_folder",
 ]
 
-STATUS = ("running", "complete", "failed", "interrupted")
-
-Columns = Mapping[str, np.ndarray] | np.ndarray
-"""Records as columns by name: a dict of arrays, or a numpy structured array."""
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
 """Box sizes (metres) of the dispersion-against-box-size plot."""
-
-
-def versions() -> dict[str, str]:
-    """Versions of Python, this toolkit and its dependencies."""
-    out = {"python": platform.python_version()}
-    for pkg in ("chute-flow", "pymunk", "numpy", "scipy", "matplotlib", "tomli_w"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
 
 
 def render_run(
@@ -81,13 +59,13 @@ def render_run(
     """
     run_dir = Path(run_dir)
     config, _ = load_run(run_dir)
-    exits = results.read_exits(run_dir / "exits.csv")
+    exits = folder.read_exits(run_dir / "exits.csv")
     if scores is None:
         scores, _ = scores_or_reasons(config, exits)
     written = []
     gr = config.grains
     width, length = (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
-    snaps = results.read_snapshots(run_dir / "snapshots.npz")
+    snaps = folder.read_snapshots(run_dir / "snapshots.npz")
     kinds = [
         (t.name, t.width_m if t.rice else t.diameter_m, t.length_m if t.rice else None)
         for t in config.types
@@ -131,7 +109,7 @@ def animate_run(
     its ``trajectories.npz``; the options are checked before anything is read."""
     animation.check_options(Path(out), fps, every)
     config, _ = load_run(Path(run_dir))
-    traj = results.read_trajectories(Path(run_dir) / "trajectories.npz")
+    traj = folder.read_trajectories(Path(run_dir) / "trajectories.npz")
     return animation.animate(
         traj,
         config.chutes,
@@ -142,10 +120,6 @@ def animate_run(
         dpi=animation.ANIMATION_DPI if dpi is None else dpi,
         every=every,
     )
-
-
-def _now() -> str:
-    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
 
 
 class _Terminated(Exception):
@@ -175,19 +149,13 @@ def run_experiment(
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
     with sigterm_raises(_Terminated):
-        try:
-            return _run_experiment(
-                config,
-                Path(out_dir),
-                argv,
-                workers,
-                show_progress,
-                log,
-                Checkpoints(Path(out_dir) / "checkpoints", checkpoint_every_s),
-                resume,
-            )
-        finally:
-            results.unlock_folder(Path(out_dir))
+        if resume:
+            run = RunFolder.resume(out_dir, config, checkpoint_every_s=checkpoint_every_s)
+        else:
+            run = RunFolder.create(out_dir, config, argv, workers=workers,
+                                   checkpoint_every_s=checkpoint_every_s)  # fmt: skip
+        with run:
+            return _run_experiment(config, run, workers, show_progress, log)
 
 
 def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
@@ -198,98 +166,37 @@ def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
     return run_experiment(config, Path(run_dir), resume=True, **kwargs)
 
 
-def new_manifest(
-    config: ExperimentConfig,
-    status: str,
-    command: Sequence[str],
-    *,
-    workers: int | None = None,
-) -> dict[str, Any]:
-    """A run folder's ``manifest.json`` as it starts: format, status, command, seed,
-    versions and start time (the end, wall time and data files are added later)."""
-    return {
-        "format_version": results.FORMAT_VERSION,
-        "status": status,
-        "command": list(command),
-        "seed": config.seed,
-        "versions": versions(),
-        "start": _now(),
-        "end": None,
-        "wall_s": None,
-        "workers": workers,
-    }
-
-
-def _start_manifest(
-    config: ExperimentConfig, out_dir: Path, argv: Sequence[str], workers: int | None, resume: bool
-) -> dict[str, Any]:
-    if resume:
-        results.lock_folder(out_dir)  # not while another command writes it
-        manifest: dict[str, Any] = results.read_json(out_dir / "manifest.json")
-        if cfgmod.to_dict(cfgmod.load(out_dir / "config.toml")) != cfgmod.to_dict(config):
-            raise ResultsError(f"{out_dir}: the configuration to resume is not the folder's own")
-        was = manifest.get("versions", {}).get("pymunk")
-        if was != versions()["pymunk"]:
-            raise ResultsError(
-                f"{out_dir} was run with pymunk {was}, this is {versions()['pymunk']}: "
-                "its checkpoints cannot be resumed here"
-            )
-        manifest["resumed"] = [
-            *manifest.get("resumed", []),
-            {"at": _now(), "after": manifest["status"]},
-        ]
-        manifest.update(status="running", end=None)
-        manifest.pop("error", None)
-        manifest.pop("files", None)  # recorded again when the run completes
-    else:
-        results.new_output_folder(out_dir)
-        results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
-        manifest = new_manifest(config, "running", argv, workers=workers)
-    results.write_json(out_dir / "manifest.json", manifest)
-    return manifest
-
-
 def _run_experiment(
     config: ExperimentConfig,
-    out_dir: Path,
-    argv: Sequence[str],
+    run: RunFolder,
     workers: int | None,
     show_progress: bool,
     log: Callable[[str], None] | None,
-    checkpoints: Checkpoints,
-    resume: bool,
 ) -> dict[str, Any]:
     say = log or (lambda s: print(s, file=sys.stderr))
-    manifest = _start_manifest(config, out_dir, argv, workers, resume)
     start = time.perf_counter()
     progress = None
     if show_progress:
         progress = ChuteProgress({c.name: planned_grains(config, c) for c in config.chutes})
-    status = "failed"
+    status, error = "failed", None
     try:
-        sims = simulate_all(config, workers, progress, checkpoints)
+        sims = simulate_all(config, workers, progress, run.checkpoints)
         if progress:
             progress.close()
         exits = {r.chute: r.exits for r in sims}
-        write_records(
-            config,
-            out_dir,
-            exits,
-            {r.chute: r.snapshots for r in sims},
-            {r.chute: r.trajectories for r in sims},
-        )
+        run.write_records(config, exits, {r.chute: r.snapshots for r in sims},
+                          {r.chute: r.trajectories for r in sims})  # fmt: skip
         scores, reasons = scores_or_reasons(config, exits)
         summary = summarise(sims, scores, reasons, config)
-        results.write_json(out_dir / "summary.json", summary)
-        manifest["files"] = results.file_records(out_dir)  # checked on every read
-        written = render_run(out_dir, scores=scores)
+        run.write_summary(summary)
+        run.record_files()  # checked on every read
+        written = render_run(run.path, scores=scores)
         say("images: " + ", ".join(p.name for p in written))
-        shutil.rmtree(checkpoints.folder, ignore_errors=True)  # every result is written
+        run.drop_checkpoints()
         status = "complete"
         wrong = [f"{r.chute}: {v}" for r in sims for v in violations(r)]
         if wrong:
-            status = "failed"
-            manifest["error"] = "invariants violated: " + "; ".join(wrong)
+            status, error = "failed", "invariants violated: " + "; ".join(wrong)
         return summary
     except BaseException as exc:
         # a signal's stop, also one that surfaced as another error (a file being written
@@ -297,36 +204,12 @@ def _run_experiment(
         if isinstance(exc, KeyboardInterrupt | _Terminated) or STOP.exc is not None:
             status = "interrupted"
             raise KeyboardInterrupt from None
-        status = "failed"
-        manifest["error"] = f"{type(exc).__name__}: {exc}"
+        status, error = "failed", f"{type(exc).__name__}: {exc}"
         raise
     finally:
         if progress:
             progress.close()
-        manifest.update(status=status, end=_now(), wall_s=round(time.perf_counter() - start, 3))
-        results.write_json(out_dir / "manifest.json", manifest)
-
-
-def write_records(
-    config: ExperimentConfig,
-    out_dir: Path,
-    exits: Mapping[str, Columns],
-    snapshots: Mapping[str, dict[float, np.ndarray]],
-    trajectories: Mapping[str, Columns],
-) -> None:
-    """A run's records: ``exits.csv``, ``snapshots.npz`` and (when the configuration
-    records them) ``trajectories.npz``; ``exits`` and ``trajectories`` per chute as
-    columns by name (a dict, or a structured array)."""
-    results.write_atomic(
-        out_dir / "exits.csv",
-        results.exits_csv(
-            config.name, {t.name: t.shape for t in config.types}, list(exits.items())
-        ),
-    )
-    results.write_snapshots(out_dir / "snapshots.npz", dict(snapshots))
-    if config.trajectory_interval_s > 0:
-        cols = {c: {n: a[n] for n in results.column_names(a)} for c, a in trajectories.items()}
-        results.write_trajectories(out_dir / "trajectories.npz", cols)
+        run.finish(status, error=error, wall_s=round(time.perf_counter() - start, 3))
 
 
 def write_run_folder(
@@ -341,24 +224,24 @@ def write_run_folder(
     command: Sequence[str] = (),
 ) -> Path:
     """A complete run folder from records already in memory (the layout of
-    ``chute run``): ``config.toml``, ``manifest.json``, the records, ``summary.json``,
-    and with ``images`` the PNGs. ``out_dir`` must not exist or be empty."""
-    out_dir = results.new_output_folder(Path(out_dir))
-    results.write_atomic(out_dir / "config.toml", cfgmod.to_toml(config))
-    write_records(config, out_dir, exits, snapshots, trajectories)
-    results.write_json(out_dir / "summary.json", summary)
-    manifest = new_manifest(config, "running" if images else "complete", command)
-    manifest.update(
-        end=manifest["start"], wall_s=sum(c.get("wall_s", 0.0) for c in summary["chutes"].values())
-    )
-    manifest["files"] = results.file_records(out_dir)
-    if images:  # drawn from the folder itself, as chute render does
-        results.write_json(out_dir / "manifest.json", manifest)
-        render_run(out_dir, scores=scored(summary))
-        manifest.update(status="complete", end=_now())
-    results.write_json(out_dir / "manifest.json", manifest)
-    results.unlock_folder(out_dir)
-    return out_dir
+    ``chute run``, through the same :class:`~sandbox.store.run_folder.RunFolder`):
+    ``config.toml``, ``manifest.json``, the records, ``summary.json``, and with
+    ``images`` the PNGs. ``out_dir`` must not exist or be empty."""
+    with RunFolder.create(out_dir, config, command) as run:
+        run.write_records(config, exits, snapshots, trajectories)
+        run.write_summary(summary)
+        run.record_files()
+        run.manifest["end"] = run.manifest["start"]
+        wall_s = sum(c.get("wall_s", 0.0) for c in summary["chutes"].values())
+        if images:  # drawn from the folder itself, as chute render does
+            run.manifest.update(wall_s=wall_s)
+            run.write_manifest()
+            render_run(run.path, scores=scored(summary))
+            run.finish("complete", wall_s=wall_s)
+        else:
+            run.manifest.update(status="complete", wall_s=wall_s)
+            run.write_manifest()
+        return run.path
 
 
 def summarise(

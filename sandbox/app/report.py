@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from ..errors import ResultsError
-from ..store import folder as results
+from ..store.folder import regular_file_inside, write_atomic
 from .report_data import (
     IGNORED_KEYS,
     LADDER_KEYS,
@@ -390,7 +390,7 @@ def _linescans_html(groups: list[Group], limit: int = 12) -> str:
         parts.append(f"<h3>{esc(setting_text(s))}</h3><div class='row'>")
         for g in (g for g in groups if g.setting == s):
             r = min(g.records, key=lambda r: r.replicate)
-            png = results.regular_file_inside(r.run_dir, r.run_dir / f"linescan_{g.chute}.png")
+            png = regular_file_inside(r.run_dir, r.run_dir / f"linescan_{g.chute}.png")
             if png is not None:
                 b64 = base64.b64encode(png.read_bytes()).decode()
                 caption = f"<figcaption>{esc(g.chute)}</figcaption>"
@@ -456,6 +456,6 @@ def write_report(folder: Path, out: Path | None = None) -> Path:
     out = Path(out) if out is not None else folder / "report.html"
     if out.suffix.lower() not in (".html", ".htm"):
         raise ResultsError(f"--out {out}: the report is HTML; give a file name ending in .html")
-    results.write_atomic(out, page)
-    results.write_atomic(out.with_suffix(".json"), json.dumps(numbers, indent=2, default=float))
+    write_atomic(out, page)
+    write_atomic(out.with_suffix(".json"), json.dumps(numbers, indent=2, default=float))
     return out

@@ -23,7 +23,8 @@ from scipy import stats
 from analysis.boxcount import Signal, discriminant
 
 from ..errors import ResultsError
-from ..store import folder as results
+from ..store.folder import load_run, read_exits, read_json, regular_file_inside
+from ..store.run_folder import folder_status
 from . import scoring, sweep
 from .capacity import DEFAULT_TARGET, RATE_KEYS, capacity_numbers, curves
 from .scoring import THROUGHPUT_TOLERANCE
@@ -118,12 +119,12 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
     recs: list[Record] = []
     incomplete = []
     for p, run_dir in items:
-        status = sweep.run_status(run_dir)
+        status = folder_status(run_dir)
         if status != "complete":
             incomplete.append({"run": run_dir.name, "status": status})
             continue
-        config, _ = results.load_run(run_dir)  # the manifest and file checks
-        summary = results.read_json(run_dir / "summary.json")
+        config, _ = load_run(run_dir)  # the manifest and file checks
+        summary = read_json(run_dir / "summary.json")
         chutes = summary.get("chutes") if isinstance(summary, dict) else None
         unknown = sorted(set(chutes or ()) - {c.name for c in config.chutes})
         if unknown:
@@ -237,8 +238,8 @@ def ladders(groups: list[Group]) -> dict[tuple[Any, str], list[dict[str, Any]]]:
             by_run.setdefault(r.run_dir, {})[r.chute] = r.scores
     run_lad = {}
     for run_dir, scores in by_run.items():
-        config, _ = results.load_run(run_dir)
-        exits = results.read_exits(run_dir / "exits.csv")
+        config, _ = load_run(run_dir)
+        exits = read_exits(run_dir / "exits.csv")
         run_lad[run_dir] = scoring.run_ladders(config, exits, scores)
     out = {}
     for g in groups:
@@ -418,11 +419,11 @@ def capacity_of(folder: Path, info: dict[str, Any], groups: list[Group]) -> dict
 
 def _capacity_target(folder: Path) -> float:
     """The target of the folder's ``capacity.json`` if it holds a sane one, else 1%."""
-    path = results.regular_file_inside(folder, folder / "capacity.json")
+    path = regular_file_inside(folder, folder / "capacity.json")
     if path is None:
         return DEFAULT_TARGET
     try:
-        target = results.read_json(path).get("target_loss")
+        target = read_json(path).get("target_loss")
     except (ResultsError, AttributeError):
         return DEFAULT_TARGET
     ok = isinstance(target, float) and 0.0 < target < 1.0

@@ -18,8 +18,7 @@ from analysis.scores import FeedScore, score_exits
 from ..config import ExperimentConfig, GrainConfig
 from ..config.feedline import feed_rate_grains_s
 from ..errors import ResultsError
-from ..store import folder as results
-from ..store.folder import load_run
+from ..store.folder import load_run, read_exits
 
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
 
@@ -155,11 +154,11 @@ def _type_indices(config: ExperimentConfig, ex: Mapping[str, np.ndarray], chute:
 def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, Any]]:
     """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
     config, _ = load_run(run_dir)
-    scores = score_records(config, results.read_exits(Path(run_dir) / "exits.csv"))
+    scores = score_records(config, read_exits(Path(run_dir) / "exits.csv"))
     out = {name: {**s.as_dict(), **throughput(config, name)} for name, s in scores.items()}
     if other is not None:
         config_b, _ = load_run(other)
-        scores_b = score_records(config_b, results.read_exits(Path(other) / "exits.csv"))
+        scores_b = score_records(config_b, read_exits(Path(other) / "exits.csv"))
         common = [n for n in scores if n in scores_b]
         if not common:
             raise ResultsError(

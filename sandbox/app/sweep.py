@@ -25,11 +25,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
 from ..model.stop import die_with_parent, sigterm_raises, stop_pool
-from ..store import folder as results
+from ..store.folder import LOCK_NAME, lock_folder, read_json, unlock_folder, write_atomic
+from ..store.run_folder import folder_status, holds_config
 from .progress import SweepProgress
 from .sweep_file import (
     Sweep,
@@ -61,7 +61,6 @@ __all__ = [
     "replicate_seed",
     "resolve",
     "run_point",
-    "run_status",
     "run_sweep",
     "summarise",
     "sweep_toml",
@@ -96,23 +95,9 @@ SCORE_COLUMNS = (
 COUNT_COLUMNS = ("entered", "exited", "remaining", "escaped")
 
 
-def run_status(run_dir: Path) -> str:
-    """``complete``, ``failed``, ``interrupted``, ``running`` or ``missing``."""
-    try:
-        manifest = results.read_json(run_dir / "manifest.json")
-    except ResultsError:
-        return "missing"
-    status = manifest.get("status") if isinstance(manifest, dict) else None
-    return status if isinstance(status, str) else "missing"
-
-
 def _check_same_config(run_dir: Path, point: SweepPoint) -> None:
     """A run folder's configuration must be the point's: a hash names one config only."""
-    try:
-        stored = cfgmod.load(run_dir / "config.toml")
-    except ConfigError as exc:
-        raise ResultsError(f"{run_dir}: unreadable config.toml ({exc})") from None
-    if cfgmod.to_dict(stored) != cfgmod.to_dict(point.config):
+    if not holds_config(run_dir, point.config):
         raise ResultsError(
             f"{run_dir} holds a different configuration from sweep point {point.index} "
             "with the same hash; move that folder away"
@@ -143,13 +128,13 @@ def run_point(
             log=(lambda s: print(s, file=sys.stderr)) if verbose else (lambda s: None),
             resume=resume,
         )
-        status, error = run_status(Path(run_dir)), ""
+        status, error = folder_status(Path(run_dir)), ""
     except KeyboardInterrupt:
         status, error = "interrupted", "interrupted"
     except Exception as exc:  # noqa: BLE001  # one run's failure is recorded, not fatal
         status, error = "failed", f"{type(exc).__name__}: {exc}"
     if status == "failed" and not error:
-        manifest = results.read_json(Path(run_dir) / "manifest.json")
+        manifest = read_json(Path(run_dir) / "manifest.json")
         error = str(manifest.get("error", ""))
     return {"status": status, "error": error, "wall_s": round(time.perf_counter() - start, 3)}
 
@@ -169,7 +154,7 @@ def _table_rows(
             continue
         run_dir = out_dir / "runs" / p.key
         info = outcome.get(p.index, {})
-        status = run_status(run_dir)
+        status = folder_status(run_dir)
         base = {
             "run": p.key,
             "point": p.index,
@@ -183,13 +168,13 @@ def _table_rows(
         summary = None
         if status == "complete":
             try:
-                summary = results.read_json(run_dir / "summary.json")
+                summary = read_json(run_dir / "summary.json")
             except ResultsError:
                 summary = None
         if summary is None:
             rows.append({**base, "chute": ""})
             continue
-        manifest = results.read_json(run_dir / "manifest.json")
+        manifest = read_json(run_dir / "manifest.json")
         if base["wall_s"] == "":
             base["wall_s"] = manifest.get("wall_s", "")
         mine = []
@@ -237,7 +222,7 @@ def write_table(
     for row in _table_rows(sweep, out_dir, outcome, {} if done is None else done):
         w.writerow({k: (repr(v) if isinstance(v, float) else v) for k, v in row.items()})
     path = out_dir / "table.csv"
-    results.write_atomic(path, buf.getvalue())
+    write_atomic(path, buf.getvalue())
     return path
 
 
@@ -264,7 +249,7 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
     if out_dir.exists() and not out_dir.is_dir():
         raise ResultsError(f"{out_dir} exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
-    results.lock_folder(out_dir)
+    lock_folder(out_dir)
     if marker.exists():
         if marker.read_text() != text:
             raise ResultsError(
@@ -272,9 +257,9 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
                 "use another --out folder or the same sweep file"
             )
     else:
-        if any(p.name != results.LOCK_NAME for p in out_dir.iterdir()):
+        if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
             raise ResultsError(f"{out_dir} exists, is not empty and holds no sweep.toml")
-        results.write_atomic(marker, text)
+        write_atomic(marker, text)
     (out_dir / "runs").mkdir(exist_ok=True)
 
 
@@ -300,7 +285,7 @@ def run_sweep(
         try:
             return _run_sweep(sweep, Path(out_dir), workers, executor, progress, verbose, stream)
         finally:
-            results.unlock_folder(Path(out_dir))
+            unlock_folder(Path(out_dir))
 
 
 def _run_sweep(
@@ -319,7 +304,7 @@ def _run_sweep(
     resume: set[int] = set()
     for p in points:
         run_dir = out_dir / "runs" / p.key
-        status = run_status(run_dir)
+        status = folder_status(run_dir)
         if run_dir.exists() and status != "missing":
             _check_same_config(run_dir, p)
         if status == "complete":
@@ -349,7 +334,7 @@ def _run_sweep(
         _run_parallel(todo, out_dir, executor, n_workers, verbose, resume, finished)
     if bar:
         bar.close()
-    statuses = {p.key: run_status(out_dir / "runs" / p.key) for p in points}
+    statuses = {p.key: folder_status(out_dir / "runs" / p.key) for p in points}
     counts = {s: sum(v == s for v in statuses.values()) for s in ("complete", "interrupted")}
     return SweepOutcome(
         total=len(points),

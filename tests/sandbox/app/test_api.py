@@ -16,7 +16,7 @@ import sandbox
 from sandbox.app.cli import main
 from sandbox.config import to_toml
 from sandbox.errors import ConfigError
-from sandbox.store import folder as results
+from sandbox.store.folder import read_exits, read_json
 from tests.helpers import ROOT
 
 SMALL = {
@@ -41,7 +41,7 @@ def test_the_api_gives_the_command_lines_records_bit_for_bit(
     path = tmp_path / "small.toml"
     path.write_text(to_toml(small.config))
     assert main(["run", str(path), "--out", str(tmp_path / "cli"), "--quiet"]) == 0
-    cli = results.read_exits(tmp_path / "cli" / "exits.csv")
+    cli = read_exits(tmp_path / "cli" / "exits.csv")
     assert set(cli) == set(small.exits) == {"straight", "tapered"}
     for name, api in small.exits.items():
         assert api.dtype["grain_id"] == np.int64 and api.dtype["batch"] == np.int64
@@ -51,7 +51,7 @@ def test_the_api_gives_the_command_lines_records_bit_for_bit(
                 assert np.array_equal(a.view(np.uint64), b.astype(np.float64).view(np.uint64))
             else:
                 assert np.array_equal(a, b), col
-    summary = results.read_json(tmp_path / "cli" / "summary.json")
+    summary = read_json(tmp_path / "cli" / "summary.json")
     for name in small.chutes:
         assert summary["chutes"][name]["scores"] == small.scores[name]
 

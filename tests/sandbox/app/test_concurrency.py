@@ -12,14 +12,14 @@ from pathlib import Path
 
 from sandbox import config as cfgmod
 from sandbox.app.cli import main
-from sandbox.store import folder as results
+from sandbox.store.folder import lock_folder, unlock_folder
 from tests.helpers import EXAMPLES, small_config
 
 
 def test_a_second_run_into_a_folder_being_written_is_refused(tmp_path: Path) -> None:
     out = tmp_path / "run"
     out.mkdir()
-    results.lock_folder(out)  # as a first `chute run --out run` holds it, before any file
+    lock_folder(out)  # as a first `chute run --out run` holds it, before any file
     try:
         path = tmp_path / "c.toml"
         path.write_text(cfgmod.to_toml(small_config()))
@@ -28,7 +28,7 @@ def test_a_second_run_into_a_folder_being_written_is_refused(tmp_path: Path) -> 
             capture_output=True, text=True, timeout=120,
         )  # fmt: skip
     finally:
-        results.unlock_folder(out)
+        unlock_folder(out)
     assert done.returncode == 2
     assert done.stderr.strip().splitlines()[-1] == (
         f"chute run: error: {out} is being written by another chute command: wait for it "

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from sandbox.app.cli import main
-from sandbox.store import folder as results
+from sandbox.store.folder import read_exits, read_json
 
 ONE_ROW = """
 snapshot_times_s = [0.1, 2.5]
@@ -32,14 +32,14 @@ def test_a_single_row_completes_and_says_why_it_is_not_scored(
     out = tmp_path / "run"
     assert main(["run", str(path), "--out", str(out), "--quiet"]) == 0
     printed = capsys.readouterr().out
-    assert results.read_json(out / "manifest.json")["status"] == "complete"
-    chute = results.read_json(out / "summary.json")["chutes"]["s"]
+    assert read_json(out / "manifest.json")["status"] == "complete"
+    chute = read_json(out / "summary.json")["chutes"]["s"]
     assert chute["exited"] == chute["entered"] == 25
     assert chute["scores"] is None
     assert "time span" in chute["score_error"]  # every grain left at the same instant
     assert chute["snapshots_missing_s"] == [2.5]  # asked for, after the run had ended
     assert "s: not scored: " in printed and "no snapshot at 2.5 s" in printed
-    ex = results.read_exits(out / "exits.csv")["s"]
+    ex = read_exits(out / "exits.csv")["s"]
     assert len(ex["t"]) == 25 and float(ex["t"].max() - ex["t"].min()) < 1e-9
     # the other commands read such a folder too
     assert main(["render", str(out)]) == 0

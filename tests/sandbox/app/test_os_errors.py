@@ -10,7 +10,7 @@ import pytest
 
 import sandbox
 from sandbox.app.cli import main
-from sandbox.store import folder as results
+from sandbox.store import folder
 
 SMALL = {
     "feed": {"batches": 2},
@@ -65,17 +65,17 @@ def test_a_disk_that_fills_during_a_run_marks_it_failed(
 ) -> None:
     path = tmp_path / "c.toml"
     path.write_text(sandbox.config.to_toml(sandbox.configure(SMALL)))
-    real = results.write_atomic
+    real = folder.write_atomic
 
     def full(target: Path, data: bytes | str) -> None:
         if Path(target).name == "exits.csv":
             raise OSError(28, "No space left on device", str(target))
         real(target, data)
 
-    monkeypatch.setattr(results, "write_atomic", full)
+    monkeypatch.setattr(folder, "write_atomic", full)
     out = tmp_path / "run"
     assert main(["run", str(path), "--out", str(out), "--quiet", "--workers", "1"]) == 2
     line = _one_line(capsys)
     assert "No space left on device" in line and "exits.csv" in line
-    manifest = results.read_json(out / "manifest.json")
+    manifest = folder.read_json(out / "manifest.json")
     assert manifest["status"] == "failed" and "No space left" in manifest["error"]

@@ -20,6 +20,7 @@ from sandbox.app import sweep as sw
 from sandbox.app.cli import main
 from sandbox.app.scoring import score_run
 from sandbox.errors import ConfigError, ResultsError
+from sandbox.store.folder import read_trajectories
 from tests.sandbox.app.test_sweep import TINY
 
 
@@ -104,8 +105,7 @@ def test_box_size_ladder_is_the_replicates_t_interval(replicated: Path) -> None:
     """The report's dispersion and Morisita at each box size: the Student-t interval of
     the replicate runs' own ladders (each recomputed here from its exits and scores)."""
     from sandbox.app.scoring import run_ladders
-    from sandbox.store import folder as results
-    from sandbox.store.folder import load_run
+    from sandbox.store.folder import load_run, read_exits
 
     numbers = json.loads(report.write_report(replicated).with_suffix(".json").read_text())
     for g in numbers["groups"]:
@@ -114,7 +114,7 @@ def test_box_size_ladder_is_the_replicates_t_interval(replicated: Path) -> None:
             folder = replicated / "runs" / run
             config, _ = load_run(folder)
             scores = json.loads((folder / "summary.json").read_text())["chutes"]
-            exits = results.read_exits(folder / "exits.csv")
+            exits = read_exits(folder / "exits.csv")
             per_run.append(
                 run_ladders(config, exits, {g["chute"]: scores[g["chute"]]["scores"]})[g["chute"]]
             )
@@ -152,10 +152,9 @@ def test_report_bad_input(tmp_path: Path, replicated: Path) -> None:
 
 def test_animation_gif_has_one_frame_per_stored_time(replicated: Path, tmp_path: Path) -> None:
     from sandbox.draw.animation import frame_times
-    from sandbox.store import folder as results
 
     run = next((replicated / "runs").iterdir())
-    times = frame_times(results.read_trajectories(run / "trajectories.npz"))
+    times = frame_times(read_trajectories(run / "trajectories.npz"))
     assert main(["render", str(run), "--animate", str(tmp_path / "a.gif"), "--every", "2"]) == 0
     with Image.open(tmp_path / "a.gif") as im:
         n_frames, size = im.n_frames, im.size
@@ -195,11 +194,10 @@ def test_animation_mp4_through_the_shipped_ffmpeg(
     import imageio_ffmpeg
 
     from sandbox.draw.animation import frame_times
-    from sandbox.store import folder as results
 
     monkeypatch.setenv("PATH", str(tmp_path / "empty"))  # no ffmpeg on the PATH
     run = next((replicated / "runs").iterdir())
-    times = frame_times(results.read_trajectories(run / "trajectories.npz"))
+    times = frame_times(read_trajectories(run / "trajectories.npz"))
     out = tmp_path / "a.mp4"
     assert main(["render", str(run), "--animate", str(out), "--every", "2"]) == 0
     frames = imageio_ffmpeg.read_frames(str(out))

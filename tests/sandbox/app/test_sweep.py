@@ -15,6 +15,7 @@ from sandbox import config as cfgmod
 from sandbox.app import sweep as sw
 from sandbox.app.cli import main
 from sandbox.errors import ConfigError, ResultsError
+from sandbox.store.run_folder import folder_status
 
 TINY = {
     "name": "tiny",
@@ -230,7 +231,7 @@ def _start_until_one_completes(
         time.sleep(0.2)
         if (out / "runs").exists():
             for d in (out / "runs").iterdir():
-                if sw.run_status(d) == "complete":
+                if folder_status(d) == "complete":
                     first[d.name] = (d / "manifest.json").read_bytes()
         assert proc.poll() is None, log.read_text()
     assert first, "no run completed in time"
@@ -253,7 +254,7 @@ def test_kill_midway_then_resume(tmp_path: Path) -> None:
     proc, spec, out, first = _start_until_one_completes(tmp_path, workers=1)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    statuses = [sw.run_status(d) for d in (out / "runs").iterdir()]
+    statuses = [folder_status(d) for d in (out / "runs").iterdir()]
     assert statuses.count("complete") < 4
     _resume_and_check(spec, out, first)
 
@@ -262,17 +263,17 @@ def test_sigterm_stops_the_pool_and_marks_runs_interrupted(tmp_path: Path) -> No
     proc, spec, out, first = _start_until_one_completes(tmp_path, workers=2)
     proc.send_signal(signal.SIGTERM)  # the parent only: it must stop its workers
     assert proc.wait(timeout=60) == 130
-    statuses = {d.name: sw.run_status(d) for d in (out / "runs").iterdir()}
+    statuses = {d.name: folder_status(d) for d in (out / "runs").iterdir()}
     # a run stopped between making its folder and writing its manifest has none
     # ("missing"): nothing in it reads as complete, and the sweep redoes it
     assert set(statuses.values()) <= {"complete", "interrupted", "missing"}
     assert list(statuses.values()).count("complete") < 4  # stopped before the end
     _resume_and_check(spec, out, first)
-    from sandbox.store import folder as results
+    from sandbox.store.folder import read_json
 
     for name, status in statuses.items():  # continued from their checkpoints, not redone
         if status == "interrupted":
-            manifest = results.read_json(out / "runs" / name / "manifest.json")
+            manifest = read_json(out / "runs" / name / "manifest.json")
             assert manifest["resumed"][0]["after"] == "interrupted"
 
 

@@ -21,7 +21,7 @@ from sandbox.errors import ResultsError
 from sandbox.geometry import StraightChute
 from sandbox.model.run import simulate_chute
 from sandbox.model.state import load_state
-from sandbox.store import folder as results
+from sandbox.store.folder import read_exits, read_json
 
 
 def _config(batches: int = 6, length_m: float = 0.3) -> ExperimentConfig:
@@ -108,14 +108,14 @@ def test_kill_a_run_then_resume_it(tmp_path: Path) -> None:
     assert state.exists(), "no checkpoint was written in time"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert results.read_json(out / "manifest.json")["status"] == "running"
+    assert read_json(out / "manifest.json")["status"] == "running"
     assert not (out / "exits.csv").exists()  # nothing half-done looks complete
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
-    manifest = results.read_json(out / "manifest.json")
+    manifest = read_json(out / "manifest.json")
     assert manifest["status"] == "complete"
     assert manifest["resumed"][0]["after"] == "running"
-    ex = results.read_exits(out / "exits.csv")["s"]
-    summary = results.read_json(out / "summary.json")["chutes"]["s"]
+    ex = read_exits(out / "exits.csv")["s"]
+    summary = read_json(out / "summary.json")["chutes"]["s"]
     ids = ex["grain_id"].astype(int)
     assert len(ids) == len(set(ids)) == summary["entered"] == summary["exited"]
     assert summary["invariants"]["resumed"] == 1

@@ -104,6 +104,7 @@ def test_a_stop_that_surfaces_as_another_error_is_an_interruption(
     import threading
 
     from sandbox.app import experiment
+    from sandbox.store.run_folder import RunFolder
 
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signal handlers live in the main thread")
@@ -116,7 +117,7 @@ def test_a_stop_that_surfaces_as_another_error_is_an_interruption(
         finally:
             raise ValueError("I/O operation on closed file")
 
-    monkeypatch.setattr(experiment, "write_records", writer)
+    monkeypatch.setattr(RunFolder, "write_records", writer)
     cfg = small_config()
     out = tmp_path / "run"
     expected = KeyboardInterrupt if signalled else ValueError

@@ -88,7 +88,7 @@ def test_a_run_beyond_an_invariant_limit_is_marked_failed(
     the same run must be flagged, with the reason in the manifest and the summary."""
     from sandbox.app.experiment import run_experiment
     from sandbox.model import records
-    from sandbox.store import folder as results
+    from sandbox.store.folder import read_json
 
     monkeypatch.setitem(records.INVARIANT_LIMITS, "max_overlap_fraction", 1e-9)
     out = tmp_path / "run"
@@ -101,7 +101,7 @@ def test_a_run_beyond_an_invariant_limit_is_marked_failed(
         score=ScoreConfig(frames=4, box_m=0.005),
     )
     summary = run_experiment(cfg, out, workers=1, show_progress=False)
-    manifest = results.read_json(out / "manifest.json")
+    manifest = read_json(out / "manifest.json")
     assert manifest["status"] == "failed"
     assert "max_overlap_fraction" in manifest["error"] and "exceeds its limit" in manifest["error"]
     for c in summary["chutes"].values():

@@ -22,7 +22,7 @@ from sandbox.errors import ConfigError, ResultsError
 from sandbox.geometry import StraightChute
 from sandbox.model import world
 from sandbox.model.run import simulate_chute
-from sandbox.store import folder as results
+from sandbox.store.folder import read_exits, read_snapshots
 from tests.helpers import small_config
 
 SMALL = GrainConfig(name="small", diameter_m=1e-3)
@@ -115,7 +115,7 @@ def _config(**kw: object) -> ExperimentConfig:
 def test_feed_shares_follow_the_fractions_and_exits_name_the_types(tmp_path: Path) -> None:
     config = _config()
     run_experiment(config, tmp_path / "run", show_progress=False)
-    ex = results.read_exits(tmp_path / "run" / "exits.csv")
+    ex = read_exits(tmp_path / "run" / "exits.csv")
     again = simulate_chute(config, config.chutes[0], np.random.default_rng(0))
     n_big = n = 0
     for chute in config.chutes:
@@ -224,14 +224,14 @@ def test_a_single_type_writes_the_files_it_wrote_before(tmp_path: Path) -> None:
     """One type: the exit file gains only the type column, named by [grains].name."""
     config = dataclasses.replace(small_config(), score=ScoreConfig(frames=4, box_m=0.005))
     run_experiment(config, tmp_path / "one", show_progress=False)
-    ex = results.read_exits(tmp_path / "one" / "exits.csv")
+    ex = read_exits(tmp_path / "one" / "exits.csv")
     assert set(ex) == {c.name for c in config.chutes}
     assert [set(e["type"]) for e in ex.values()] == [{"grain"}] * len(config.chutes)
     # a file from before mixtures (no type column) reads as one type
     path = tmp_path / "one" / "exits.csv"
     lines = path.read_text().splitlines()
     path.write_text("\n".join(line.rsplit(",", 1)[0] for line in lines) + "\n")
-    old = results.read_exits(path)
+    old = read_exits(path)
     assert set(old) == set(ex)
     assert [set(e["type"]) for e in old.values()] == [{""}] * len(config.chutes)
     scores = score_records(config, old)
@@ -247,7 +247,7 @@ def test_snapshots_carry_each_grains_type_and_size_and_are_drawn_by_them(tmp_pat
     spread = dataclasses.replace(SMALL, size_spread=0.2)
     config = dataclasses.replace(_config(snapshot_times_s=(0.15,)), grains=spread)
     run_experiment(config, tmp_path / "run", show_progress=False)
-    snaps = results.read_snapshots(tmp_path / "run" / "snapshots.npz")
+    snaps = read_snapshots(tmp_path / "run" / "snapshots.npz")
     pos = np.concatenate([s[0.15] for s in snaps.values()])
     assert pos.shape[1] == len(SNAPSHOT_COLUMNS) == 5
     kinds, scale = pos[:, 3], pos[:, 4]

@@ -17,8 +17,8 @@ from sandbox.config import ExperimentConfig, FeedConfig, ScoreConfig
 from sandbox.errors import ResultsError
 from sandbox.geometry import StraightChute
 from sandbox.model.state import dump_state, load_state
-from sandbox.store import folder as results
 from sandbox.store.checkpoints import Checkpoints, result_from_bytes, result_to_bytes
+from sandbox.store.folder import read_json, write_json
 
 CONFIG = dataclasses.replace(
     ExperimentConfig(),
@@ -44,9 +44,9 @@ def _interrupted_folder(tmp_path: Path) -> Path:
     """A complete run turned back into one that did not finish."""
     out = tmp_path / "run"
     run_experiment(CONFIG, out, workers=1, show_progress=False)
-    manifest = results.read_json(out / "manifest.json")
+    manifest = read_json(out / "manifest.json")
     manifest["status"] = "interrupted"
-    results.write_json(out / "manifest.json", manifest)
+    write_json(out / "manifest.json", manifest)
     (out / "checkpoints").mkdir()
     return out
 
@@ -58,7 +58,7 @@ def test_a_pickled_payload_in_the_checkpoints_never_runs(tmp_path: Path) -> None
         (out / "checkpoints" / name).write_bytes(pickle.dumps(_Payload(marker)))
     assert main(["run", "--resume", str(out), "--quiet"]) == 0
     assert not marker.exists()
-    assert results.read_json(out / "manifest.json")["status"] == "complete"
+    assert read_json(out / "manifest.json")["status"] == "complete"
 
 
 @pytest.mark.parametrize("name", ["s.state.npz", "s.result.npz"])

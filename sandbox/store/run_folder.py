@@ -1,0 +1,249 @@
+"""A run folder's life, in one place: created new (or taken up again to resume), its
+files written, its chutes checkpointed, finished with a status and the record of its
+files, and verified when it is read back. ``chute run``, every run of a sweep and
+``RunResult.save`` go through :class:`RunFolder`; the file formats are
+:mod:`sandbox.store.folder`'s.
+
+The protocol:
+
+1. :meth:`RunFolder.create` makes the folder (it must not exist or be empty), takes its
+   lock, writes ``config.toml`` and a ``manifest.json`` that says ``running``; or
+   :meth:`RunFolder.resume` takes the lock of a folder that did not complete, checks
+   that the configuration is its own and its pymunk the same, and marks it
+   ``running`` again with the time it was resumed.
+2. :meth:`write_records` and :meth:`write_summary` write the data files (each through a
+   temporary file and a rename); :attr:`checkpoints` holds each chute's checkpoints.
+3. :meth:`record_files` records the data files (size, rows, SHA-256) once they are
+   all written, :meth:`drop_checkpoints` removes the checkpoints, and :meth:`finish`
+   writes the manifest with its status (``complete``, ``failed`` with the error, or
+   ``interrupted``), end time and wall time; :meth:`release` (or leaving a ``with``
+   block) lets the lock go.
+4. :func:`verify` reads a folder back: the manifest's version and every data file it
+   records, whole and unchanged.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import platform
+import shutil
+from collections.abc import Mapping, Sequence
+from importlib import metadata
+from pathlib import Path
+from types import TracebackType
+from typing import Any
+
+import numpy as np
+
+from .. import config as cfgmod
+from ..config import ExperimentConfig
+from ..errors import ConfigError, ResultsError
+from . import folder
+from .checkpoints import Checkpoints
+
+STATUS = ("running", "complete", "failed", "interrupted")
+"""What a manifest's ``status`` may say."""
+
+Columns = Mapping[str, np.ndarray] | np.ndarray
+"""Records as columns by name: a dict of arrays, or a numpy structured array."""
+
+
+def versions() -> dict[str, str]:
+    """Versions of Python, this toolkit and its dependencies."""
+    out = {"python": platform.python_version()}
+    for pkg in ("chute-flow", "pymunk", "numpy", "scipy", "matplotlib", "tomli_w"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def now() -> str:
+    """The time now (UTC, to the second), as manifests record it."""
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def new_manifest(
+    config: ExperimentConfig, status: str, command: Sequence[str], *, workers: int | None = None
+) -> dict[str, Any]:
+    """A run folder's ``manifest.json`` as it starts: format, status, command, seed,
+    versions and start time (the end, wall time and data files are added later)."""
+    return {
+        "format_version": folder.FORMAT_VERSION,
+        "status": status,
+        "command": list(command),
+        "seed": config.seed,
+        "versions": versions(),
+        "start": now(),
+        "end": None,
+        "wall_s": None,
+        "workers": workers,
+    }
+
+
+def folder_status(run_dir: Path) -> str:
+    """What a run folder's manifest says of it: one of :data:`STATUS`, or ``missing``
+    (no readable manifest, or no status in it)."""
+    try:
+        manifest = folder.read_json(Path(run_dir) / "manifest.json")
+    except ResultsError:
+        return "missing"
+    status = manifest.get("status") if isinstance(manifest, dict) else None
+    return status if isinstance(status, str) else "missing"
+
+
+def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
+    """The run folder's ``config.toml`` is ``config`` (a :class:`ResultsError` if it
+    cannot be read)."""
+    try:
+        stored = cfgmod.load(Path(run_dir) / "config.toml")
+    except ConfigError as exc:
+        raise ResultsError(f"{run_dir}: unreadable config.toml ({exc})") from None
+    return cfgmod.to_dict(stored) == cfgmod.to_dict(config)
+
+
+def verify(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
+    """The configuration and manifest of a saved run, checked: the manifest's version,
+    and every data file it records (whole and unchanged)."""
+    return folder.load_run(Path(run_dir))
+
+
+class RunFolder:
+    """One run folder being written, holding its lock (see the module docstring)."""
+
+    def __init__(self, path: Path, manifest: dict[str, Any], checkpoint_every_s: float) -> None:
+        self.path = Path(path)
+        self.manifest = manifest
+        self.checkpoints = Checkpoints(self.path / "checkpoints", checkpoint_every_s)
+
+    # -- 1. the start ------------------------------------------------------------------
+    @classmethod
+    def create(
+        cls,
+        path: Path,
+        config: ExperimentConfig,
+        command: Sequence[str] = (),
+        *,
+        workers: int | None = None,
+        checkpoint_every_s: float = 60.0,
+    ) -> RunFolder:
+        """A new run folder at ``path`` (which must not exist or be empty), locked, with
+        ``config.toml`` and a manifest that says ``running``."""
+        path = folder.new_output_folder(Path(path))
+        try:
+            folder.write_atomic(path / "config.toml", cfgmod.to_toml(config))
+            run = cls(path, new_manifest(config, "running", command, workers=workers),
+                      checkpoint_every_s)  # fmt: skip
+            run.write_manifest()
+        except BaseException:
+            folder.unlock_folder(path)
+            raise
+        return run
+
+    @classmethod
+    def resume(
+        cls, path: Path, config: ExperimentConfig, *, checkpoint_every_s: float = 60.0
+    ) -> RunFolder:
+        """The run folder at ``path``, which did not complete, taken up again: locked,
+        its configuration checked to be ``config`` and its pymunk this one, and marked
+        ``running`` with the time it was resumed."""
+        path = Path(path)
+        folder.lock_folder(path)  # not while another command writes it
+        try:
+            manifest: dict[str, Any] = folder.read_json(path / "manifest.json")
+            if not holds_config(path, config):
+                raise ResultsError(f"{path}: the configuration to resume is not the folder's own")
+            was, this = manifest.get("versions", {}).get("pymunk"), versions()["pymunk"]
+            if was != this:
+                raise ResultsError(
+                    f"{path} was run with pymunk {was}, this is {this}: its checkpoints "
+                    "cannot be resumed here"
+                )
+            manifest["resumed"] = [*manifest.get("resumed", []),
+                                   {"at": now(), "after": manifest["status"]}]  # fmt: skip
+            manifest.update(status="running", end=None)
+            manifest.pop("error", None)
+            manifest.pop("files", None)  # recorded again when the run completes
+            run = cls(path, manifest, checkpoint_every_s)
+            run.write_manifest()
+        except BaseException:
+            folder.unlock_folder(path)
+            raise
+        return run
+
+    # -- 2. the files ------------------------------------------------------------------
+    def write_records(
+        self,
+        config: ExperimentConfig,
+        exits: Mapping[str, Columns],
+        snapshots: Mapping[str, dict[float, np.ndarray]],
+        trajectories: Mapping[str, Columns],
+    ) -> None:
+        """A run's records: ``exits.csv``, ``snapshots.npz`` and (when the configuration
+        records them) ``trajectories.npz``; ``exits`` and ``trajectories`` per chute as
+        columns by name (a dict, or a structured array)."""
+        shapes = {t.name: t.shape for t in config.types}
+        folder.write_atomic(
+            self.path / "exits.csv", folder.exits_csv(config.name, shapes, list(exits.items()))
+        )
+        folder.write_snapshots(self.path / "snapshots.npz", dict(snapshots))
+        if config.trajectory_interval_s > 0:
+            cols = {c: {n: a[n] for n in folder.column_names(a)} for c, a in trajectories.items()}
+            folder.write_trajectories(self.path / "trajectories.npz", cols)
+
+    def write_summary(self, summary: dict[str, Any]) -> None:
+        """``summary.json``."""
+        folder.write_json(self.path / "summary.json", summary)
+
+    def write_manifest(self) -> None:
+        """``manifest.json`` as it stands."""
+        folder.write_json(self.path / "manifest.json", self.manifest)
+
+    def record_files(self) -> None:
+        """Record every data file now written (size, rows, SHA-256) in the manifest, for
+        the checks of every read."""
+        self.manifest["files"] = folder.file_records(self.path)
+
+    def drop_checkpoints(self) -> None:
+        """Remove the chutes' checkpoints: every result is written."""
+        shutil.rmtree(self.checkpoints.folder, ignore_errors=True)
+
+    # -- 3. the end --------------------------------------------------------------------
+    def finish(self, status: str, *, error: str | None = None, wall_s: float | None = None) -> None:
+        """Write the manifest with ``status`` (one of :data:`STATUS`), the end time, the
+        wall time and, for a failure, the error."""
+        if status not in STATUS:
+            raise ValueError(f"status = {status!r} is not allowed: one of {', '.join(STATUS)}")
+        if error is not None:
+            self.manifest["error"] = error
+        self.manifest.update(status=status, end=now())
+        if wall_s is not None:
+            self.manifest["wall_s"] = wall_s
+        self.write_manifest()
+
+    def release(self) -> None:
+        """Let the folder's lock go (nothing if it is not held)."""
+        folder.unlock_folder(self.path)
+
+    def __enter__(self) -> RunFolder:
+        return self
+
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.release()
+
+
+__all__ = [
+    "STATUS",
+    "RunFolder",
+    "folder_status",
+    "holds_config",
+    "new_manifest",
+    "verify",
+    "versions",
+]
