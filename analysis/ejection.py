@@ -40,6 +40,7 @@ from scipy.spatial import cKDTree
 
 from .patterns import Window, as_points
 from .shapes import PlacedOutlines, cores, polygon_distance
+from .values import check_number, is_number, whole_rule
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -53,26 +54,16 @@ class EjectorArray:
     defect_fraction: float = 0.02
 
     def __post_init__(self) -> None:
-        def number(v: object) -> bool:  # a boolean is not a number here
-            return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
-
         for name, most in (("valve_pitch_m", 1.0), ("open_time_s", 1.0)):
-            v = getattr(self, name)
-            if not (number(v) and 0 < v <= most):
-                raise ValueError(
-                    f"ejector.{name} = {v!r} is not allowed: a finite number > 0 and <= {most:g}"
-                )
-        if not (number(self.jitter_s) and 0 <= self.jitter_s <= 1.0):
+            check_number(f"ejector.{name}", getattr(self, name), lo=0, lo_open=True, hi=most)
+        check_number("ejector.jitter_s", self.jitter_s, lo=0, hi=1.0, unit="seconds")
+        rule = whole_rule(self.valves_per_defect, lo=1, hi=1000)
+        if rule is not None:
             raise ValueError(
-                f"ejector.jitter_s = {self.jitter_s!r} is not allowed: >= 0 and <= 1 seconds"
-            )
-        k = self.valves_per_defect
-        if not isinstance(k, int) or isinstance(k, bool) or not 1 <= k <= 1000:
-            raise ValueError(
-                f"ejector.valves_per_defect = {k!r} is not allowed: a whole number from 1 to 1000"
+                f"ejector.valves_per_defect = {self.valves_per_defect!r} is not allowed: {rule}"
             )
         f = self.defect_fraction
-        if not (number(f) and 0 < f < 1):
+        if not (is_number(f) and 0 < f < 1):
             raise ValueError(f"ejector.defect_fraction = {f!r} is not allowed: between 0 and 1")
 
 

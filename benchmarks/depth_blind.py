@@ -8,7 +8,7 @@ runs MEMBERS hard-disk gases (the ``disks`` rule, which follows the simulation t
 L1 ~0.001 on the straight chute from the batch's own start), each from the batch's
 grains at tau0 with every grain's x and vx kept and the depths and down-chute speeds
 (y, vy) dealt out among the grains again at random, no two closer than a diameter
-(``kinetic_compare.depth_blind_start``, seeded by the batch's and the member's numbers).
+(``sandbox.compare.kinetic.depth_blind_start``, seeded by the batch's and the member's numbers).
 Their pointwise median is the L1-best guess from what such a model knows: L1 is least
 for the median at each place. Their mean is printed beside it. Scored against the batch
 as ``chute compare`` scores a model (L1 per grain, last frame all batches share), with

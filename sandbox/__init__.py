@@ -14,9 +14,11 @@ The rooms, from the bottom up (each imports only those below it):
 - :mod:`sandbox.errors`, :mod:`sandbox.geometry` (chutes, pure) and
   :mod:`sandbox.config` (the configuration, its feed-line checks);
 - :mod:`sandbox.model`: the pymunk world and the simulation loop;
-- :mod:`sandbox.store`: the run folder and checkpoints;
-- :mod:`sandbox.checks`: validation cases, the reference hard-disk model, the
-  simulation against the continuum model;
+- :mod:`sandbox.store`: the run folder's files, its life
+  (:class:`~sandbox.store.run_folder.RunFolder`) and checkpoints;
+- :mod:`sandbox.checks`: the validation cases and the reference hard-disk model;
+- :mod:`sandbox.compare`: the simulation against the continuum models (``chute
+  compare``);
 - :mod:`sandbox.draw`: figures and animations;
 - :mod:`sandbox.app`: the Python API, the ``chute`` command line, experiments,
   sweeps, reports.

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -175,71 +175,67 @@ class StraightChute(Chute):
         )
 
 
-def _check_change(chute: Chute, narrow: str, wide: str, start: str, end: str, what: str) -> None:
-    """Checks shared by the symmetric chutes: two widths and the depths between
-    which the walls slope from one to the other."""
-    p = chute._prefix
-    _positive(f"{p}.{narrow}", getattr(chute, narrow))
-    _positive(f"{p}.{wide}", getattr(chute, wide))
-    if getattr(chute, narrow) >= getattr(chute, wide):
-        raise bad(
-            f"{p}.{narrow}",
-            getattr(chute, narrow),
-            f"less than {wide} ({getattr(chute, wide)}) for a {what} chute",
-        )
-    _ordered(p, start, getattr(chute, start), end, getattr(chute, end), chute.length_m)
+@dataclass(frozen=True, kw_only=True)
+class SymmetricChange(Chute):
+    """A chute whose walls slope symmetrically from one width to another between two
+    depths: the widening and the tapered chutes, which differ only in which end is the
+    narrow one and in their keys' names (:attr:`change_keys`). Each declares its own
+    fields, in the order its configuration has always listed them."""
 
+    if TYPE_CHECKING:
+        width_m: float  # the full width, a field of each chute
+    change_keys: ClassVar[tuple[str, str, str]] = ("", "", "")
+    """The keys of the narrow width and of the depths where the change starts and ends."""
+    narrow_top: ClassVar[bool] = True
+    """The narrow width is the inlet's (widening) rather than the outlet's (tapered)."""
 
-def _symmetric_walls(
-    full_width: float, inset_top: float, inset_bottom: float, y1: float, y2: float, length: float
-) -> tuple[Polyline, Polyline]:
-    """Walls symmetric about ``full_width / 2``, inset by ``inset_top`` above ``y1``
-    and ``inset_bottom`` below ``y2``, sloping straight in between."""
-    y = [0.0, y1, y2, length]
-    xl = [inset_top, inset_top, inset_bottom, inset_bottom]
-    left = np.column_stack([xl, y])
-    right = np.column_stack([full_width - left[:, 0], y])
-    return left, right
+    def _check(self) -> None:
+        p = self._prefix
+        narrow, start, end = self.change_keys
+        _positive(f"{p}.{narrow}", getattr(self, narrow))
+        _positive(f"{p}.width_m", self.width_m)
+        if getattr(self, narrow) >= self.width_m:
+            raise bad(f"{p}.{narrow}", getattr(self, narrow),
+                      f"less than width_m ({self.width_m}) for a {self.kind} chute")  # fmt: skip
+        _ordered(p, start, getattr(self, start), end, getattr(self, end), self.length_m)
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        """Walls symmetric about ``width_m / 2``, inset by half the difference of the
+        widths at the narrow end, sloping straight between the two depths."""
+        narrow, start, end = (getattr(self, k) for k in self.change_keys)
+        inset = 0.5 * (self.width_m - narrow)
+        top, bottom = (inset, 0.0) if self.narrow_top else (0.0, inset)
+        y = [0.0, start, end, self.length_m]
+        left = np.column_stack([[top, top, bottom, bottom], y])
+        right = np.column_stack([self.width_m - left[:, 0], y])
+        return left, right
 
 
 @dataclass(frozen=True, kw_only=True)
-class WideningChute(Chute):
+class WideningChute(SymmetricChange):
     """Narrow inlet, widening symmetrically to ``width_m`` between two depths."""
 
     kind: ClassVar[str] = "widening"
+    change_keys: ClassVar[tuple[str, str, str]] = ("top_width_m", "widen_start_m", "widen_end_m")
+    narrow_top: ClassVar[bool] = True
     top_width_m: float = 0.15
     width_m: float = 0.3
     widen_start_m: float = 0.3
     widen_end_m: float = 0.5
 
-    def _check(self) -> None:
-        _check_change(self, "top_width_m", "width_m", "widen_start_m", "widen_end_m", "widening")
-
-    def walls(self) -> tuple[Polyline, Polyline]:
-        inset = 0.5 * (self.width_m - self.top_width_m)
-        return _symmetric_walls(
-            self.width_m, inset, 0.0, self.widen_start_m, self.widen_end_m, self.length_m
-        )
-
 
 @dataclass(frozen=True, kw_only=True)
-class TaperedChute(Chute):
+class TaperedChute(SymmetricChange):
     """Full-width inlet, narrowing symmetrically to ``outlet_width_m`` part way down."""
 
     kind: ClassVar[str] = "tapered"
+    change_keys: ClassVar[tuple[str, str, str]] = ("outlet_width_m", "taper_start_m",
+                                                   "taper_end_m")  # fmt: skip
+    narrow_top: ClassVar[bool] = False
     width_m: float = 0.3
     outlet_width_m: float = 0.2
     taper_start_m: float = 0.3
     taper_end_m: float = 0.5
-
-    def _check(self) -> None:
-        _check_change(self, "outlet_width_m", "width_m", "taper_start_m", "taper_end_m", "tapered")
-
-    def walls(self) -> tuple[Polyline, Polyline]:
-        inset = 0.5 * (self.width_m - self.outlet_width_m)
-        return _symmetric_walls(
-            self.width_m, 0.0, inset, self.taper_start_m, self.taper_end_m, self.length_m
-        )
 
 
 @dataclass(frozen=True, kw_only=True)

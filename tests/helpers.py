@@ -1,34 +1,15 @@
-"""What several tests share: small configurations, the repository's folders, and exact
-free flight between walls."""
+"""What tests of every package share, with numpy alone: the repository's folders, and
+exact free flight between walls (the sandbox's own helpers: ``tests/sandbox/helpers.py``)."""
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 
-from sandbox.config import ExperimentConfig, FeedConfig
-from sandbox.geometry import StraightChute
-
 ROOT = Path(__file__).resolve().parent.parent
 """The repository's root."""
 EXAMPLES = ROOT / "examples"
-
-
-def small_config(**feed: object) -> ExperimentConfig:
-    """Two short chutes and a few batches: seconds, not minutes."""
-    base = ExperimentConfig()
-    return dataclasses.replace(
-        base,
-        name="small",
-        snapshot_times_s=(0.2,),
-        feed=dataclasses.replace(FeedConfig(), batches=2, **feed),  # type: ignore[arg-type]
-        chutes=(
-            StraightChute(name="straight", width_m=0.1, length_m=0.3),
-            StraightChute(name="narrow", width_m=0.05, length_m=0.3),
-        ),
-    )
 
 
 def exact_flight(

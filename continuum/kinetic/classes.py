@@ -31,7 +31,7 @@ Discretisation (docs/theory.md §9.2):
   and ``f`` stays non-negative (Heun sub-steps in which no class loses more than a
   tenth of its grains).
 
-Validation (``tests/continuum/test_kinetic.py``): free streaming between elastic
+Validation (``tests/continuum/kinetic/test_classes.py``): free streaming between elastic
 walls against the mirror-image closed form, and with ``e_w < 1`` against exact free
 flight of particles; a Gaussian packet against its closed form; the energy loss rate
 of two beams; Haff's cooling law; conservation and positivity throughout.

@@ -32,6 +32,13 @@ def enabled() -> bool:
     return jit.enabled()
 
 
+def cached_on_disk() -> bool:
+    """Whether numba caches these loops on disk (False without numba, and where it
+    found no writable folder: the loops are then compiled in every process)."""
+    cache = getattr(_heun, "_cache", None)
+    return cache is not None and type(cache).__name__ != "NullCache"
+
+
 def heun_step(
     r: Array,
     u: Array,

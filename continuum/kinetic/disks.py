@@ -20,7 +20,7 @@ neighbour window of :func:`disk_step`).
   law ``(u, v) -= (1 + e_w) (u - s v) / (1 + s^2) (1, -s)``, ``s = dx/dy`` of the wall
   there, with ``v`` the lab's down-chute speed.
 
-Validation: ``tests/continuum/test_particles.py`` (closed forms, an independent
+Validation: ``tests/continuum/kinetic/test_particles.py`` (closed forms, an independent
 brute-force event-driven gas, the same gas in one step and in many).
 """
 
@@ -123,7 +123,7 @@ class _Gas:
         a, b = self.i[q], self.j[q]
         x0, y0, u, v = self.x0, self.y0, self.u, self.v
         after = np.maximum(self.last[a], self.last[b])
-        when = _touch(x0[a] - x0[b], y0[a] - y0[b], u[a] - u[b], v[a] - v[b], self.d, after)
+        when = touch_time(x0[a] - x0[b], y0[a] - y0[b], u[a] - u[b], v[a] - v[b], self.d, after)
         for k in np.flatnonzero(when <= self.dt).tolist():
             pa, pb = int(a[k]), int(b[k])
             item = (float(when[k]), 0, int(q[k]), self.stamp[pa], self.stamp[pb])
@@ -233,7 +233,7 @@ def _across(wall: Wall, t: float, y0: float, u: float, v: float, g: float) -> tu
     return s, u - s * (v + g * t)
 
 
-def _touch(dx: Array, dy: Array, du: Array, dv: Array, d: float, after: Array | float) -> Array:
+def touch_time(dx: Array, dy: Array, du: Array, dv: Array, d: float, after: Array | float) -> Array:
     """The first time ``>= after`` at which two disks ``d`` across, at relative place
     ``(dx, dy)`` at time 0 and relative velocity ``(du, dv)``, are ``d`` apart and
     approaching (``after`` if they overlap and approach then); ``inf`` if never."""

@@ -30,7 +30,7 @@ inelastic disks wherever two touch, and strike the walls where they do
 kinetic equation averages.
 
 Number is kept exactly, momentum by every collision to round-off, and no collision
-raises the energy. Validation: ``tests/continuum/test_particles.py``.
+raises the energy. Validation: ``tests/continuum/kinetic/test_particles.py``.
 """
 
 from __future__ import annotations

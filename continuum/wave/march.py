@@ -71,7 +71,7 @@ def initial_state(problem: Problem, rho: ArrayLike, branch: ArrayLike | int = 1)
     return State(r, b.copy(), 0.0)
 
 
-def _check(problem: Problem, st: State) -> tuple[State, bool]:
+def check_state(problem: Problem, st: State) -> tuple[State, bool]:
     """Raise on NaN or densities out of range beyond round-off; clip round-off.
 
     Returns the state and whether clipping changed it.
@@ -193,7 +193,7 @@ class _Stepper:
                 f"at t = {st.t:.6g} no step down to dt = {dt:.3g} kept the Courant number "
                 f"below 1 (dx = {problem.grid.dx:.3g})"
             )
-        st, clipped = _check(problem, new)
+        st, clipped = check_state(problem, new)
         if scheme.explicit and not clipped:
             self.known = new_allowed  # the accepted state is the one just measured
         if abs(target - st.t) < 1e-12 * max(1.0, abs(target)):

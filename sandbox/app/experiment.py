@@ -122,8 +122,9 @@ def animate_run(
     )
 
 
-class _Terminated(Exception):
-    pass
+class Terminated(Exception):
+    """A SIGTERM, raised in the run's main thread so that its manifest says
+    ``interrupted``."""
 
 
 def run_experiment(
@@ -148,7 +149,7 @@ def run_experiment(
     with the folder's own ``config.toml`` (``config`` must equal it).
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
-    with sigterm_raises(_Terminated):
+    with sigterm_raises(Terminated):
         if resume:
             run = RunFolder.resume(out_dir, config, checkpoint_every_s=checkpoint_every_s)
         else:
@@ -201,7 +202,7 @@ def _run_experiment(
     except BaseException as exc:
         # a signal's stop, also one that surfaced as another error (a file being written
         # when it came raises its own as it closes): interrupted, not failed
-        if isinstance(exc, KeyboardInterrupt | _Terminated) or STOP.exc is not None:
+        if isinstance(exc, KeyboardInterrupt | Terminated) or STOP.exc is not None:
             status = "interrupted"
             raise KeyboardInterrupt from None
         status, error = "failed", f"{type(exc).__name__}: {exc}"

@@ -341,7 +341,7 @@ def _scores_html(groups: list[Group], n: dict[str, Any]) -> str:
     return "\n".join(parts)
 
 
-def _pairs_html(n: dict[str, Any]) -> str:
+def pairs_html(n: dict[str, Any]) -> str:
     esc = html.escape
     if not n["pairs"]:
         return ""
@@ -427,7 +427,7 @@ def _html(
         _ranking_html(n),
         _scores_html(groups, n),
         "<h2>Collateral ejection</h2>" + _img(_png(yield_figure(groups)), "yield loss"),
-        _pairs_html(n),
+        pairs_html(n),
     ]
     figs = parameter_figures(groups, info["keys"])
     if figs:

@@ -56,7 +56,7 @@ class BatchGrains:
 
     def with_frame(self, k: int, grains: dict[str, Array]) -> BatchGrains:
         """This batch with its frame ``k`` replaced by ``grains``: a model started there
-        from another start (``kinetic_compare.moved_start``, ``depth_blind_start``)."""
+        from another start (``kinetic.moved_start``, ``depth_blind_start``)."""
         return dataclasses.replace(self, frames=(*self.frames[:k], grains, *self.frames[k + 1 :]))
 
 

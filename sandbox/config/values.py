@@ -3,8 +3,9 @@ names the key, the value and what is allowed."""
 
 from __future__ import annotations
 
-import math
 from typing import Any
+
+from analysis.values import number_rule, whole_rule
 
 from ..errors import bad, check_name
 
@@ -20,34 +21,19 @@ def check_number(
     lo_open: bool = False,
     unit: str = "",
 ) -> None:
-    ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if ok and hi is not None:
-        ok = value <= hi
-    if not ok:
-        rng = []
-        if lo is not None:
-            rng.append(f"{'>' if lo_open else '>='} {lo}")
-        if hi is not None:
-            rng.append(f"<= {hi}")
-        raise bad(
-            key,
-            value,
-            "a finite number"
-            + (" " + " and ".join(rng) if rng else "")
-            + (f" ({unit})" if unit else ""),
-        )
+    """A :class:`ConfigError` naming ``key`` where ``value`` is not a finite number
+    within the bounds (the rule of :func:`analysis.values.number_rule`)."""
+    rule = number_rule(value, lo=lo, hi=hi, lo_open=lo_open, unit=unit)
+    if rule is not None:
+        raise bad(key, value, rule)
 
 
 def check_int(key: str, value: Any, *, lo: int, hi: int | None = None) -> None:
-    if (
-        not isinstance(value, int)
-        or isinstance(value, bool)
-        or value < lo
-        or (hi is not None and value > hi)
-    ):
-        raise bad(key, value, f"a whole number >= {lo}" + (f" and <= {hi}" if hi else ""))
+    """A :class:`ConfigError` naming ``key`` where ``value`` is not a whole number in
+    ``[lo, hi]`` (:func:`analysis.values.whole_rule`)."""
+    rule = whole_rule(value, lo=lo, hi=hi)
+    if rule is not None:
+        raise bad(key, value, rule)
 
 
 def check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:

@@ -44,17 +44,17 @@ def check_energy(
     if not isinstance(weight, float):
         kinetic, e_now = weight * kinetic, weight * e_now
     order = np.argsort(ids)
-    ia, ib = _common(ids[order], st.prev_ids)
+    ia, ib = common_ids(ids[order], st.prev_ids)
     ia = order[ia]
     if ia.size:
         # exact sums: the read order of bodies varies between runs, and a
         # rounded sum would make this figure differ in its last digits
-        mass = float(ia.size) if isinstance(weight, float) else _exact_sum(weight[ia])
+        mass = float(ia.size) if isinstance(weight, float) else exact_sum(weight[ia])
         drift = mass * (st.drift - st.prev_drift)
-        gain = _exact_sum(e_now[ia]) - _exact_sum(st.prev_e[ib]) - drift
+        gain = exact_sum(e_now[ia]) - exact_sum(st.prev_e[ib]) - drift
         if gain > st.energy_gain:
             st.energy_gain = gain
-            st.energy_scale = _exact_sum(kinetic[ia])
+            st.energy_scale = exact_sum(kinetic[ia])
     if gone.size:
         stays = np.ones(len(ids), dtype=bool)
         stays[gone] = False
@@ -83,7 +83,7 @@ def _count_entries(st: LoopState, gr: Mixture, accel: float) -> None:
     st.prev_ids, st.prev_e = all_ids[order], np.concatenate([st.prev_e, e])[order]
 
 
-def _common(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+def common_ids(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """Where the bodies of ``ids`` present in ``prev`` (both ascending, without repeats)
     sit in each: the indices into ``ids`` and the matching ones into ``prev``. (A search
     of sorted keys in a sorted array is six times faster than of unsorted ones.)"""
@@ -95,7 +95,7 @@ def _common(ids: NDArray[Any], prev: NDArray[Any]) -> tuple[NDArray[np.intp], ND
     return ia, at[ia]
 
 
-def _exact_sum(x: NDArray[np.float64]) -> float:
+def exact_sum(x: NDArray[np.float64]) -> float:
     """The correctly rounded sum (whatever the order of ``x``)."""
     return math.fsum(x.tolist())
 

@@ -227,7 +227,7 @@ def _release(st: LoopState, config: ExperimentConfig, plan: _Plan) -> bool:
     return False
 
 
-def _add(
+def add_grain(
     st: LoopState,
     mix: Mixture,
     x: float,
@@ -254,7 +254,9 @@ def _release_batch(st: LoopState, config: ExperimentConfig, xs_line: NDArray[np.
     u, v = batch_velocities(st.rng, xs_line.size, fd, xs_line - xs_line[0])
     types, scale, angle = mixture_draws(st.rng, xs_line.size, gr)
     for x0, u0, v0, s0, a0, k0 in zip(xs_line, u, v, scale, angle, types, strict=True):
-        _add(st, gr, float(x0), fd.spawn_y_m, float(u0), float(v0), s0, a0, int(k0), st.next_batch)
+        add_grain(
+            st, gr, float(x0), fd.spawn_y_m, float(u0), float(v0), s0, a0, int(k0), st.next_batch
+        )
     st.next_batch += 1
 
 
@@ -273,7 +275,7 @@ def _feed_continuously(
                 u, v = batch_velocities(st.rng, 1, fd, xs_line[k : k + 1] - xs_line[0])
                 types, scale, angle = mixture_draws(st.rng, 1, gr)
                 u0, v0, type0 = float(u[0]), float(v[0]), int(types[0])
-                _add(st, gr, x, fd.spawn_y_m, u0, v0, scale[0], angle[0], type0, 0)
+                add_grain(st, gr, x, fd.spawn_y_m, u0, v0, scale[0], angle[0], type0, 0)
                 break
         else:
             return  # the line is full: the rest wait
@@ -340,7 +342,7 @@ def _classify(
         | (y < -0.05 * chute.length_m)
     )
     if plan.ridges:
-        out |= (~past) & _crossed_ridge(st.lanes, ids, state, plan.ridges)
+        out |= (~past) & crossed_ridge(st.lanes, ids, state, plan.ridges)
     return past, out
 
 
@@ -377,7 +379,7 @@ def _record_trajectories(
     st.traj.append(np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]]))
 
 
-def _crossed_ridge(
+def crossed_ridge(
     lanes: dict[int, int],
     ids: NDArray[Any],
     state: NDArray[np.float64],

@@ -154,8 +154,8 @@ class StepRule:
         between = min(budget, MAX_READ_STEPS * max(dt, free, self.dt_min))
         horizon = self.horizon(free, between)
         if approach is None:
-            wall, kick = self._walls(state, horizon)
-            approach = max(self._pairs(state, horizon, kick), wall)
+            wall, kick = self.wall_approach(state, horizon)
+            approach = max(self.pair_approach(state, horizon, kick), wall)
         if release_in <= horizon:
             approach = max(approach, self.inlet_m_s)
         bounds = {"dt_max": self.dt_max, "tunnel": tunnel, "overlap": self.overlap_bound(approach)}
@@ -184,13 +184,13 @@ class StepRule:
     def _spin(self, state: NDArray[np.float64], i: NDArray[np.intp]) -> NDArray[np.float64]:
         return np.abs(state[i, 5]) * self.reach if self.spins else np.zeros(len(i))
 
-    def _pairs(
+    def pair_approach(
         self, state: NDArray[np.float64], horizon: float, kick: NDArray[np.float64]
     ) -> float:
         """The fastest normal approach of two grains that meet within ``horizon``.
 
         ``kick`` (n, 2): the velocity each grain may gain from the wall it strikes
-        within the horizon (:meth:`_walls`). A pair's approach counts each kick's part
+        within the horizon (:meth:`wall_approach`). A pair's approach counts each kick's part
         along their line of centres that drives them together: a grain slowed by a
         wall is caught by its follower faster than either speed showed at the read
         (on the bent chute, 1.87 m/s against the 1.62 m/s a search had found, and an
@@ -212,7 +212,7 @@ class StepRule:
         gap = dist - 2.0 * self.reach
         return _fastest_meeting(w, gap, horizon, self.thin)
 
-    def _walls(
+    def wall_approach(
         self, state: NDArray[np.float64], horizon: float
     ) -> tuple[float, NDArray[np.float64]]:
         """The fastest normal approach of a grain to a wall or ridge piece it meets

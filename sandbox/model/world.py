@@ -165,7 +165,7 @@ def _exact_warm_start(arbiter: pymunk.Arbiter, k: float) -> None:
         b.apply_impulse_at_world_point(-j * k, pb)
 
 
-def _set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
+def set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
     arbiter.restitution = log.e
     arbiter.friction = log.mu
     log.calls += 1
@@ -242,12 +242,12 @@ def make_space(
                 mix.restitution(a, b), physics.friction_grain_grain, disks, physics.dt_s
             )
             space.on_collision(
-                collision_type(i), collision_type(j), pre_solve=_set_restitution, data=logs[(a, b)]
+                collision_type(i), collision_type(j), pre_solve=set_restitution, data=logs[(a, b)]
             )
     for i, a in enumerate(names):
         logs[(a, "wall")] = Contacts(mix.restitution(a, "wall"), physics.friction_grain_wall)
         space.on_collision(
-            collision_type(i), WALL, pre_solve=_set_restitution, data=logs[(a, "wall")]
+            collision_type(i), WALL, pre_solve=set_restitution, data=logs[(a, "wall")]
         )
     space.contact_logs = logs  # type: ignore[attr-defined]  # read back by the run
     return space

@@ -164,3 +164,43 @@ def test_importing_continuum_loads_no_plotting_library() -> None:
         "assert 'matplotlib' not in sys.modules, 'matplotlib loaded'"
     )
     subprocess.run([sys.executable, "-c", code], check=True, cwd=ROOT)
+
+
+FOREIGN_PRIVATE = {"_locator_classes"}
+"""Private names of other libraries a test may touch: numba's cache locators (emptied
+to take away every folder numba could cache in, which as root no permission can)."""
+
+
+def test_no_test_calls_a_private_name() -> None:
+    """Tests use what a user can: no ``obj._name``, no ``import _name`` of the project."""
+    found = []
+    for p in sorted((ROOT / "tests").rglob("*.py")):
+        for node in ast.walk(ast.parse(p.read_text())):
+            names = []
+            if isinstance(node, ast.Attribute):
+                names = [node.attr]
+            elif isinstance(node, ast.ImportFrom):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "setattr":
+                names = [a.value for a in node.args[1:2] if isinstance(a, ast.Constant)]
+            for n in names:
+                if isinstance(n, str) and n.startswith("_") and not n.startswith("__"):
+                    if n not in FOREIGN_PRIVATE:
+                        found.append(f"{p.relative_to(ROOT)}:{node.lineno} {n}")  # type: ignore[attr-defined]
+    assert not found, found
+
+
+@pytest.mark.parametrize(
+    "package",
+    sorted(
+        {
+            p.parent.relative_to(ROOT).as_posix()
+            for pkg in PACKAGES
+            for p in (ROOT / pkg).rglob("__init__.py")
+            if p.parent != ROOT / pkg
+        }  # fmt: skip
+    ),
+)
+def test_every_sub_package_has_its_test_folder(package: str) -> None:
+    folder = ROOT / "tests" / package
+    assert folder.is_dir() and any(folder.glob("test_*.py")), f"no tests/{package}/test_*.py"

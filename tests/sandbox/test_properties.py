@@ -20,7 +20,7 @@ from sandbox import config as cfgmod
 from sandbox.errors import ConfigError
 from sandbox.geometry import CHUTE_KINDS, PolylineChute
 from sandbox.model.run import simulate_chute
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 SETTINGS = settings(
     derandomize=True, deadline=None, max_examples=40, suppress_health_check=[HealthCheck.too_slow]

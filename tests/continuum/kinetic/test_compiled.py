@@ -110,11 +110,12 @@ def test_with_nowhere_to_cache_the_loops_still_compile(monkeypatch) -> None:
 
     from numba.core import caching
 
-    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # its name in numba < 0.61
-    monkeypatch.setattr(impl, "_locator_classes", [])
+    # numba's own list of the places it may cache in, emptied: as root no folder can be
+    # made unwritable, so this is the one way to take them all away
+    monkeypatch.setattr(caching.CacheImpl, "_locator_classes", [])
     fresh = importlib.reload(kinetic_jit)
     try:
-        assert fresh._heun._cache.__class__.__name__ == "NullCache"
+        assert not fresh.cached_on_disk()
         model = KineticModel(0.1, 6, VelocityClasses.spanning(4, 0.5), 0.5, 0.9)
         f = sparse_state(np.random.default_rng(1), (6, 4))
         out = fresh.collision_rate(f, model.table.j, model.table.k, model.table.g, model.gain)

@@ -317,7 +317,7 @@ def test_a_disk_gas_keeps_momentum_and_energy_at_e_1_and_never_gains_at_e_below_
 
 def test_the_first_collision_of_a_gas_is_the_brute_force_first_touch() -> None:
     # the pair search (a window in x) against every pair's contact time
-    from continuum.kinetic.disks import _touch, disk_step
+    from continuum.kinetic.disks import disk_step, touch_time
 
     rng = np.random.default_rng(12)
     # a 20 x 15 lattice 2.5 mm apart, each disk moved by up to 0.7 mm: none overlap
@@ -327,7 +327,7 @@ def test_the_first_collision_of_a_gas_is_the_brute_force_first_touch() -> None:
     y = gy.ravel() + rng.uniform(-7e-4, 7e-4, n)
     u, v = rng.normal(0, 0.5, n), rng.normal(0, 0.5, n)
     i, j = np.triu_indices(n, 1)
-    when = _touch(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], D, 0.0)
+    when = touch_time(x[i] - x[j], y[i] - y[j], u[i] - u[j], v[i] - v[j], D, 0.0)
     first = int(np.argmin(when))
     t1 = float(when[first])
     others = np.sort(when)[1]

@@ -16,7 +16,7 @@ from scipy.integrate import solve_bvp
 from continuum.errors import CFLError, ContinuumError, DiagramError, StateError
 from continuum.wave import diagrams as dg
 from continuum.wave.grid import Dirichlet, Flux, Grid, State, Wall
-from continuum.wave.march import _check, initial_state, march
+from continuum.wave.march import check_state, initial_state, march
 from continuum.wave.riemann import solve
 from continuum.wave.schemes import GodunovScheme, PolarScheme, Problem, ThesisScheme, make_scheme
 from continuum.wave.steady import linear_steady, one_way_steady, two_way_steady
@@ -369,10 +369,10 @@ def test_bad_state_names_time_and_place() -> None:
     rho = np.full(10, 5.0)
     rho[3] = np.nan
     with pytest.raises(StateError, match=r"t = 0.25, x = 0.35"):
-        _check(p, State(rho, np.ones(10, dtype=np.int8), 0.25))
+        check_state(p, State(rho, np.ones(10, dtype=np.int8), 0.25))
     rho[3] = 15.1
     with pytest.raises(StateError, match="left \\[0, 15\\]"):
-        _check(p, State(rho, np.ones(10, dtype=np.int8), 0.25))
+        check_state(p, State(rho, np.ones(10, dtype=np.int8), 0.25))
 
 
 def test_a_step_that_cannot_meet_the_cfl_limit_raises() -> None:

@@ -19,7 +19,8 @@ from sandbox.app import capacity as cap
 from sandbox.app.cli import main
 from sandbox.app.sweep import Sweep
 from sandbox.config import FeedConfig
-from tests.helpers import EXAMPLES, small_config
+from tests.helpers import EXAMPLES
+from tests.sandbox.helpers import small_config
 
 SLOPES = {"straight": 2.5, "narrow": 5.0}  # yield loss per t/h
 OFFSETS = (-1e-3, 0.0, 1e-3)  # replicate r's shift: sd 1e-3, mean 0

@@ -13,7 +13,8 @@ from pathlib import Path
 from sandbox import config as cfgmod
 from sandbox.app.cli import main
 from sandbox.store.folder import lock_folder, unlock_folder
-from tests.helpers import EXAMPLES, small_config
+from tests.helpers import EXAMPLES
+from tests.sandbox.helpers import small_config
 
 
 def test_a_second_run_into_a_folder_being_written_is_refused(tmp_path: Path) -> None:

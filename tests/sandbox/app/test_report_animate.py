@@ -259,7 +259,7 @@ def test_pair_words_follow_d_id_where_d_disagrees() -> None:
              "d_id": (-0.76, math.nan, math.nan), "noise": 0.4, "replicates": 1},
         ]
     }  # fmt: skip
-    page = report._pairs_html(numbers)
+    page = report.pairs_html(numbers)
     row = page.split("<tr>")[-1]
     assert "A more uniform (within the noise)" in row and "B more uniform" not in row
     assert row.index("-0.76") < row.index("A more uniform") < row.index("0.12")

@@ -1,4 +1,4 @@
-"""The depth-blind start (``kinetic_compare.depth_blind_start``, theory §9.10): each
+"""The depth-blind start (``sandbox.compare.kinetic.depth_blind_start``, theory §9.10): each
 grain keeps its place and speed across the chute, the depths and down-chute speeds are
 dealt out again among the grains, in pairs, with no two grains closer than a diameter."""
 

@@ -9,26 +9,20 @@ from pathlib import Path
 
 import pytest
 
-from sandbox.app.parser import parser
+from sandbox.app.parser import COMMANDS
 from sandbox.compare.rules import COLLISION_RULES, DEFAULT_RULE, collision_rule, rules_help
 from sandbox.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 
 
-def _compare_action():  # type: ignore[no-untyped-def]
-    sub = next(a for a in parser()._actions if a.dest == "command")  # argparse's own API
-    compare = sub.choices["compare"]
-    return next(a for a in compare._actions if a.dest == "particle_collisions")
-
-
 def test_the_parser_offers_the_tables_rules_with_its_words() -> None:
-    action = _compare_action()
-    assert tuple(action.choices) == tuple(COLLISION_RULES)
-    assert action.default == DEFAULT_RULE
-    assert action.help == rules_help()
+    option = COMMANDS["compare"].option("--particle-collisions")
+    assert option.choices == tuple(COLLISION_RULES)
+    assert option.default == DEFAULT_RULE
+    assert option.help == rules_help()
     for rule in COLLISION_RULES.values():
-        assert rule.help in action.help
+        assert rule.help in option.help
 
 
 def test_an_unknown_rule_is_one_line_naming_the_choices() -> None:

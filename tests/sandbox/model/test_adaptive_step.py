@@ -15,7 +15,7 @@ from sandbox.model import schedule as schedmod
 from sandbox.model import step as stepmod
 from sandbox.model.run import simulate_chute
 from sandbox.model.state import LoopState, dump_state, load_state
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 D = 1e-3  # the default disk
 
@@ -127,17 +127,17 @@ def test_a_grain_kicked_by_a_wall_is_met_by_its_follower_at_the_closing_speed_af
     x_a, y = 0.5 * D + 1e-4, 0.5
     horizon = rule.horizon(rule.dt_max, 1e-3)
     state = _state((x_a, y, -w_a, 0.0), (x_a + 1.5 * D, y, -w_b, 0.0), (0.05, y, 0.0, 0.0))
-    wall, kick = rule._walls(state, horizon)
+    wall, kick = rule.wall_approach(state, horizon)
     assert wall == pytest.approx((1 + e) * w_a, rel=1e-12)
     np.testing.assert_allclose(kick[0], [(1 + e) * w_a, 0.0], rtol=1e-12)
     np.testing.assert_allclose(kick[1], [(1 + e) * w_b, 0.0], rtol=1e-12)
     assert (kick[2] == 0.0).all()
-    assert rule._pairs(state, horizon, kick) == pytest.approx(w_b + e * w_a, rel=1e-12)
-    assert rule._pairs(state, horizon, np.zeros_like(kick)) == 0.0  # parting now
+    assert rule.pair_approach(state, horizon, kick) == pytest.approx(w_b + e * w_a, rel=1e-12)
+    assert rule.pair_approach(state, horizon, np.zeros_like(kick)) == 0.0  # parting now
     # B beside A along the wall, closing on it at 0.2 m/s down the chute
     beside = _state((x_a, y, -w_a, 0.0), (x_a, y - 1.5 * D, 0.0, 0.2))
-    _, kick = rule._walls(beside, horizon)
-    assert rule._pairs(beside, horizon, kick) == pytest.approx(0.2, rel=1e-12)
+    _, kick = rule.wall_approach(beside, horizon)
+    assert rule.pair_approach(beside, horizon, kick) == pytest.approx(0.2, rel=1e-12)
 
 
 def test_new_grains_of_the_feed_bound_the_step_near_a_release() -> None:

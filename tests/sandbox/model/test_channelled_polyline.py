@@ -12,7 +12,7 @@ from sandbox.config.feedline import spawn_x
 from sandbox.errors import ConfigError
 from sandbox.geometry import ChannelledChute, PolylineChute
 from sandbox.model.run import simulate_chute
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 
 def test_channelled_feed_line_keeps_clear_of_every_ridge() -> None:
@@ -75,7 +75,7 @@ def test_runs_conserve_grains_and_round_trip_through_toml(chute, tmp_path) -> No
 def test_a_grain_through_a_ridge_counts_as_escaped() -> None:
     """Beside the ridges a grain may change lane only through one (tunnelling); above
     their top it may move between lanes freely."""
-    from sandbox.model.run import _crossed_ridge
+    from sandbox.model.run import crossed_ridge
 
     chute = ChannelledChute(name="c", width_m=0.03, channels=3, ridge_start_m=0.2)
     ridges = chute.ridges()  # at x = 0.01 and 0.02, from y = 0.2
@@ -84,8 +84,8 @@ def test_a_grain_through_a_ridge_counts_as_escaped() -> None:
     first = np.array([[0.005, 0.3], [0.015, 0.1], [0.025, 0.5]])
     second = np.array([[0.012, 0.31], [0.005, 0.12], [0.026, 0.51]])
     pad = np.zeros((3, 4))
-    assert not _crossed_ridge(lanes, ids, np.hstack([first, pad]), ridges).any()
-    crossed = _crossed_ridge(lanes, ids, np.hstack([second, pad]), ridges)
+    assert not crossed_ridge(lanes, ids, np.hstack([first, pad]), ridges).any()
+    crossed = crossed_ridge(lanes, ids, np.hstack([second, pad]), ridges)
     # grain 1 went from lane 0 to lane 1 beside the ridges; grain 2 moved above them;
     # grain 3 stayed in its lane
     assert crossed.tolist() == [True, False, False]

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from sandbox.model.pool import simulate_all
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 
 def _same(a, b) -> None:

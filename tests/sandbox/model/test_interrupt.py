@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from sandbox import config as cfgmod
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 
 def test_sigterm_marks_the_run_interrupted(tmp_path: Path) -> None:
@@ -72,7 +72,7 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
     from sandbox.model import world
     from sandbox.model.run import simulate_chute
 
-    original = world._set_restitution
+    original = world.set_restitution
     sent = []
 
     def set_and_signal(arbiter, space, log):  # type: ignore[no-untyped-def]
@@ -81,12 +81,12 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
             sent.append(True)
             os.kill(os.getpid(), signal.SIGTERM)  # its handler runs here, in the callback
 
-    monkeypatch.setattr(world, "_set_restitution", set_and_signal)
+    monkeypatch.setattr(world, "set_restitution", set_and_signal)
     cfg = small_config()
     from sandbox.model.stop import sigterm_raises
 
-    with sigterm_raises(experiment._Terminated):
-        with pytest.raises(experiment._Terminated):
+    with sigterm_raises(experiment.Terminated):
+        with pytest.raises(experiment.Terminated):
             simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
     assert sent
 

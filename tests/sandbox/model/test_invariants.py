@@ -12,9 +12,9 @@ from sandbox.config import GrainConfig, PhysicsConfig
 from sandbox.geometry import StraightChute
 from sandbox.model import world
 from sandbox.model.energy import check_energy
-from sandbox.model.run import _add, simulate_chute
+from sandbox.model.run import add_grain, simulate_chute
 from sandbox.model.state import LoopState
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 GRAINS = GrainConfig()
 
@@ -166,9 +166,9 @@ def test_a_grain_that_enters_and_strikes_a_counted_one_is_counted_from_its_entry
     st = LoopState(space=space, rng=np.random.default_rng(0))
     reader, none = world.BodyReader(), np.zeros(0, dtype=np.intp)
     d = mix.types[0].diameter_m
-    _add(st, mix, 0.0, 0.01, 0.0, 0.1, 1.0, 0.0, 0, 0)
+    add_grain(st, mix, 0.0, 0.01, 0.0, 0.1, 1.0, 0.0, 0, 0)
     check_energy(st, *reader.read(space), mix, 0.0, False, none)  # A counted
-    _add(st, mix, 0.0, 0.01 - 1.2 * d, 0.0, 1.1, 1.0, 0.0, 0, 0)  # B enters behind A
+    add_grain(st, mix, 0.0, 0.01 - 1.2 * d, 0.0, 1.1, 1.0, 0.0, 0, 0)  # B enters behind A
     for _ in range(100):  # 2 ms: B meets A after 0.2 ms
         space.step(2e-5)
     if not counted:

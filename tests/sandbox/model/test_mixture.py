@@ -23,7 +23,7 @@ from sandbox.geometry import StraightChute
 from sandbox.model import world
 from sandbox.model.run import simulate_chute
 from sandbox.store.folder import read_exits, read_snapshots
-from tests.helpers import small_config
+from tests.sandbox.helpers import small_config
 
 SMALL = GrainConfig(name="small", diameter_m=1e-3)
 BIG = GrainConfig(name="big", fraction=0.3, diameter_m=2e-3, density_kg_m3=2600.0)

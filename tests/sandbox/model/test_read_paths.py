@@ -24,7 +24,7 @@ def _every_pair(
     rule: stepmod.StepRule, state: np.ndarray, horizon: float
 ) -> tuple[float, np.ndarray]:
     """The wall approach and each grain's kick over every (grain, piece) pair and every
-    tip, by the rule's definition (``StepRule._walls``), with no pair left out."""
+    tip, by the rule's definition (``StepRule.wall_approach``), with no pair left out."""
     best = 0.0
     kick = np.zeros((len(state), 2))
     spin = float(np.abs(state[:, 5]).max()) * rule.reach if rule.spins else 0.0
@@ -87,7 +87,7 @@ def test_the_wall_approach_and_kicks_are_those_of_every_pair(chute: Chute, spins
         )
         horizon = float(rng.choice([1e-4, 4e-3, 2e-2]))
         expected, kick = _every_pair(rule, state, horizon)
-        got, got_kick = rule._walls(state, horizon)
+        got, got_kick = rule.wall_approach(state, horizon)
         assert got == pytest.approx(expected, rel=1e-12, abs=0)
         np.testing.assert_allclose(got_kick, kick, rtol=1e-12, atol=1e-15)
         met += expected > 0
@@ -101,7 +101,7 @@ def test_two_reads_are_matched_as_intersect1d_matches_them() -> None:
         prev = (rng.permutation(200)[: rng.integers(0, 80)] * 16 + 4096).astype(np.uintp)
         ids, prev = np.sort(ids), np.sort(prev)  # as the energy check keeps them
         _, ia0, ib0 = np.intersect1d(ids, prev, assume_unique=True, return_indices=True)
-        ia, ib = energy._common(ids, prev)
+        ia, ib = energy.common_ids(ids, prev)
         assert sorted(zip(ia.tolist(), ib.tolist(), strict=True)) == sorted(
             zip(ia0.tolist(), ib0.tolist(), strict=True)
         )
@@ -110,8 +110,8 @@ def test_two_reads_are_matched_as_intersect1d_matches_them() -> None:
 
 def test_the_exact_sum_is_the_correctly_rounded_one() -> None:
     x = np.array([1e16, 1.0, -1e16, 1e-3] * 50)
-    assert energy._exact_sum(x) == math.fsum(x.tolist()) == pytest.approx(50.05, rel=1e-15)
-    assert energy._exact_sum(x[::-1]) == energy._exact_sum(x)
+    assert energy.exact_sum(x) == math.fsum(x.tolist()) == pytest.approx(50.05, rel=1e-15)
+    assert energy.exact_sum(x[::-1]) == energy.exact_sum(x)
 
 
 def test_the_reader_gives_every_dynamic_body_and_not_the_static_one() -> None:
