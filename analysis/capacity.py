@@ -32,7 +32,17 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-__all__ = ["CURVE_METRICS", "Capacity", "Curve", "Rung", "capacity", "crossing", "rung"]
+__all__ = [
+    "CURVE_METRICS",
+    "Capacity",
+    "Curve",
+    "Rung",
+    "capacity",
+    "crossing",
+    "leaders",
+    "ranked",
+    "rung",
+]
 
 CURVE_METRICS = (
     ("yield_loss", "yield loss (%)", 100.0),
@@ -187,3 +197,29 @@ class Curve:
             "capacity": self.capacity.as_dict(),
             "text": self.capacity.text(unit),
         }
+
+
+def ranked(found: Sequence[Curve]) -> list[Curve]:
+    """Highest capacity first; a capacity above the ladder (censored ``"above"``: it was
+    not reached at the highest rate tried) ranks before any inside it, one below the
+    ladder after; ties keep their order."""
+
+    def key(c: Curve) -> tuple[int, float]:
+        cap = c.capacity
+        if cap.rate is None:
+            return (0, 0.0) if cap.censored == "above" else (2, 0.0)
+        return (1, -cap.rate)
+
+    return sorted(found, key=key)
+
+
+def leaders(found: Sequence[Curve]) -> list[Curve]:
+    """The chutes that share the first place of :func:`ranked`: every chute whose
+    capacity is above the ladder, where any is (they cannot be told apart), else the
+    highest capacity inside it; none where every capacity is below the ladder."""
+    order = ranked(found)
+    if not order or order[0].capacity.censored == "below":
+        return []
+    if order[0].capacity.rate is None:
+        return [c for c in order if c.capacity.rate is None and c.capacity.censored == "above"]
+    return order[:1]

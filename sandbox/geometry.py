@@ -11,7 +11,6 @@ way down); bent (a dog-leg: both walls shift sideways over a sloped stretch).
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
@@ -31,8 +30,9 @@ def _number(value: object) -> bool:
 MAX_SIZE_M = 100.0
 """The largest length or width of a chute (metres): real chutes are a metre or two, and
 a few kilometres would take gigabytes to check."""
-UNIT_WARNING_M = 5.0
-"""A chute longer or wider than this (metres) is warned about: likely a unit mistake."""
+SORTER_MAX_M = 5.0
+"""The longest or widest a sorter's chute can be (metres): a chute beyond it is refused
+unless it says ``large = true`` (a width of 40 is far likelier 40 mm than 40 m)."""
 MAX_VERTICES = 10_000
 """The most vertices a polyline wall may have."""
 MAX_CHANNELS = 1000
@@ -69,24 +69,36 @@ class Chute:
     name: str = ""
     """Name in outputs; empty means the kind's name."""
     length_m: float = 1.0
+    incline_deg: float | None = None
+    """The chute's incline (degrees from the horizontal); None: ``physics.incline_deg``,
+    the experiment's. Chutes of different inclines stand side by side in one run."""
+    large: bool = False
+    """Allow a chute longer or wider than :data:`SORTER_MAX_M` (up to
+    :data:`MAX_SIZE_M`): such sizes are refused otherwise, as a likely unit mistake."""
 
     def __post_init__(self) -> None:
         if self.name == "":
             object.__setattr__(self, "name", self.kind)  # unnamed chutes go by their kind
         check_name(f"chutes.{self.kind}.name", self.name)  # it goes into file names
+        if not isinstance(self.large, bool):
+            raise bad(f"chutes.{self.name}.large", self.large, "true or false")
+        inc = self.incline_deg
+        if inc is not None and not (_number(inc) and 0 < inc <= 90):
+            raise bad(f"chutes.{self.name}.incline_deg", inc,
+                      "a finite number > 0 and <= 90 (degrees from the horizontal)")  # fmt: skip
         _positive(f"chutes.{self.name}.length_m", self.length_m)
         self._check()
         left, right = self.walls()
         span = float(max(right[:, 0].max(), left[:, 0].max()) - min(left[:, 0].min(), 0.0))
         across = "width_m" if hasattr(self, "width_m") else "walls' span"
         for key, value in (("length_m", float(self.length_m)), (across, span)):
-            if value > UNIT_WARNING_M:
-                warnings.warn(
-                    f"chutes.{self.name}.{key} = {value:g} is {value:g} metres: lengths are "
-                    "in metres (a sorter's chute is 0.3 m wide and 1 m long)",
-                    UserWarning,
-                    stacklevel=4,
-                )
+            if value > SORTER_MAX_M and not self.large:
+                raise bad(
+                    f"chutes.{self.name}.{key}", round(value, 12),
+                    f"at most {SORTER_MAX_M:g} metres for a sorter's chute (lengths are in "
+                    "metres: a sorter's chute is about 0.3 m wide and 1 m long); set "
+                    f"chutes.{self.name}.large = true if you mean {value:g} m",
+                )  # fmt: skip
         if np.any(right[:, 0] - np.interp(right[:, 1], left[:, 1], left[:, 0]) <= 0) or np.any(
             np.interp(left[:, 1], right[:, 1], right[:, 0]) - left[:, 0] <= 0
         ):

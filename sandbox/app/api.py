@@ -309,6 +309,10 @@ def draw_linescan(result: RunResult, chute: str, ax: Any = None) -> Any:
     >>> sandbox.draw_linescan(sandbox.simulate(config), "straight").get_xlabel()
     'x across the exit, from the left wall (m)'
     """
+    if chute not in result.exits or chute not in result.scores:
+        raise ValueError(f"chute = {chute!r} is not allowed: one of {sorted(result.exits)}")
+    if not result.scores[chute]:
+        raise ValueError(f"chute {chute!r} was not scored: it has no line-scan image")
     ex = result.exits[chute]
     width, length = _sizes(result.config)
     return figures.linescan_axes(
@@ -354,8 +358,8 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
     >>> config = sandbox.configure(small)
-    >>> sandbox.draw_scores(sandbox.simulate(config), "c_donnelly").get_ylabel()
-    'c_donnelly'
+    >>> sandbox.draw_scores(sandbox.simulate(config)).get_ylabel()
+    'yield loss (%)'
     """
     return figures.score_axes(_new_axes(ax), result.scores, key)
 

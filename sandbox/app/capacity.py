@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from analysis.capacity import CURVE_METRICS, Curve, capacity, rung
+from analysis.capacity import CURVE_METRICS, Curve, capacity, ranked, rung
 
 from .. import config as cfgmod
 from ..config import ExperimentConfig
@@ -221,19 +221,6 @@ def capacity_numbers(
         "chutes": {c.chute: c.as_dict(unit) for c in found},
         "order": [c.chute for c in ranked(found)],
     }
-
-
-def ranked(found: Sequence[Curve]) -> list[Curve]:
-    """Highest capacity first; a capacity above the ladder ranks before any inside it,
-    one below the ladder after."""
-
-    def key(c: Curve) -> tuple[int, float]:
-        cap = c.capacity
-        if cap.rate is None:
-            return (0, 0.0) if cap.censored == "above" else (2, 0.0)
-        return (1, -cap.rate)
-
-    return sorted(found, key=key)
 
 
 def capacity_csv(found: Sequence[Curve], grains_s: Mapping[float, float]) -> str:

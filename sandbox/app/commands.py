@@ -15,60 +15,7 @@ from typing import Any
 
 from .. import config as cfgmod
 from ..errors import ConfigError
-
-
-def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
-    return f"{v:{width}.{prec}f}" if math.isfinite(v) else f"{'-':>{width}}"
-
-
-def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
-    """A readable table of the scores, least collateral ejection first."""
-    from .scoring import ranking as rank_chutes
-
-    names = list(ranking) if ranking is not None else rank_chutes(scores)
-    has_d = any("d" in scores[n] for n in names)
-    cols = [
-        ("hits/def", "collateral_hits", 3),
-        ("P(none)", "p_no_collateral", 3),
-        ("loss %", "yield_loss", 3),
-        ("index", "collateral_index", 3),
-        ("c", "c", 3),
-        ("c_corr", "c_donnelly", 3),
-        ("+-se", "c_donnelly_se", 3),
-        ("ID", "dispersion", 3),
-        ("m", "m", 3),
-        ("noise", "noise", 3),
-    ]
-    if has_d:
-        cols += [("d", "d", 2), ("d_ID", "d_id", 2)]
-    head = f"{'rank':>4}  {'chute':<12}{'fed g/s':>8}{'n':>6}" + "".join(
-        f"{h:>9}" for h, _, _ in cols
-    )
-    lines = [head, "-" * len(head)]
-    for i, n in enumerate(names, 1):
-        sc = scores[n]
-        vals = []
-        for _, key, prec in cols:
-            v = sc.get(key, float("nan"))
-            vals.append(_fmt(100 * v if key == "yield_loss" else v, prec=prec))
-        rate = sc.get("feed_rate_grains_s", float("nan"))
-        lines.append(f"{i:>4}  {n:<12}{_fmt(rate, 8, 0)}{sc['n']:>6d}" + "".join(vals))
-    lines += [
-        "Ranked by yield loss: good grains blown out with defects / good grains, for the "
-        "configured [ejector]; fed g/s: the rate each chute is fed at, n: grains scored.",
-        "hits/def: good grains hit per defect; P(none): defects with no collateral; index: "
-        "hits / hits of a random feed (1 random, > 1 clustered).",
-        "c: nearest-neighbour statistic (C.1) as in the thesis, biased up by the image edges; "
-        "c_corr: edge-corrected (Donnelly), 0 random, < 0 clustered.",
-        "ID: index of dispersion of the box counts (1 random, > 1 clustered); m, noise: "
-        "box-count signal (C.5) and noise (C.6), which grow with density too.",
-    ]
-    if has_d:
-        lines.append(
-            "d (C.7) and d_ID (the same on ID, robust to density), A = first run: "
-            "negative means the first run's feed is the more uniform."
-        )
-    return "\n".join(lines)
+from .tables import compare_table, score_table
 
 
 def _default_out(name: str) -> Path:
@@ -119,15 +66,18 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
         summary = run_experiment(config, out, argv=["chute", *argv], **options)
     scores = scored(summary)
     counts = summary["chutes"]
+    w = max(12, *(len(n) + 2 for n in counts))  # long names keep the columns
     print(
-        f"{'chute':<12}{'fed g/s':>9}{'t/h':>8}{'entered':>9}{'exited':>9}{'remaining':>11}"
+        f"{'chute':<{w}}{'fed g/s':>9}{'t/h':>8}{'entered':>9}{'exited':>9}{'remaining':>11}"
         f"{'escaped':>9}"
     )
     for n, c in counts.items():
         print(
-            f"{n:<12}{c['feed_rate_grains_s']:>9.0f}{c['feed_rate_t_h']:>8.3f}{c['entered']:>9}"
-            f"{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}"
+            f"{n:<{w}}{c['feed_rate_grains_s']:>9.0f}{c['feed_rate_t_h']:>8.3f}"
+            f"{c['entered']:>9}{c['exited']:>9}{c['remaining']:>11}{c['escaped']:>9}"
         )
+    if "equal_throughput" in summary:
+        print(f"equal throughput: {summary['equal_throughput_means']}")
     if "throughput_warning" in summary:
         print(f"chute run: warning: {summary['throughput_warning']}", file=sys.stderr)
     print()
@@ -149,12 +99,30 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 def cmd_score(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from .scoring import score_run
 
-    scores = score_run(args.run_dir, args.other_dir)
+    pairs = _chute_pairs(args.chutes) if args.chutes is not None else None
+    scores = score_run(args.run_dir, args.other_dir, pairs)
     if args.json:
         print(json.dumps(scores, indent=2))
-    else:
-        print(score_table(scores))
+        return 0
+    print(score_table(scores))
+    for name, row in scores.items():
+        if "not_like_for_like" in row:
+            print(f"chute score: warning: {name}: not like for like: {row['not_like_for_like']}",
+                  file=sys.stderr)  # fmt: skip
     return 0
+
+
+def _chute_pairs(text: str) -> list[tuple[str, str]]:
+    """``--chutes A:B,C:D`` as pairs, each name one chute's (one line where it is not)."""
+    pairs = []
+    for item in text.split(","):
+        a, sep, b = item.strip().partition(":")
+        if not (sep and a and b and ":" not in b):
+            raise ConfigError(
+                f"--chutes = {text!r} is not allowed: NAME_A:NAME_B pairs, comma-separated"
+            )
+        pairs.append((a, b))
+    return pairs
 
 
 def cmd_render(args: argparse.Namespace, argv: Sequence[str]) -> int:
@@ -217,6 +185,7 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
         f"{done.failed} failed, {done.interrupted} interrupted; {done.wall_s:.1f} s"
     )
     print(f"table: {done.table}")
+    print(f"report: chute report {out}")
     if done.failed or done.interrupted:
         print(
             "error: some runs did not complete (see the status and error columns); "
@@ -426,45 +395,16 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
-def compare_table(out: dict[str, Any]) -> str:
-    """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
-    each model and reference."""
-    cols = ["particles", "classes", "thesis", "constant", "others", "free"]
-    from ..compare.rules import COLLISION_RULES
-
-    rules = {r.get("models", {}).get("particles", {}).get("collisions") for r in out.values()}
-    rule = "".join(sorted({COLLISION_RULES[k].label for k in rules if k in COLLISION_RULES}))
-    lines = ["L1 distance / grains (lower is better): the kinetic equation solved with "
-             f"particles{rule} (the default model) and on velocity classes, the thesis model, "
-             "constant density, the other batches' mean, free flight of the batch's grains; "
-             "corr: the default model's pattern"]  # fmt: skip
-    head = f"{'chute':<10}{'tau s':>7}" + "".join(f"{c:>10}" for c in cols) + f"{'corr':>7}"
-    lines += [head, "-" * len(head)]
-    for name, r in out.items():
-        if "skipped" in r:
-            lines.append(f"{name:<10}  skipped: {r['skipped']}")
-            continue
-        thesis = r["models"]["thesis"].get("l1")
-        classes = r["models"]["kinetic"]["l1"]
-        n = len(r["times"])
-        for k in sorted({n // 3, (2 * n) // 3, n - 1}):
-            vals = [r["l1"][k], classes[k],
-                    thesis[k] if thesis and k < len(thesis) else math.nan,
-                    r["l1_baseline"][k], r["l1_ensemble"][k], r["l1_ballistic"][k]]  # fmt: skip
-            corr = r["models"][r["default_model"]]["correlation"][k]
-            cells = "".join(f"{v:>10.3f}" if math.isfinite(v) else f"{'-':>10}" for v in vals)
-            lines.append(f"{name:<10}{r['times'][k]:>7.2f}{cells}{corr:>7.2f}")
-    return "\n".join(lines)
-
-
 def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..store.folder import load_run, read_trajectories
-    from ..store.vtk import export_vtk
+    from ..store.vtk import export_vtk, outline_points
 
     config, _ = load_run(args.run_dir)
     traj = read_trajectories(Path(args.run_dir) / "trajectories.npz")
     out = args.out or Path(args.run_dir) / "vtk"
-    for path in export_vtk(out, config.chutes, traj):
+    gr = config.grains  # rice: the outlines too, at the nominal grain's size
+    outline = outline_points(gr.length_m, gr.width_m, gr.corner_radius_m) if gr.rice else None
+    for path in export_vtk(out, config.chutes, traj, outline):
         print(path)
     return 0
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import ExperimentConfig
+from ..config.sections import THROUGHPUT_RULES
 from ..draw import animation, figures
 from ..errors import ResultsError
 from ..model.pool import simulate_all
@@ -257,19 +258,26 @@ def summarise(
     reach; and, when the chutes' feed rates differ by more than
     :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``."""
     fed = {r.chute: throughput(config, r.chute) for r in sims}
-    rates = {n: f["feed_rate_grains_s"] for n, f in fed.items()}
+    rule = config.feed.throughput_rule
     summary: dict[str, Any] = {
         "chutes": {},
         "ranking": ranking(scores),
         "invariant_limits": INVARIANT_LIMITS,
+        "equal_throughput": rule,
+        "equal_throughput_means": THROUGHPUT_RULES[rule],
     }
+    # what the rule makes equal: grains/s per chute, or per metre of inlet width
+    per = "feed_rate_grains_s" if rule != "per_width" else "feed_rate_t_h_per_m"
+    rates = {n: f[per] for n, f in fed.items()}
     spread = max(rates.values()) / min(rates.values()) - 1.0 if min(rates.values()) > 0 else 0.0
     if spread > THROUGHPUT_TOLERANCE:
+        unit = "grains/s" if per == "feed_rate_grains_s" else "t/h per m of inlet"
         summary["throughput_warning"] = (
             "the chutes are fed at different rates ("
-            + ", ".join(f"{n} {v:.4g} grains/s" for n, v in rates.items())
+            + ", ".join(f"{n} {v:.4g} {unit}" for n, v in rates.items())
             + "): a ranking compares their throughput as well as their geometry; set "
-            "feed.equal_throughput = true and feed.count = 0 to compare them at one rate"
+            'feed.equal_throughput = "per_chute" (or "per_width") and feed.count = 0 to '
+            "compare them at one rate"
         )
     for r in sims:
         summary["chutes"][r.chute] = {

@@ -129,6 +129,9 @@ SCORE = Command(
         replace(RUN_DIR, help="run folder (feed A)"),
         Option("other_dir", "second run folder (feed B) for the discriminant", type=Path,
                metavar="DIR_B", nargs="?"),
+        Option("--chutes", "with DIR_B, compare these chutes of the two runs, a comma-"
+               "separated list of NAME_A:NAME_B pairs (default: each name found in both)",
+               metavar="A:B[,A:B...]"),
         replace(JSON, help="print one JSON object keyed by chute name instead of a table"),
     ),
 )  # fmt: skip
@@ -269,14 +272,16 @@ CONTINUUM = Command(
 COMPARE = Command(
     "compare",
     "check a run's flow against the continuum models",
-    "For each chute of a run folder: start the kinetic model (the default) from each "
-    "batch's grains at TAU0 and the thesis's kinematic-wave model (chutes of constant "
-    "width) from its coarse-grained profile, and compare their predictions with the "
-    "simulation at the later frames (L1 distance / grains, and the correlation of the "
-    "fluctuations), beside three references: a constant density, the other batches' "
-    "mean profile and the batch's grains in free flight. Writes compare.json and "
-    "compare_<chute>.png into the run folder. The rules: docs/theory.md sections 6 and 9 "
-    "(nothing is fitted to the later frames).",
+    "For each chute of a run folder, from each batch's grains at TAU0 after its release: "
+    "the particle model (the default model: the kinetic equation solved with particles "
+    "that carry each grain's depth and down-chute speed), the kinetic model on velocity "
+    "classes, and the thesis's kinematic-wave model from the batch's coarse-grained "
+    "profile (between the walls at the batch's depth where the width varies). Their "
+    "predictions are compared with the simulation at the later frames (L1 distance / "
+    "grains, and the correlation of the fluctuations), beside three references: a "
+    "constant density, the other batches' mean profile and the batch's grains in free "
+    "flight. Writes compare.json and compare_<chute>.png into the run folder. The rules: "
+    "docs/theory.md sections 6 and 9 (nothing is fitted to the later frames).",
     (
         RUN_DIR,
         replace(JSON, help="print the comparison as JSON"),

@@ -28,6 +28,7 @@ from .report_data import (
     report_numbers,
     setting_text,
 )
+from .scoring import SCORE_MEANINGS
 
 
 def _png(fig: Figure) -> str:
@@ -297,6 +298,19 @@ def _row(cells: list[str], head: bool = False, left: int = 0) -> str:
     return "<tr>" + "".join(out) + "</tr>"
 
 
+def _meanings_html() -> str:
+    """What each score means and its scale (:data:`sandbox.app.scoring.SCORE_MEANINGS`)."""
+    esc = html.escape
+    rows = "".join(
+        f"<tr><td>{esc(name)}</td><td>{esc(meaning)}</td><td>{esc(scale)}</td></tr>"
+        for name, meaning, scale in SCORE_MEANINGS.values()
+    )
+    return (
+        "<h2>What the numbers mean</h2><table><tr><th>score</th><th>meaning</th>"
+        f"<th>scale</th></tr>{rows}</table>"
+    )
+
+
 def _ranking_html(n: dict[str, Any]) -> str:
     esc = html.escape
     parts = [
@@ -423,8 +437,10 @@ def _html(
             else ". One run of each setting, so no confidence intervals: add seed "
             "replicates to the sweep for them.</p>"
         ),
+        f"<p class='headline'><b>{esc(n['headline'])}</b></p>" if n.get("headline") else "",
         _capacity_html(n["capacity"], found) if found else "",
         _ranking_html(n),
+        _meanings_html(),
         _scores_html(groups, n),
         "<h2>Collateral ejection</h2>" + _img(_png(yield_figure(groups)), "yield loss"),
         pairs_html(n),

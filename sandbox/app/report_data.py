@@ -295,7 +295,37 @@ def report_numbers(
         gs = [g for g in groups if g.setting == s]
         numbers["ranking"].append(_ranking(gs, s))
         numbers["pairs"].extend(_pair(a, b, s) for i, a in enumerate(gs) for b in gs[i + 1 :])
+    numbers["headline"] = headline(numbers)
     return info, groups, numbers, lad
+
+
+def headline(numbers: dict[str, Any]) -> str:
+    """The report's first line of findings: the chute with the least yield loss, at
+    which setting where the best chute differs between settings, and "not
+    distinguishable" where the 95% CI of its difference to the next chute holds 0."""
+    blocks = [b for b in numbers.get("ranking", []) if b.get("order")]
+    if not blocks:
+        return "No setting has a complete run to rank."
+    parts = []
+    for b in blocks:
+        best, where = b["order"][0], setting_text(tuple(b["setting"].items()))
+        text = best
+        if b["comparisons"]:
+            c = b["comparisons"][0]
+            lo, hi = c["difference_ci"]
+            if c["replicates"] < 2:
+                text += f" (one replicate: not told apart from {c['other']})"
+            elif lo <= 0 <= hi:
+                text += f" (not distinguishable from {c['other']} at 95%)"
+        if b.get("throughput_differs"):
+            text += " (fed at different rates)"
+        parts.append((where, best, text))
+    bests = {best for _, best, _ in parts}
+    if len(bests) == 1 and len(parts) > 1 and all("(" not in t for _, _, t in parts):
+        return f"Least yield loss: {parts[0][1]} at every setting tried ({len(parts)})."
+    if len(parts) == 1:
+        return f"Least yield loss: {parts[0][2]} at {parts[0][0]}."
+    return "Least yield loss: " + "; ".join(f"{t} at {w}" for w, _, t in parts) + "."
 
 
 def _ranking(gs: list[Group], s: tuple[tuple[str, str], ...]) -> dict[str, Any]:

@@ -15,9 +15,9 @@ from analysis.ladder import LadderRung, dispersion_ladder
 from analysis.linescan import Outline, frames_from_exits
 from analysis.scores import FeedScore, score_exits
 
-from ..config import ExperimentConfig, GrainConfig
-from ..config.feedline import feed_rate_grains_s
-from ..errors import ResultsError
+from ..config import ExperimentConfig, GrainConfig, to_dict
+from ..config.feedline import feed_rate_grains_s, inlet_width_m
+from ..errors import ConfigError, ResultsError
 from ..store.folder import load_run, read_exits
 
 LADDER_BOX_M = (0.002, 0.003, 0.005, 0.008, 0.012, 0.02, 0.03, 0.05)
@@ -94,12 +94,55 @@ THROUGHPUT_TOLERANCE = 0.03
 ``summary.json`` and ``report.json``, never ranked silently."""
 
 
+SCORE_MEANINGS = {
+    "yield_loss": (
+        "yield loss",
+        "good grains blown out with the defects, per good grain fed: at 1 t/h fed, 1% is "
+        "10 kg of good grain an hour (at 5 t/h and 500 per tonne, 0.5% costs 12.5 an hour)",
+        "0 is perfect; a random (Poisson) feed of the same density sets the usual level, "
+        "so compare chutes at one throughput",
+    ),
+    "collateral_index": (
+        "collateral index",
+        "good grains hit per defect, against the hits of a random feed at the same rate",
+        "1 is a random feed; above 1 the feed is clustered (1.2: 20% more good grains lost "
+        "than random), below 1 more even than random",
+    ),
+    "collateral_hits": (
+        "hits per defect",
+        "good grains inside the jet footprint of a defect, on average",
+        "grows with density: compare at one throughput",
+    ),
+    "c_donnelly": (
+        "nearest-neighbour c (edge-corrected)",
+        "how close grains' nearest neighbours are against a random pattern",
+        "0 random, below 0 clustered, 1 a square lattice",
+    ),
+    "dispersion": (
+        "index of dispersion",
+        "variance over mean of the box counts of the line-scan image",
+        "1 random, above 1 clustered, below 1 more even",
+    ),
+}
+"""Each score: its name, one sentence of what it means, and its scale; the terminal's
+table, the report and the documentation say these words."""
+
+
 def throughput(config: ExperimentConfig, chute: str) -> dict[str, float]:
     """The rate ``chute`` is fed at, grains/s and t/h: every score carries it, so that no
     two chutes are compared without it (``grains scored`` is the score's ``n``)."""
     c = next(c for c in config.chutes if c.name == chute)
-    rate = feed_rate_grains_s(config.feed, config.mixture, c, config.line_count)
-    return {"feed_rate_grains_s": rate, "feed_rate_t_h": rate * config.mixture.mass_mean_kg * 3.6}
+    rate = feed_rate_grains_s(config.feed, config.mixture, c, config.chute_line_count(c),
+                              config.chute_share(c))  # fmt: skip
+    t_h = rate * config.mixture.mass_mean_kg * 3.6
+    width = inlet_width_m(c, config.feed)
+    return {
+        "feed_rate_grains_s": rate,
+        "feed_rate_t_h": t_h,
+        "feed_rate_t_h_per_m": t_h / width,
+        "inlet_width_m": width,
+        "incline_deg": config.physics_of(c).incline_deg,
+    }
 
 
 def scored(summary: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
@@ -151,26 +194,63 @@ def _type_indices(config: ExperimentConfig, ex: Mapping[str, np.ndarray], chute:
     return np.array([names[str(n)] for n in ex["type"]], dtype=np.int64)
 
 
-def score_run(run_dir: Path, other: Path | None = None) -> dict[str, dict[str, Any]]:
-    """Scores of a saved run per chute; with ``other``, the discriminant d (A = run_dir)."""
+def score_run(
+    run_dir: Path, other: Path | None = None, pairs: Sequence[tuple[str, str]] | None = None
+) -> dict[str, dict[str, Any]]:
+    """Scores of a saved run per chute; with ``other``, the discriminant d (A =
+    ``run_dir``) of each chute name found in both, or of each ``pairs`` entry ``(chute
+    of A, chute of B)``, keyed ``"A:B"`` where the names differ. Where the two runs'
+    feeds or grains differ, each compared chute says so (``not_like_for_like``)."""
     config, _ = load_run(run_dir)
     scores = score_records(config, read_exits(Path(run_dir) / "exits.csv"))
     out = {name: {**s.as_dict(), **throughput(config, name)} for name, s in scores.items()}
-    if other is not None:
-        config_b, _ = load_run(other)
-        scores_b = score_records(config_b, read_exits(Path(other) / "exits.csv"))
-        common = [n for n in scores if n in scores_b]
-        if not common:
+    if other is None:
+        if pairs:
+            raise ConfigError("--chutes pairs the chutes of two runs: give a second run folder")
+        return out
+    config_b, _ = load_run(other)
+    scores_b = score_records(config_b, read_exits(Path(other) / "exits.csv"))
+    if pairs is None:
+        pairs = [(n, n) for n in scores if n in scores_b]
+        if not pairs:
             raise ResultsError(
                 f"{run_dir} and {other} have no chute names in common "
-                f"({sorted(scores)} vs {sorted(scores_b)})"
+                f"({sorted(scores)} vs {sorted(scores_b)}): name the pairs with --chutes "
+                "NAME_A:NAME_B"
             )
-        for name in common:
-            out[name]["d"] = discriminant(scores[name].signal, scores_b[name].signal)
-            out[name]["d_id"] = discriminant(
-                scores[name].dispersion_signal, scores_b[name].dispersion_signal
-            )
-        out = {n: out[n] for n in common}
+    for a, b in pairs:
+        for name, have, where in ((a, scores, run_dir), (b, scores_b, other)):
+            if name not in have:
+                raise ConfigError(
+                    f"--chutes = {a}:{b} is not allowed: {where} has no scored chute "
+                    f"{name!r} (it has {', '.join(sorted(have))})"
+                )
+    unlike = unlike_runs(config, config_b)
+    paired = {}
+    for a, b in pairs:
+        key = a if a == b else f"{a}:{b}"
+        row = dict(out[a])
+        row["d"] = discriminant(scores[a].signal, scores_b[b].signal)
+        row["d_id"] = discriminant(scores[a].dispersion_signal, scores_b[b].dispersion_signal)
+        rate_b = throughput(config_b, b)["feed_rate_grains_s"]
+        rates = (row["feed_rate_grains_s"], rate_b)
+        why = list(unlike)
+        apart = abs(rates[0] / rates[1] - 1.0) > THROUGHPUT_TOLERANCE if rates[1] else rates[0] > 0
+        if apart:
+            why.append(f"feed rates {rates[0]:.4g} and {rates[1]:.4g} grains/s")
+        if why:
+            row["not_like_for_like"] = "; ".join(why)
+        paired[key] = row
+    return paired
+
+
+def unlike_runs(a: ExperimentConfig, b: ExperimentConfig) -> list[str]:
+    """How two runs' feeds and grains differ (empty where they do not): the sections a
+    comparison of their chutes takes to be the same."""
+    out = []
+    for section in ("feed", "grains", "grain_types"):
+        if to_dict(a).get(section) != to_dict(b).get(section):
+            out.append(f"their [{section}] differ")
     return out
 
 

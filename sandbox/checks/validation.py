@@ -101,7 +101,7 @@ def bouncing_grain(
         restitution_grain_grain=e,
     )
     length = 10.0 * max(1.0, v0) + 50.0  # deep enough for n bounces of the cases used
-    chute = StraightChute(name="narrow", width_m=alpha + diameter_m, length_m=length)
+    chute = StraightChute(name="narrow", width_m=alpha + diameter_m, length_m=length, large=True)
     space = world.make_space(physics, grains, 1)
     world.add_walls(space, chute, grains)
     r = 0.5 * diameter_m

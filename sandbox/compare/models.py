@@ -173,11 +173,12 @@ def run_task(task: CompareTask) -> TaskResult:
     """A task's result: the kinetic outcomes of its batches with their grains, or the
     thesis model's :class:`~sandbox.compare.thesis.Comparison`."""
     s, o = task.settings, task.options
+    config = task.config.for_chute(task.chute)  # the physics at the chute's own incline
     if task.what == "kinetic":
-        return predict_batches(task.traj, task.chute, task.config, s.cells, s.width_m,
+        return predict_batches(task.traj, task.chute, config, s.cells, s.width_m,
                                s.tau0_s, o.classes, o.refine, (task.share, task.shares),
                                o.collisions)  # fmt: skip
-    return thesis_chute(task.config, task.traj, task.chute, s, task.diagram)
+    return thesis_chute(config, task.traj, task.chute, s, task.diagram)
 
 
 SHARES = 2
@@ -215,7 +216,7 @@ def compare_models(
         parts = [p for p in done[j * shares : (j + 1) * shares] if isinstance(p, tuple)]
         outs = [o for os, _ in parts for o in os]
         kin = summarise(outs, [n for _, ns in parts for n in ns], options.classes, options.refine)
-        meet = batches_meet(trajectories[chute.name], config, settings.tau0_s)
+        meet = batches_meet(trajectories[chute.name], config.for_chute(chute), settings.tau0_s)
         thesis = done[len(todo) * shares + j]
         assert isinstance(thesis, Comparison)
         out[chute.name] = ModelsComparison(kin, thesis, options.collisions, meet)

@@ -3,6 +3,7 @@ whole: the sections, the grain mixture and every chute's feed line."""
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 from dataclasses import dataclass, field
 
@@ -10,7 +11,7 @@ from analysis.ejection import EjectorArray
 
 from ..errors import bad
 from ..geometry import Chute, thesis_chutes
-from .feedline import check_feed, line_count
+from .feedline import check_feed, line_count, line_counts, spawn_x, width_shares
 from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
 from .values import check_int, check_name, check_number
 
@@ -25,7 +26,7 @@ class ExperimentConfig:
 
     name: str = "default"
     seed: int = 1
-    snapshot_times_s: tuple[float, ...] = (0.3, 0.6, 0.9)
+    snapshot_times_s: tuple[float, ...] = (0.3, 0.6)
     #: Every grain's position and velocity is recorded at this interval (s) for the
     #: coarse-grained fields of ``chute compare``; 0 records none.
     trajectory_interval_s: float = 0.02
@@ -79,8 +80,43 @@ class ExperimentConfig:
                 "physics",
                 dataclasses.replace(self.physics, iterations=solver_iterations(self)),
             )
-        for chute in self.chutes:
-            check_feed(self.feed, self.mixture, self.physics, chute)
+        shares = width_shares(self.feed, self.chutes)
+        for chute, share in zip(self.chutes, shares, strict=True):
+            check_feed(self.feed, self.mixture, self.physics_of(chute), chute, share)
+        self._check_width_feed()
+
+    def _check_width_feed(self) -> None:
+        """Under ``"per_width"`` each chute's scaled batch line fits its inlet."""
+        if self.feed.kind != "batches" or self.feed.throughput_rule != "per_width":
+            return
+        for chute, n in zip(self.chutes, line_counts(self.feed, self.chutes), strict=True):
+            whole = spawn_x(chute, self.feed.spacing_m, self.feed.spawn_y_m).size
+            if n > whole:
+                raise bad(
+                    "feed.equal_throughput", self.feed.equal_throughput,
+                    f"a load chute {chute.name!r} can take: per metre of inlet width it "
+                    f"needs {n} grains a line, and its inlet holds {whole} at feed.spacing_m "
+                    f"= {self.feed.spacing_m:g} (lower feed.count, or put the widest chute "
+                    "first)",
+                )  # fmt: skip
+
+    def physics_of(self, chute: Chute) -> PhysicsConfig:
+        """The physics ``chute`` runs under: the experiment's, at the chute's own
+        incline where it sets one (``chutes.<name>.incline_deg``)."""
+        if chute.incline_deg is None or chute.incline_deg == self.physics.incline_deg:
+            return self.physics
+        return dataclasses.replace(self.physics, incline_deg=float(chute.incline_deg))
+
+    def for_chute(self, chute: Chute) -> ExperimentConfig:
+        """This experiment as ``chute`` sees it: its physics at the chute's incline
+        (:meth:`physics_of`), everything else the same (the feed's line count is the
+        experiment's, so equal throughput keeps its meaning)."""
+        physics = self.physics_of(chute)
+        if physics is self.physics:
+            return self
+        out = copy.copy(self)
+        object.__setattr__(out, "physics", physics)
+        return out
 
     def _check_mixture(self) -> None:
         if self.grains.fraction != 0:
@@ -135,6 +171,19 @@ class ExperimentConfig:
         """Grains per batch line (0: the whole line), at equal throughput the shortest
         line of the chutes (see :func:`sandbox.config.feedline.line_count`)."""
         return line_count(self.feed, self.chutes)
+
+    def chute_line_count(self, chute: Chute) -> int:
+        """Grains per batch line of ``chute`` (0: its whole line), by the experiment's
+        equal-throughput rule (:func:`sandbox.config.feedline.line_counts`)."""
+        return line_counts(self.feed, self.chutes)[self._index(chute)]
+
+    def chute_share(self, chute: Chute) -> float:
+        """``chute``'s continuous feed rate against the configured rate: its inlet width
+        over the first chute's under ``"per_width"``, else 1."""
+        return width_shares(self.feed, self.chutes)[self._index(chute)]
+
+    def _index(self, chute: Chute) -> int:
+        return next(i for i, c in enumerate(self.chutes) if c.name == chute.name)
 
     @property
     def mixture(self) -> Mixture:

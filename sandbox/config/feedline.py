@@ -44,16 +44,52 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
 
 def line_count(feed: FeedConfig, chutes: Sequence[Chute]) -> int:
     """Grains per batch line for an experiment of these chutes: ``feed.count``, or with
-    ``feed.equal_throughput`` and ``count = 0`` (several chutes, batches) what the
-    shortest line holds, so that every chute is fed at one rate; 0: the whole line.
+    ``feed.equal_throughput = "per_chute"`` and ``count = 0`` (several chutes, batches)
+    what the shortest line holds, so that every chute is fed at one rate; 0: the whole
+    line. Per chute, under every rule: :func:`line_counts`.
 
     >>> from sandbox.geometry import thesis_chutes
     >>> line_count(FeedConfig(), thesis_chutes()), line_count(FeedConfig(), thesis_chutes()[:1])
     (75, 0)
     """
-    if feed.kind != "batches" or feed.count or not feed.equal_throughput or len(chutes) < 2:
+    if feed.kind != "batches" or feed.count or feed.throughput_rule != "per_chute":
+        return feed.count
+    if len(chutes) < 2:
         return feed.count
     return min(spawn_x(c, feed.spacing_m, feed.spawn_y_m).size for c in chutes)
+
+
+def inlet_width_m(chute: Chute, feed: FeedConfig) -> float:
+    """The open width of ``chute``'s inlet line (between its walls, less its ridges)."""
+    return float(sum(hi - lo for lo, hi in chute.lanes(feed.spawn_y_m)))
+
+
+def width_shares(feed: FeedConfig, chutes: Sequence[Chute]) -> list[float]:
+    """Each chute's feed against the first chute's: its inlet width over the first's
+    under ``equal_throughput = "per_width"``, 1 under the other rules."""
+    if feed.throughput_rule != "per_width":
+        return [1.0] * len(chutes)
+    w0 = inlet_width_m(chutes[0], feed)
+    return [inlet_width_m(c, feed) / w0 for c in chutes]
+
+
+def line_counts(feed: FeedConfig, chutes: Sequence[Chute]) -> list[int]:
+    """Grains per batch line of each chute (0: its whole line): :func:`line_count` for
+    every chute, but under ``"per_width"`` the first chute's count (``feed.count``, or
+    its whole line) scaled by each chute's inlet width and rounded.
+
+    >>> from sandbox.geometry import StraightChute
+    >>> chutes = [StraightChute(name="a", width_m=0.3), StraightChute(name="b", width_m=0.04)]
+    >>> line_counts(FeedConfig(equal_throughput="per_width"), chutes)
+    [0, 20]
+    >>> line_counts(FeedConfig(), chutes)
+    [20, 20]
+    """
+    if feed.kind != "batches" or feed.throughput_rule != "per_width":
+        return [line_count(feed, chutes)] * len(chutes)
+    first = feed.count or spawn_x(chutes[0], feed.spacing_m, feed.spawn_y_m).size
+    shares = width_shares(feed, chutes)
+    return [feed.count] + [max(1, int(round(first * k))) for k in shares[1:]]
 
 
 def line_x(chute: Chute, feed: FeedConfig, count: int | None = None) -> NDArray[np.float64]:
@@ -146,10 +182,12 @@ def resolved_rate_grains_s(feed: FeedConfig, mixture: Mixture) -> float:
 
 
 def feed_rate_grains_s(
-    feed: FeedConfig, mixture: Mixture, chute: Chute, count: int | None = None
-) -> float:
+    feed: FeedConfig, mixture: Mixture, chute: Chute, count: int | None = None,
+    share: float = 1.0,
+) -> float:  # fmt: skip
     """The rate grains are fed onto ``chute`` (grains per second): a continuous feed's
-    rate, or a batch line's grains every ``delay_s``.
+    rate (times the chute's ``share`` of it, :func:`width_shares`), or a batch line's
+    grains every ``delay_s``.
 
     >>> from sandbox.config import ExperimentConfig
     >>> c = ExperimentConfig()
@@ -157,7 +195,7 @@ def feed_rate_grains_s(
     [3750, 3750, 3750, 3750]
     """
     if feed.kind == "continuous":
-        return resolved_rate_grains_s(feed, mixture)
+        return resolved_rate_grains_s(feed, mixture) * share
     return line_x(chute, feed, count).size / feed.delay_s
 
 
@@ -189,12 +227,15 @@ def max_speed_m_s(feed: FeedConfig, physics: PhysicsConfig, chute: Chute) -> flo
     return math.hypot(u_max, v_out)
 
 
-def check_feed(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute: Chute) -> None:
+def check_feed(
+    feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute: Chute, share: float = 1.0
+) -> None:
     """Refuse a feed that cannot work on ``chute``: grains overlapping each other or a
     wall, a line that does not fit, a lane or a gap narrower than a grain, a continuous
-    feed faster than its line takes, batches landing on the previous one, or a step
-    long enough to tunnel (a fixed step; an adaptive one keeps to the bound as the run
-    goes). Each check raises a :class:`ConfigError` naming its key."""
+    feed faster than its line takes (at the chute's ``share`` of the rate,
+    :func:`width_shares`), batches landing on the previous one, or a step long enough
+    to tunnel (a fixed step; an adaptive one keeps to the bound as the run goes). Each
+    check raises a :class:`ConfigError` naming its key."""
     where = f"chutes.{chute.name}"
     across = max(across_m(t) for t in mixture.types)
     along = max(along_m(t) for t in mixture.types)
@@ -206,7 +247,7 @@ def check_feed(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, chute
     _check_wall_clearance(feed, chute, xs, across, along, where)
     _check_lanes(feed, chute, mixture, across, where)
     if feed.kind == "continuous":
-        _check_rate(feed, mixture, physics, xs.size, where)
+        _check_rate(feed, mixture, physics, xs.size, where, share)
     elif feed.batches > 1:
         _check_delay(feed, physics, along)
     _check_total(feed, mixture, physics, xs.size, where)
@@ -323,12 +364,13 @@ def _check_lanes(
 
 
 def _check_rate(
-    feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, places: int, where: str
-) -> None:
+    feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig, places: int, where: str,
+    share: float = 1.0,
+) -> None:  # fmt: skip
     """Each place on the line takes a grain at most once per clear time."""
     clear = clear_time_s(feed, mixture, physics)
     capacity = places / clear
-    rate = resolved_rate_grains_s(feed, mixture)
+    rate = resolved_rate_grains_s(feed, mixture) * share
     if rate > capacity:
         key, value = (
             ("feed.rate_grains_s", feed.rate_grains_s)

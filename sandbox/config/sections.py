@@ -300,6 +300,14 @@ class GrainConfig:
         return self.mass_kg or self.density_kg_m3 * self.area_m2 * self.thickness_m
 
 
+THROUGHPUT_RULES = {
+    "per_chute": "equal grains per second on every chute",
+    "per_width": "equal grains per second per metre of inlet width",
+    "none": "not made equal: each chute fed as its own inlet takes",
+}
+"""The equal-throughput rules (``feed.equal_throughput``) and what each means."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class FeedConfig:
     """Grains entering on a line across the top of the chute.
@@ -324,11 +332,14 @@ class FeedConfig:
     count: int = 0
     """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line (with
     ``equal_throughput``, the shortest line of the experiment's chutes)."""
-    equal_throughput: bool = True
-    """Batches: compare the chutes at one feed rate, every chute fed as many grains per
-    batch as the narrowest inlet takes (``count = 0`` is resolved to that, and
-    config.toml records it). False: each chute's line is filled, so a narrow inlet is
-    fed less."""
+    equal_throughput: bool | str = True
+    """How the chutes' feed rates are made equal (:data:`THROUGHPUT_RULES`):
+    ``"per_chute"`` (or ``true``): every chute fed the same grains per second (batches:
+    as many grains a line as the narrowest inlet takes, with ``count = 0``);
+    ``"per_width"``: the same grains per second per metre of inlet width (the rates
+    and counts configured are the first chute's, each other chute's scaled by its inlet
+    width, so a sorter's width is compared at one load); ``false``: not made equal
+    (each batch line filled, so a narrow inlet is fed less)."""
     spacing_m: float = 2e-3
     delay_s: float = 0.02
     spawn_y_m: float = 2e-3
@@ -361,8 +372,16 @@ class FeedConfig:
             )
         check_int("feed.batches", self.batches, lo=1, hi=10_000)
         check_int("feed.count", self.count, lo=0)
-        if not isinstance(self.equal_throughput, bool):
-            raise bad("feed.equal_throughput", self.equal_throughput, "true or false")
+        if not isinstance(self.equal_throughput, bool) and (
+            not isinstance(self.equal_throughput, str)
+            or self.equal_throughput not in ("per_chute", "per_width")
+        ):
+            raise bad(
+                "feed.equal_throughput",
+                self.equal_throughput,
+                'one of "per_chute", "per_width", true (per_chute) or false',
+            )
+
         check_number(
             "feed.spacing_m", self.spacing_m, lo=0, hi=MAX_LENGTH_M, lo_open=True, unit="metres"
         )
@@ -381,6 +400,14 @@ class FeedConfig:
         )  # fmt: skip
         for key in ("u_fluctuation_m_s", "v_mean_m_s", "v_fluctuation_m_s"):
             check_number(f"feed.{key}", getattr(self, key), lo=0, hi=MAX_SPEED_M_S, unit="m/s")
+
+    @property
+    def throughput_rule(self) -> str:
+        """``"per_chute"``, ``"per_width"`` or ``"none"``: what ``equal_throughput``
+        says (``true`` is ``"per_chute"``, ``false`` ``"none"``)."""
+        if isinstance(self.equal_throughput, str):
+            return self.equal_throughput
+        return "per_chute" if self.equal_throughput else "none"
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -155,8 +155,21 @@ def to_dict(config: ExperimentConfig) -> dict[str, Any]:
         out[key] = dataclasses.asdict(getattr(config, key))
     if config.grain_types:
         out["grain_types"] = [dataclasses.asdict(t) for t in config.grain_types]
-    out["chutes"] = [{"kind": c.kind, **dataclasses.asdict(c)} for c in config.chutes]
+    out["chutes"] = [_chute_dict(c) for c in config.chutes]
     return out
+
+
+OPTIONAL_CHUTE_KEYS = {"incline_deg": None, "large": False}
+"""Chute keys written only where they differ from their default, so that a
+configuration without them reads and hashes as it did before they existed."""
+
+
+def _chute_dict(chute: Any) -> dict[str, Any]:
+    d = {"kind": chute.kind, **dataclasses.asdict(chute)}
+    for key, default in OPTIONAL_CHUTE_KEYS.items():
+        if d.get(key) == default and type(d.get(key)) is type(default):
+            d.pop(key)
+    return d
 
 
 def to_toml(config: ExperimentConfig) -> str:

@@ -4,16 +4,29 @@ with its interval (:mod:`analysis.capacity`)."""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from analysis.capacity import CURVE_METRICS, Curve
+from analysis.capacity import CURVE_METRICS, Curve, leaders
 
-__all__ = ["capacity_axes", "capacity_figure"]
+__all__ = ["capacity_axes", "capacity_figure", "headline"]
+
+
+def headline(found: Sequence[Curve], unit: str) -> str:
+    """The chart title's winner, as the ranking has it: the highest capacity, or every
+    chute whose capacity is above the rates tried (they cannot be told apart there);
+    "" where every capacity is below the ladder."""
+    first = leaders(found)
+    if not first:
+        return ""
+    if len(first) == 1:
+        return f"; highest: {first[0].chute}, {first[0].capacity.text(unit)}"
+    names = ", ".join(c.chute for c in first[:-1]) + f" and {first[-1].chute}"
+    top = first[0].capacity.highest
+    return f"; highest: {names}, above the highest rate tried (> {top:.4g} {unit})"
 
 
 def capacity_axes(
@@ -77,9 +90,7 @@ def capacity_figure(found: Sequence[Curve], target: float, unit: str) -> Figure:
     axes[0].legend(fontsize=8, title="chute (diamond: capacity, 95% CI)", title_fontsize=7)
     reps = sorted({r.replicates for c in found for r in c.rungs["yield_loss"]})
     n = f"{reps[0]}" if len(reps) == 1 else f"{reps[0]}-{reps[-1]}"
-    best = max((c for c in found if c.capacity.rate is not None), default=None,
-               key=lambda c: c.capacity.rate or -math.inf)  # fmt: skip
-    lead = f"; highest: {best.chute}, {best.capacity.text(unit)}" if best is not None else ""
+    lead = headline(found, unit)
     fig.suptitle(
         f"Capacity at {100 * target:g}% yield loss{lead}\n"
         f"replicate means over {n} seeds, bands: 95% CI",

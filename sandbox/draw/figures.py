@@ -174,15 +174,22 @@ def score_axes(
     ax: Any, scores: dict[str, dict[str, Any]], key: str = "yield_loss", error: str | None = None
 ) -> Any:
     """A bar per chute of one score (``scores`` as in ``summary.json``), with ``error``
-    (default: ``<key>_se`` where the scores have it) as error bars. Returns ``ax``."""
+    (default: ``<key>_se`` where the scores have it) as error bars, on the scale and
+    with the label of ``scores.png`` where it draws that score (the yield loss in
+    percent). Returns ``ax``."""
     names = list(scores)
+    missing = [n for n in names if key not in (scores[n] or {})]
+    if missing:
+        raise ValueError(f"key = {key!r} is not allowed: not a score of chute {missing[0]!r}")
     pos = np.arange(len(names))
+    panel = next((p for p in SCORE_PANELS if p[0] == key), None)
+    scale, label = (panel[1], panel[2]) if panel else (1.0, key)
     error = error or (f"{key}_se" if all(f"{key}_se" in scores[n] for n in names) else None)
-    values = [scores[n][key] for n in names]
-    yerr = [scores[n][error] for n in names] if error else None
+    values = [scale * scores[n][key] for n in names]
+    yerr = [scale * scores[n][error] for n in names] if error else None
     ax.bar(pos, values, yerr=yerr, capsize=4)
     ax.set_xticks(pos, names)
-    ax.set_ylabel(key)
+    ax.set_ylabel(label)
     return ax
 
 
@@ -241,10 +248,12 @@ LADDER_PANELS = {
 """The count statistics against box size: axis label and the value of a random feed."""
 
 
-def ladder_axes(ax: Any, ladders: dict[str, list[Any]], statistic: str = "dispersion") -> Any:
+def ladder_axes(
+    ax: Any, ladders: dict[str, list[Any]], statistic: str = "dispersion", legend: bool = True
+) -> Any:
     """One count statistic against box size, a line per chute (error bars: standard
-    errors over frames); ``ladders`` as :func:`sandbox.app.scoring.run_ladders`
-    gives them. Returns ``ax``."""
+    errors over frames), with a legend of the chutes unless ``legend`` is False;
+    ``ladders`` as :func:`sandbox.app.scoring.run_ladders` gives them. Returns ``ax``."""
     if statistic not in LADDER_PANELS:
         raise ValueError(f"statistic = {statistic!r} is not allowed: one of {list(LADDER_PANELS)}")
     what, random_value = LADDER_PANELS[statistic]
@@ -281,6 +290,8 @@ def ladder_axes(ax: Any, ladders: dict[str, list[Any]], statistic: str = "disper
     ax.set_xlabel("box size (mm)")
     ax.set_ylabel(what)
     ax.set_title(what.split(" (")[0], fontsize=9)
+    if legend and ladders:
+        ax.legend(fontsize=8)
     return ax
 
 
@@ -288,14 +299,13 @@ def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
     """Index of dispersion, Morisita's index (plain and standardised) and the chi-square
     p-value against box size, per chute (error bars: standard errors over frames)."""
     fig, axes = plt.subplots(2, 2, figsize=(9.5, 7.0))
-    for ax, statistic in zip(axes.flat, LADDER_PANELS, strict=True):
-        ladder_axes(ax, ladders, statistic)
+    for i, (ax, statistic) in enumerate(zip(axes.flat, LADDER_PANELS, strict=True)):
+        ladder_axes(ax, ladders, statistic, legend=i == 0)
     fig.suptitle(
         "Box counts against box size. A random feed reads 1 on the index of dispersion and "
         "Morisita's index (dashes)\nand within \u00b10.5 on the standardised Morisita (dots); "
         "above is clustered; below, at grain-sized boxes, grains cannot overlap",
         fontsize=9,
     )
-    axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     return fig

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
+from matplotlib.ticker import MaxNLocator
 from numpy.typing import NDArray
 
 from .grains import disks, fit_title, type_colours
@@ -33,7 +34,20 @@ def linescan_axes(
     _linescan_axes(ax, chute, score)
     turn = angles if angles is not None else np.zeros(x.size)
     disks(ax, x, v * (t - t0), diameter_m, color="k", length=length_m, angles=turn)
+    fit_x_ticks(ax)
     return ax
+
+
+TICK_LABEL_IN = 0.5
+"""The room a tick label of the exit's width takes (inches): "0.125" at 10 pt and a gap."""
+
+
+def fit_x_ticks(ax: Any) -> None:
+    """As many x ticks as the Axes' drawn width has room for labels (an image drawn to
+    scale on a small Axes can be a fraction of an inch wide), at least the two ends."""
+    ax.apply_aspect()
+    width_in = ax.get_window_extent().width / ax.figure.dpi
+    ax.xaxis.set_major_locator(MaxNLocator(nbins=max(1, int(width_in / TICK_LABEL_IN))))
 
 
 def linescan_figure(
@@ -61,9 +75,14 @@ def linescan_figure(
     tall = float(np.clip(3.0 * length / score["exit_width_m"] + 1.6, 4.2, 8.5))
     fig, (ax, az) = plt.subplots(1, 2, figsize=(9.5, tall), width_ratios=(1, 1.6))
     _linescan_axes(ax, chute, score)
-    sel, (k, x0, zx, y0, y1) = _zoom_axes(az, x, y, score, diameter_m)
+    # the zoom window as wide against its height as its panel is, so that it fills it
+    # (the panel less its labels and title, in inches)
+    shape = (9.5 * 1.6 / 2.6 - 1.0) / max(tall - 1.4, 1.0)
+    sel, (k, x0, zx, y0, y1) = _zoom_axes(az, x, y, score, diameter_m, shape)
     ax.add_patch(Rectangle((x0, y0), zx, y1 - y0, fill=False, edgecolor="tab:red", lw=1.0, ls="--"))
     fig.tight_layout()
+    fit_x_ticks(ax)
+    fit_x_ticks(az)
     turn = angles if angles is not None else np.zeros(x.size)
     d: float | NDArray[np.float64] = diameter_m
     long: float | NDArray[np.float64] | None = length_m
@@ -126,22 +145,25 @@ def _zoom_axes(
     y: NDArray[np.float64],
     score: dict[str, Any],
     diameter_m: float,
+    shape: float = 1.5,
 ) -> tuple[NDArray[np.bool_], tuple[int, float, float, float, float]]:
     """The zoom about the middle frame, at the across-exit window where the grains are
-    densest (a feed that leaves part of the exit empty is zoomed where it is), large
-    enough to hold some ``ZOOM_GRAINS`` grains; returns the grains in it, the middle
-    frame's index, the window's left edge and width, and its top and bottom."""
+    densest (a feed that leaves part of the exit empty is zoomed where it is), ``shape``
+    times as wide as tall and large enough to hold some ``ZOOM_GRAINS`` grains; returns
+    the grains in it, the middle frame's index, the window's left edge and width, and
+    its top and bottom."""
     _, _, length, frames = _scan(score)
     width = score["exit_width_m"]
     k = frames // 2
-    # a window 1.5 times as wide as tall that holds about ZOOM_GRAINS grains on average,
-    # at least the middle frame's height, at most the exit's width; centred on that frame
+    # a window that holds about ZOOM_GRAINS grains on average, at least the middle
+    # frame's height, at most the exit's width and the scan's length; on that frame
     per_area = max(x.size, 1) / (width * length)
-    tall = float(np.clip(math.sqrt(ZOOM_GRAINS / (1.5 * per_area)), length / frames, length))
-    zx = min(width, 1.5 * tall)
+    tall = float(np.clip(math.sqrt(ZOOM_GRAINS / (shape * per_area)), length / frames, length))
+    zx = min(width, shape * tall)
+    tall = min(zx / shape, length)
     mid = (k + 0.5) * length / frames
-    y0 = float(np.clip(mid - 0.5 * zx / 1.5, 0.0, length - zx / 1.5))
-    y1 = y0 + zx / 1.5
+    y0 = float(np.clip(mid - 0.5 * tall, 0.0, length - tall))
+    y1 = y0 + tall
     in_frame = x[(y >= y0) & (y <= y1)]
     starts = np.linspace(0.0, width - zx, 61)
     counts = [np.count_nonzero((in_frame >= a) & (in_frame <= a + zx)) for a in starts]

@@ -20,8 +20,12 @@ frame, angle (rad), the grain type's index and the grain's size as a multiple of
 type's (``grains.size_spread``). Folders from before mixtures were drawn hold the first
 three only."""
 
-TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy")
-"""Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls)."""
+TRAJECTORY_COLUMNS = ("grain_id", "batch", "t", "x", "y", "vx", "vy", "angle")
+"""Columns of a trajectory record, SI units; ``x`` in the chute's frame (as the walls),
+``angle`` a rice grain's long axis from the x axis (radians; 0 for a disk)."""
+REQUIRED_TRAJECTORY_COLUMNS = TRAJECTORY_COLUMNS[:7]
+"""The columns every ``trajectories.npz`` has (``angle`` is recorded since 0.1.0; an
+older folder's trajectories read without it)."""
 
 INVARIANT_LIMITS = {"max_overlap_fraction": 0.05, "energy_gain_relative": 1e-4}
 """A run whose invariant exceeds its limit is marked failed. Deepest contact overlap /

@@ -78,9 +78,9 @@ class _Plan:
 
 def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
     ph, gr, fd = config.physics, config.mixture, config.feed
-    xs_line = line_x(chute, fd, config.line_count)
+    xs_line = line_x(chute, fd, config.chute_line_count(chute))
     continuous = fd.kind == "continuous"
-    rate = resolved_rate_grains_s(fd, gr) if continuous else 0.0
+    rate = resolved_rate_grains_s(fd, gr) * config.chute_share(chute) if continuous else 0.0
     if continuous:
         planned = int(round(rate * resolved_duration_s(fd, ph)))
     else:
@@ -168,6 +168,7 @@ def simulate_chute(
     (no contact caches, the bodies added in a new order), so after the checkpoint it
     is statistically, not bit for bit, the unbroken run.
     """
+    config = config.for_chute(chute)  # the physics at the chute's own incline
     clock = _Clock(progress, progress_every_s, checkpoint, checkpoint_every_s)
     plan = _plan(config, chute)
     if resume is not None:
@@ -369,14 +370,14 @@ def _record_exits(
 def _record_trajectories(
     st: LoopState, ids: NDArray[Any], state: NDArray[np.float64], every_grain: int, t: float
 ) -> None:
-    """One trajectory frame: id, batch, t, x, y, vx, vy of the grains on the chute (with
-    ``every_grain > 1``, of the grains whose id it divides)."""
+    """One trajectory frame: id, batch, t, x, y, vx, vy, angle of the grains on the
+    chute (with ``every_grain > 1``, of the grains whose id it divides)."""
     tags = np.array([st.on_chute[int(b)][:2] for b in ids], dtype=float).reshape(-1, 2)
     s = state
     if every_grain > 1:
         mine = tags[:, 0].astype(np.int64) % every_grain == 0
         tags, s = tags[mine], s[mine]
-    st.traj.append(np.column_stack([tags, np.full(len(s), t), s[:, 0], s[:, 1], s[:, 2], s[:, 3]]))
+    st.traj.append(np.column_stack([tags, np.full(len(s), t), s[:, :4], s[:, 4]]))
 
 
 def crossed_ridge(

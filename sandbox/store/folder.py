@@ -29,7 +29,7 @@ from numpy.typing import NDArray
 from ..config import ExperimentConfig
 from ..config import load as load_config
 from ..errors import ResultsError
-from ..model.records import TRAJECTORY_COLUMNS
+from ..model.records import REQUIRED_TRAJECTORY_COLUMNS
 
 FORMAT_VERSION = 1
 """Version of the run-folder layout written in ``manifest.json``."""
@@ -349,7 +349,7 @@ def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise ResultsError(f"{path} could not be read: {exc}") from None
     for chute, cols in out.items():
-        missing = [c for c in TRAJECTORY_COLUMNS if c not in cols]
+        missing = [c for c in REQUIRED_TRAJECTORY_COLUMNS if c not in cols]
         if missing:
             raise ResultsError(f"{path}: chute {chute!r} lacks columns {missing}")
     return out

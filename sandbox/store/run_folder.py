@@ -130,6 +130,12 @@ class RunFolder:
     ) -> RunFolder:
         """A new run folder at ``path`` (which must not exist or be empty), locked, with
         ``config.toml`` and a manifest that says ``running``."""
+        status = folder_status(Path(path)) if Path(path).is_dir() else "missing"
+        if status in ("running", "interrupted", "failed"):
+            raise ResultsError(
+                f"output folder {path} holds a run that did not complete ({status}): continue "
+                f"it with chute run --resume {path}, or choose another --out"
+            )
         path = folder.new_output_folder(Path(path))
         try:
             folder.write_atomic(path / "config.toml", cfgmod.to_toml(config))

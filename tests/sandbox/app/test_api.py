@@ -113,7 +113,8 @@ def test_scores_from_records_and_their_errors(small: sandbox.RunResult) -> None:
     s = sandbox.score(small.exits["tapered"], small.config, chute="tapered")
     run_scores = dict(small.scores["tapered"])
     assert run_scores.pop("feed_rate_grains_s") == 1250.0  # 25 grains a batch, 0.02 s apart
-    run_scores.pop("feed_rate_t_h")
+    for key in ("feed_rate_t_h", "feed_rate_t_h_per_m", "inlet_width_m", "incline_deg"):
+        run_scores.pop(key)  # the feed's, which the score of records alone does not know
     assert s.as_dict() == run_scores
     with pytest.raises(ConfigError, match="chute = None is not allowed: the configuration has 2"):
         sandbox.score(small.exits["tapered"], small.config)

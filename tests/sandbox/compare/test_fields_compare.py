@@ -441,7 +441,7 @@ def test_the_compare_table_leads_with_the_default_model() -> None:
     """The terminal's table: per chute a few frames, the default model's L1 (``l1``)
     first, then the class model's and the thesis's, the references, and the default
     model's correlation; a skipped chute says why."""
-    from sandbox.app.commands import compare_table
+    from sandbox.app.tables import compare_table
 
     n = 6
     times = [0.04 + 0.02 * k for k in range(n)]

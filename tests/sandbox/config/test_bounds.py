@@ -20,6 +20,7 @@ CASES = [
     ("[[chutes]]\nkind = 'straight'\nwidth_m = 1e300\n", "chutes.straight.width_m = 1e+300"),
     ("[[chutes]]\nkind = 'straight'\nwidth_m = 1e6\n", "chutes.straight.width_m = 1000000.0"),
     ("[[chutes]]\nkind = 'straight'\nwidth_m = 1e4\n", "chutes.straight.width_m = 10000.0"),
+    ("[[chutes]]\nkind = 'straight'\nwidth_m = 10\n", "chutes.straight.width_m = 10.0"),
     ("[[chutes]]\nkind = 'channelled'\nchannels = 10000000\n", "chutes.channelled.channels"),
     ("[[chutes]]\nkind = 'straight'\nwidth_m = 0.0005\n", "chutes.straight.width_m = 0.0005"),
     ("[[chutes]]\nkind = 'straight'\nlength_m = true\n", "chutes.straight.length_m = True"),
@@ -64,10 +65,6 @@ def test_a_binary_config_file_is_named(tmp_path: Path, capsys: pytest.CaptureFix
 @pytest.mark.parametrize(
     ("text", "words"),
     [
-        (
-            "[[chutes]]\nkind = 'straight'\nwidth_m = 10\n",
-            "chutes.straight.width_m = 10 is 10 metres",
-        ),
         ("[grains]\ndiameter_m = 0.05\n", "grains.diameter_m = 0.05 is 50 mm"),
     ],
 )

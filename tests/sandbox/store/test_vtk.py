@@ -75,3 +75,40 @@ def test_export_refuses_a_folder_with_files(run: Path, capsys) -> None:  # type:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not empty" in err[0]
     assert [p.name for p in taken.iterdir()] == ["keep.txt"]
+
+
+@pytest.fixture(scope="module")
+def rice_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    config = sandbox.configure(
+        grains={"shape": "rice", "angle_spread_deg": 30},
+        feed={"batches": 2, "spacing_m": 0.005, "spawn_y_m": 0.004, "delay_s": 0.045},
+        score={"frames": 4, "box_m": 0.01},
+        chutes=[{"kind": "straight", "width_m": 0.06, "length_m": 0.3}],
+    )
+    return sandbox.simulate(config).save(tmp_path_factory.mktemp("rice") / "run")
+
+
+def test_rice_is_exported_with_its_angle_and_outline(rice_run: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """Each rice grain a polygon: its centroid the grain's centre, its long side along
+    the recorded angle, its length the grain's; the angle on the vertices too."""
+    out = rice_run / "vtk"
+    assert main(["export", str(rice_run), "--vtk"]) == 0
+    assert "straight_outline.pvd" in capsys.readouterr().out
+    traj = read_trajectories(rice_run / "trajectories.npz")["straight"]
+    gr = sandbox.load_result(rice_run).config.grains
+    times = np.unique(traj["t"])
+    k = len(times) // 2
+    sel = traj["t"] == times[k]
+    vertices = meshio.read(out / f"straight_{k:04d}.vtu")
+    np.testing.assert_allclose(vertices.point_data["angle"], traj["angle"][sel], atol=1e-6)
+    shapes = meshio.read(out / f"straight_outline_{k:04d}.vtu")
+    cells = shapes.cells[0].data
+    assert shapes.cells[0].type == "polygon" and len(cells) == sel.sum()
+    pts = shapes.points[:, :2][cells]  # (grains, corners, 2)
+    np.testing.assert_allclose(pts.mean(axis=1), np.c_[traj["x"][sel], traj["y"][sel]],
+                               atol=1e-6)  # fmt: skip
+    angle = shapes.cell_data["angle"][0]
+    axis = np.c_[np.cos(angle), np.sin(angle)]
+    along = ((pts - pts.mean(axis=1, keepdims=True)) * axis[:, None, :]).sum(-1)
+    np.testing.assert_allclose(np.ptp(along, axis=1), gr.length_m, rtol=1e-6)
+    assert np.ptp(traj["angle"]) > 0.01  # the grains turn: the test sees the angle
