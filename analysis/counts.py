@@ -22,6 +22,8 @@ from scipy import stats
 
 
 class CountStats(NamedTuple):
+    """The box counts of one image: boxes, grains, and the count statistics."""
+
     boxes: int
     n: int
     mean: float

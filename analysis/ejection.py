@@ -48,10 +48,15 @@ class EjectorArray:
     """The air-jet array (metres, seconds)."""
 
     valve_pitch_m: float = 0.005
+    """The distance between neighbouring valves across the exit (m)."""
     valves_per_defect: int = 1
+    """Valves fired per defect, centred on it."""
     open_time_s: float = 0.002
+    """How long a valve stays open (s): the footprint is the scan speed times this long."""
     jitter_s: float = 1e-4
+    """The standard deviation of the valves' timing error (s)."""
     defect_fraction: float = 0.02
+    """The share of grains that are defects."""
 
     def __post_init__(self) -> None:
         for name, most in (("valve_pitch_m", 1.0), ("open_time_s", 1.0)):
@@ -85,6 +90,9 @@ def batch_means_se(values: NDArray[np.float64], y: NDArray[np.float64]) -> float
 
 
 class Collateral(NamedTuple):
+    """Collateral ejection of one feed: defects, good grains hit per defect and its
+    standard error, the share of defects with no collateral, and a random feed's hits."""
+
     defects: int
     mean_hits: float
     hits_se: float

@@ -62,13 +62,14 @@ def _ordered(
 class Chute:
     """Base class: a chute is its two wall polylines and its exit line.
 
-    Subclasses set ``kind`` and build the walls in :meth:`walls`.
+    Subclasses set ``kind`` and build the walls in ``walls()``.
     """
 
     kind: ClassVar[str] = ""
     name: str = ""
     """Name in outputs; empty means the kind's name."""
     length_m: float = 1.0
+    """The length of the chute, from the top to the exit line (m)."""
     incline_deg: float | None = None
     """The chute's incline (degrees from the horizontal); None: ``physics.incline_deg``,
     the experiment's. Chutes of different inclines stand side by side in one run."""
@@ -175,6 +176,7 @@ class StraightChute(Chute):
 
     kind: ClassVar[str] = "straight"
     width_m: float = 0.3
+    """The width between the walls (m)."""
 
     def _check(self) -> None:
         _positive(f"{self._prefix}.width_m", self.width_m)
@@ -231,9 +233,13 @@ class WideningChute(SymmetricChange):
     change_keys: ClassVar[tuple[str, str, str]] = ("top_width_m", "widen_start_m", "widen_end_m")
     narrow_top: ClassVar[bool] = True
     top_width_m: float = 0.15
+    """The inlet's width (m)."""
     width_m: float = 0.3
+    """The full width, below the widening (m)."""
     widen_start_m: float = 0.3
+    """Where the walls start to slope out (m down the chute)."""
     widen_end_m: float = 0.5
+    """Where they reach the full width (m)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -245,9 +251,13 @@ class TaperedChute(SymmetricChange):
                                                    "taper_end_m")  # fmt: skip
     narrow_top: ClassVar[bool] = False
     width_m: float = 0.3
+    """The inlet's full width (m)."""
     outlet_width_m: float = 0.2
+    """The outlet's width (m)."""
     taper_start_m: float = 0.3
+    """Where the walls start to slope in (m down the chute)."""
     taper_end_m: float = 0.5
+    """Where they reach the outlet's width (m)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -260,9 +270,13 @@ class BentChute(Chute):
 
     kind: ClassVar[str] = "bent"
     width_m: float = 0.3
+    """The width between the walls (m)."""
     shift_m: float = 0.15
+    """How far both walls move sideways (m; > 0: to the left)."""
     bend_start_m: float = 0.35
+    """Where the bend starts (m down the chute)."""
     bend_end_m: float = 0.55
+    """Where it ends (m)."""
 
     def _check(self) -> None:
         p = self._prefix
@@ -291,7 +305,9 @@ class ChannelledChute(StraightChute):
 
     kind: ClassVar[str] = "channelled"
     channels: int = 10
+    """Lanes the ridges divide the chute into."""
     ridge_start_m: float = 0.0
+    """Where the ridges start (m down the chute)."""
 
     def _check(self) -> None:
         super()._check()
@@ -326,7 +342,9 @@ class PolylineChute(Chute):
 
     kind: ClassVar[str] = "polyline"
     left: tuple[tuple[float, float], ...] = ((0.0, 0.0), (0.0, 1.0))
+    """The left wall: points (x, y) down the chute (m)."""
     right: tuple[tuple[float, float], ...] = ((0.3, 0.0), (0.3, 1.0))
+    """The right wall: points (x, y) down the chute (m)."""
 
     def _check(self) -> None:
         p = self._prefix

@@ -69,6 +69,8 @@ class Scheme(Protocol):
 
 # -- shared pieces -----------------------------------------------------------
 def ghost(bc: Boundary, inner: float, branch: int) -> tuple[float, int]:
+    """The ghost cell's density and branch beyond a boundary: a Dirichlet value, or a
+    copy of the inner cell (a wall or a flux boundary)."""
     if isinstance(bc, Dirichlet):
         return bc.rho, bc.branch
     return inner, branch

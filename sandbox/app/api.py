@@ -71,6 +71,26 @@ def configure(data: Mapping[str, Any] | None = None, /, **settings: Any) -> Expe
     :class:`~sandbox.geometry.Chute` objects); missing keys take their defaults.
     The checks and messages are those of a TOML file.
 
+    Parameters
+    ----------
+    data : mapping, optional
+        A configuration shaped like the TOML file: tables as dicts, ``chutes`` a list.
+    **settings
+        Tables or top-level values that take precedence over ``data``'s.
+
+    Returns
+    -------
+    ExperimentConfig
+        The checked, resolved configuration.
+
+    Raises
+    ------
+    ConfigError
+        A key that is unknown, or a value out of its bounds: one line naming the key,
+        the value and what is allowed.
+
+    Examples
+    --------
     >>> configure(seed=3, feed={"batches": 4}).feed.batches
     4
     >>> configure(feed={"batches": 0})
@@ -102,7 +122,8 @@ def _table(value: Any) -> Any:
 @dataclass(frozen=True)
 class RunResult:
     """What one run produced, in memory: per chute its exit records and trajectories
-    (numpy structured arrays, :data:`EXIT_DTYPE` and :data:`TRAJECTORY_DTYPE`), its
+    (numpy structured arrays, ``EXIT_DTYPE`` and ``TRAJECTORY_DTYPE`` of
+    ``sandbox.app.api``), its
     snapshots (time -> rows x, y, angle), and the summary ``summary.json`` holds
     (counts, invariants, scores)."""
 
@@ -179,6 +200,23 @@ def simulate(
     is written. ``workers > 1`` runs the chutes in spawned processes: a script doing
     that needs an ``if __name__ == "__main__":`` guard.
 
+    Parameters
+    ----------
+    config : ExperimentConfig, optional
+        What to run; the built-in default experiment without it.
+    workers : int
+        Processes to run the chutes in (1: in this process, one after another); the
+        results do not depend on it.
+    progress : bool
+        Show a progress bar on stderr.
+
+    Returns
+    -------
+    RunResult
+        The exit records, trajectories, snapshots and summary (with the scores).
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
@@ -222,6 +260,23 @@ def load_result(folder: str | Path) -> RunResult:
     """A run folder (``chute run``'s or :meth:`RunResult.save`'s) read back, with the
     manifest checks of the command line; trajectories are as stored (float32).
 
+    Parameters
+    ----------
+    folder : str or Path
+        The run folder.
+
+    Returns
+    -------
+    RunResult
+        What the folder holds, as :func:`simulate` returns it.
+
+    Raises
+    ------
+    ResultsError
+        A folder that is not a complete run, or a file missing, torn or changed.
+
+    Examples
+    --------
     >>> import tempfile
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
@@ -262,6 +317,30 @@ def score(
     configuration's chute they left (needed when it has several: its exit width is
     the image's).
 
+    Parameters
+    ----------
+    exits : structured array or mapping of arrays
+        One chute's exit records.
+    config : ExperimentConfig, optional
+        The frames, boxes, grains and ejector to score with; the built-in default
+        without it.
+    chute : str, optional
+        The configuration's chute the records left.
+
+    Returns
+    -------
+    analysis.scores.FeedScore
+        Every score of ``summary.json``'s ``scores``.
+
+    Raises
+    ------
+    ConfigError
+        ``chute`` missing where the configuration has several.
+    ResultsError
+        Records that lack a column, or a chute the configuration does not have.
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
@@ -302,6 +381,27 @@ def draw_linescan(result: RunResult, chute: str, ax: Any = None) -> Any:
     """A chute's line-scan exit image (position across against exit time, grains to
     scale) on ``ax`` (default: a new one); returns the Axes.
 
+    Parameters
+    ----------
+    result : RunResult
+        A run, in memory or read back.
+    chute : str
+        One of its chutes.
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure's without it.
+
+    Returns
+    -------
+    matplotlib Axes
+        The Axes drawn on.
+
+    Raises
+    ------
+    ValueError
+        A chute the run does not have, or one that was not scored.
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}

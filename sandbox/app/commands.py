@@ -25,6 +25,7 @@ def _default_out(name: str) -> Path:
 
 
 def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute run``: one experiment into a new run folder (or ``--resume`` one), and its tables."""
     from .experiment import run_experiment
     from .scoring import ranking, scored
 
@@ -97,6 +98,7 @@ def cmd_run(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_score(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute score``: the scores of a run folder, or the discriminant of two."""
     from .scoring import score_run
 
     pairs = _chute_pairs(args.chutes) if args.chutes is not None else None
@@ -126,6 +128,7 @@ def _chute_pairs(text: str) -> list[tuple[str, str]]:
 
 
 def cmd_render(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute render``: a run folder's images drawn again, or an animation."""
     from .experiment import render_run
 
     if args.dpi is not None and not 10 <= args.dpi <= 1200:
@@ -150,6 +153,7 @@ def _check_animation_flags(args: argparse.Namespace) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute sweep``: every point of a sweep file, in a process pool or on Dask."""
     import os
 
     from . import sweep as sw
@@ -197,6 +201,7 @@ def cmd_sweep(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_capacity(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute capacity``: each chute over a ladder of feed rates, and its capacity."""
     from . import capacity as cap
     from .report import write_report
 
@@ -230,6 +235,7 @@ def cmd_capacity(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute validate``: the validation cases, each measured figure beside the expected."""
     from ..checks.validation import run_cases
 
     cases = run_cases(
@@ -251,6 +257,7 @@ def cmd_validate(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute report``: the HTML report of a sweep or run folder."""
     from .report import write_report
 
     print(write_report(args.dir, args.out))
@@ -258,6 +265,7 @@ def cmd_report(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_riemann(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute riemann``: the exact solution of a Riemann problem."""
     from continuum.wave import diagrams, riemann
 
     d = diagrams.named(args.diagram, args.rho_max, args.rho_t)
@@ -291,6 +299,7 @@ def cmd_riemann(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute continuum``: a viscous continuum case marched into a new folder."""
     import shutil
 
     import numpy as np
@@ -353,6 +362,7 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute compare``: a run's flow against the continuum models."""
     import os
 
     from ..compare.batches import first_batches
@@ -396,6 +406,7 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 
 def cmd_export(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute export --vtk``: a run's trajectories and walls as VTK files for ParaView."""
     from ..store.folder import load_run, read_trajectories
     from ..store.vtk import export_vtk, outline_points
 

@@ -356,6 +356,7 @@ def _scores_html(groups: list[Group], n: dict[str, Any]) -> str:
 
 
 def pairs_html(n: dict[str, Any]) -> str:
+    """The report's section on the discriminant between every pair of chutes."""
     esc = html.escape
     if not n["pairs"]:
         return ""
@@ -438,6 +439,9 @@ def _html(
             "replicates to the sweep for them.</p>"
         ),
         f"<p class='headline'><b>{esc(n['headline'])}</b></p>" if n.get("headline") else "",
+        "<p class='note'>Equal throughput: "
+        + esc("; ".join(info.get("equal_throughput", [])) or "not recorded")
+        + ".</p>",
         _capacity_html(n["capacity"], found) if found else "",
         _ranking_html(n),
         _meanings_html(),

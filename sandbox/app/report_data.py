@@ -22,6 +22,7 @@ from scipy import stats
 
 from analysis.boxcount import Signal, discriminant
 
+from ..config.sections import THROUGHPUT_RULES
 from ..errors import ResultsError
 from ..store.folder import load_run, read_exits, read_json, regular_file_inside
 from ..store.run_folder import folder_status
@@ -98,6 +99,7 @@ def mean_ci(values: np.ndarray, level: float = 0.95) -> tuple[float, float, floa
 
 
 def setting_text(setting: tuple[tuple[str, str], ...]) -> str:
+    """A sweep setting in words: ``key = value, ...`` (the base configuration's, none)."""
     return ", ".join(f"{k} = {v}" for k, v in setting) or "the base configuration"
 
 
@@ -118,12 +120,14 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
         raise ResultsError(f"{folder} is neither a sweep folder (sweep.toml) nor a run folder")
     recs: list[Record] = []
     incomplete = []
+    rules: set[str] = set()
     for p, run_dir in items:
         status = folder_status(run_dir)
         if status != "complete":
             incomplete.append({"run": run_dir.name, "status": status})
             continue
         config, _ = load_run(run_dir)  # the manifest and file checks
+        rules.add(config.feed.throughput_rule)
         summary = read_json(run_dir / "summary.json")
         chutes = summary.get("chutes") if isinstance(summary, dict) else None
         unknown = sorted(set(chutes or ()) - {c.name for c in config.chutes})
@@ -141,6 +145,7 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
     if not recs:
         raise ResultsError(f"{folder} has no complete run with a scored chute to report on")
     info["incomplete"] = incomplete
+    info["equal_throughput"] = [THROUGHPUT_RULES[r] for r in sorted(rules)]
     return recs, info
 
 

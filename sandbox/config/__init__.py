@@ -5,15 +5,17 @@ range raises :class:`~sandbox.errors.ConfigError` naming the key, the value and 
 is allowed, before any work is done.
 
 - :mod:`sandbox.config.values`: the checks of one value;
+- :mod:`sandbox.config.mixture`: the grain types taken together;
 - :mod:`sandbox.config.sections`: ``[physics]``, ``[grains]``, ``[feed]``,
-  ``[score]`` and the grain :class:`Mixture`;
+  ``[score]``;
 - :mod:`sandbox.config.feedline`: the feed line of a chute and the feed checks;
 - :mod:`sandbox.config.experiment`: :class:`ExperimentConfig`, the whole;
 - :mod:`sandbox.config.toml`: :func:`load`, :func:`from_dict`, :func:`to_toml`.
 """
 
 from .experiment import ExperimentConfig, solver_iterations
-from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
+from .mixture import Mixture
+from .sections import FeedConfig, GrainConfig, PhysicsConfig, ScoreConfig
 from .toml import SECTIONS, from_dict, load, read_toml, to_dict, to_toml
 
 __all__ = [

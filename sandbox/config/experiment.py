@@ -12,7 +12,8 @@ from analysis.ejection import EjectorArray
 from ..errors import bad
 from ..geometry import Chute, thesis_chutes
 from .feedline import check_feed, line_count, line_counts, spawn_x, width_shares
-from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig, ScoreConfig
+from .mixture import Mixture
+from .sections import FeedConfig, GrainConfig, PhysicsConfig, ScoreConfig
 from .values import check_int, check_name, check_number
 
 
@@ -25,8 +26,12 @@ class ExperimentConfig:
     """
 
     name: str = "default"
+    """The experiment's name: the default output folder's, and the ``run`` column of
+    ``exits.csv``."""
     seed: int = 1
+    """The random seed; each chute's stream is spawned from it."""
     snapshot_times_s: tuple[float, ...] = (0.3, 0.6)
+    """When the grains on each chute are recorded for ``snapshot.png`` (s)."""
     #: Every grain's position and velocity is recorded at this interval (s) for the
     #: coarse-grained fields of ``chute compare``; 0 records none.
     trajectory_interval_s: float = 0.02

@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 
 from ..errors import bad
 from ..geometry import Chute
-from .sections import FeedConfig, GrainConfig, Mixture, PhysicsConfig
+from .mixture import Mixture
+from .sections import FeedConfig, GrainConfig, PhysicsConfig
 
 
 def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.float64]:

@@ -32,7 +32,10 @@ class PhysicsConfig:
     """
 
     gravity_m_s2: float = 9.81
+    """Gravity (m/s^2); along the chute it is g sin(incline)."""
     incline_deg: float = 60.0
+    """The chutes' incline from the horizontal (degrees); a chute's own ``incline_deg``
+    overrides it."""
     dt_s: float = 0.0
     """The time step (s). 0: the step adapts to what the grains do, between
     ``dt_min_s`` and ``dt_max_s`` (``docs/theory.md`` §3.5); > 0: this fixed step."""
@@ -48,18 +51,22 @@ class PhysicsConfig:
     meeting a flat face has two contact points, and with 10 iterations the sequential
     impulses leave the restitution 5e-4 off and a spurious spin; 30 make it exact)."""
     restitution_grain_grain: float = 0.4
+    """Coefficient of restitution of two grains meeting, in [0, 1], set on every contact."""
     restitution_grain_wall: float = 0.4
+    """Coefficient of restitution of a grain meeting a wall, in [0, 1]."""
     restitution_pairs: dict[str, float] = field(default_factory=dict)
     """Restitution of named pairs of grain types, ``"a-b"`` (or ``"a-wall"``), where
     several types are mixed; a pair not named takes ``restitution_grain_grain`` (or
     ``restitution_grain_wall``)."""
     collision_slop_fraction: float = 0.01
+    """Chipmunk's allowed overlap (collision slop), as a fraction of the grain diameter."""
     touching_normal: bool = True
     """Turn each new disk-disk contact's normal (and contact points) to where the disks
     touched, rewound along their relative velocity within the step: the oblique-impact
     error falls from first order in ``v_rel dt / d`` (0.55 v_rel dt / d) to round-off.
     False: Chipmunk's normal at the overlapped position."""
     t_max_s: float = 3.0
+    """The longest a chute is simulated (s); a run stops earlier when every grain has left."""
     friction_grain_grain: float = 0.0
     """Coulomb friction coefficient of grain-grain contacts (0: frictionless, the thesis)."""
     friction_grain_wall: float = 0.0
@@ -197,17 +204,31 @@ class GrainConfig:
     """
 
     name: str = "grain"
+    """The grain type's name (the ``type`` column of ``exits.csv``)."""
     fraction: float = 0.0
+    """A ``[[grain_types]]`` type's share of the feed; ``[grains]`` takes what the others leave
+    (its own is 0)."""
     shape: str = "disk"
+    """``"disk"`` or ``"rice"`` (a rounded rectangle)."""
     diameter_m: float = 1e-3
+    """A disk's diameter (m)."""
     length_m: float = 6e-3
+    """A rice grain's length (m)."""
     width_m: float = 2.5e-3
+    """A rice grain's width (m)."""
     corner_radius_m: float = 5e-4
+    """The radius of a rice grain's rounded corners (m)."""
     angle_spread_deg: float = 0.0
+    """Rice: each released grain turned at random by up to half this from the chute's direction
+    (degrees)."""
     size_spread: float = 0.0
+    """Each grain's size scaled by a factor uniform in [1 - s, 1 + s]."""
     density_kg_m3: float = 1000.0
+    """The grains' density (kg/m^3), with ``thickness_m`` their mass."""
     thickness_m: float = 1e-3
+    """The grains' thickness normal to the chute (m), for their mass."""
     mass_kg: float = 0.0
+    """A grain's mass (kg); 0: from the density and the thickness."""
 
     def __post_init__(self) -> None:
         if not (
@@ -328,7 +349,10 @@ class FeedConfig:
     """
 
     kind: str = "batches"
+    """``"batches"`` (lines of grains released together) or ``"continuous"`` (a stream at a
+    rate)."""
     batches: int = 16
+    """Batch lines released, ``delay_s`` apart."""
     count: int = 0
     """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line (with
     ``equal_throughput``, the shortest line of the experiment's chutes)."""
@@ -341,14 +365,22 @@ class FeedConfig:
     width, so a sorter's width is compared at one load); ``false``: not made equal
     (each batch line filled, so a narrow inlet is fed less)."""
     spacing_m: float = 2e-3
+    """The distance between neighbouring grains on a batch line (m)."""
     delay_s: float = 0.02
+    """The time between two batch lines (s)."""
     spawn_y_m: float = 2e-3
+    """How far down the chute the feed line is (m)."""
     u_distribution: str = "uniform"
+    """The across-chute inlet speeds: ``"uniform"``, ``"normal"``, ``"cosine"`` (thesis App. B)
+    or ``"thesis"``."""
     u_fluctuation_m_s: float = 0.1
+    """The spread of the across-chute inlet speeds (m/s)."""
     u_wavelength_m: float = 0.004
     """Wavelength of the ``cosine`` feed (thesis App. B: m grain spacings)."""
     v_mean_m_s: float = 0.0
+    """The mean down-chute inlet speed (m/s)."""
     v_fluctuation_m_s: float = 0.1
+    """The spread of the down-chute inlet speeds: uniform on [0, this] above the mean (m/s)."""
     rate_grains_s: float = 0.0
     """Continuous feed: grains per second (or give ``rate_t_h``)."""
     rate_t_h: float = 0.0
@@ -422,8 +454,11 @@ class ScoreConfig:
     """
 
     frames: int = 20
+    """Line-scan images the recorded span is cut into (the thesis's D trials)."""
     box_m: float = 0.01
+    """The box size of the box counts (m): about this, tiling each image exactly."""
     scan_speed_m_s: float = 0.0
+    """The line-scan's speed (m/s); 0: the grains' mean exit speed."""
     t_start_s: float = 0.0
     """Exits before this time are not scored (the start-up of a continuous feed)."""
     touch_gap_m: float = 1e-4
@@ -445,54 +480,3 @@ class ScoreConfig:
         )
         check_number("score.t_start_s", self.t_start_s, lo=0, hi=MAX_TIME_S, unit="seconds")
         check_number("score.touch_gap_m", self.touch_gap_m, lo=0, hi=0.1, unit="metres")
-
-
-class Mixture:
-    """The grain types of a feed and what follows from them together: the bounds the
-    feed checks and the world need (largest, thinnest), the shares, and the
-    restitution of every pair. One type is the plain case."""
-
-    def __init__(self, types: tuple[GrainConfig, ...], physics: PhysicsConfig) -> None:
-        self.types = types
-        self.physics = physics
-        rest = 1.0 - sum(t.fraction for t in types[1:])
-        self.fractions = (rest, *(t.fraction for t in types[1:]))
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(t.name for t in self.types)
-
-    @property
-    def uniform(self) -> bool:
-        """One type of one size: every grain has the same mass and moment."""
-        return len(self.types) == 1 and self.types[0].size_spread == 0
-
-    @property
-    def rice(self) -> bool:
-        return any(t.rice for t in self.types)
-
-    @property
-    def size_m(self) -> float:
-        return max(t.size_m for t in self.types)
-
-    @property
-    def thin_m(self) -> float:
-        return min(t.thin_m for t in self.types)
-
-    @property
-    def reach_m(self) -> float:
-        return max(t.reach_m for t in self.types)
-
-    @property
-    def mass_mean_kg(self) -> float:
-        """Mean mass of a grain fed (nominal sizes)."""
-        return sum(f * t.mass_nominal_kg for f, t in zip(self.fractions, self.types, strict=True))
-
-    def restitution(self, a: str, b: str) -> float:
-        """e of a contact between types ``a`` and ``b`` (``b = "wall"``: with a wall)."""
-        pairs = self.physics.restitution_pairs
-        for key in (f"{a}-{b}", f"{b}-{a}"):
-            if key in pairs:
-                return float(pairs[key])
-        ph = self.physics
-        return ph.restitution_grain_wall if b == "wall" else ph.restitution_grain_grain

@@ -37,5 +37,6 @@ def check_int(key: str, value: Any, *, lo: int, hi: int | None = None) -> None:
 
 
 def check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
+    """A :class:`ConfigError` naming ``key`` where ``value`` is not one of ``choices``."""
     if value not in choices:
         raise bad(key, value, "one of " + ", ".join(repr(c) for c in choices))

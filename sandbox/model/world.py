@@ -166,6 +166,8 @@ def _exact_warm_start(arbiter: pymunk.Arbiter, k: float) -> None:
 
 
 def set_restitution(arbiter: pymunk.Arbiter, space: pymunk.Space, log: Contacts) -> None:
+    """Chipmunk's pre-solve callback: the contact's restitution and friction of its pair
+    of materials (``log``), set per contact."""
     arbiter.restitution = log.e
     arbiter.friction = log.mu
     log.calls += 1

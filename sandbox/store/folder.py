@@ -160,6 +160,7 @@ def write_npz(path: Path, arrays: dict[str, NDArray[Any]]) -> None:
 
 
 def write_json(path: Path, obj: Any) -> None:
+    """``obj`` as indented JSON at ``path``, written atomically."""
     write_atomic(path, json.dumps(obj, indent=2, sort_keys=False, allow_nan=True) + "\n")
 
 
@@ -293,6 +294,7 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
 
 
 def read_json(path: Path) -> Any:
+    """A JSON file of a run folder, refused if it is a link or malformed."""
     path = Path(path)
     _refuse_link(path)
     if not path.is_file():
@@ -356,6 +358,7 @@ def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
 
 
 def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
+    """``snapshots.npz``: per chute, time -> rows (x, y, angle); empty if there is none."""
     out: dict[str, dict[float, NDArray[np.float64]]] = {}
     if not Path(path).is_file():
         return out

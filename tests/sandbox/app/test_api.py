@@ -143,17 +143,12 @@ def test_every_drawing_goes_onto_the_axes_given(small: sandbox.RunResult) -> Non
         sandbox.draw_dispersion(small, "nope", ax=axes[3])
 
 
-def _readme_names(heading: str) -> set[str]:
-    """The names in backticks at the start of the rows of the README's reference table
-    under ``heading``."""
-    text = (ROOT / "README.md").read_text()
-    part = text.split(heading, 1)[1].split("\n## ", 1)[0]
-    return set(re.findall(r"^\| `(?:[a-z]+\.)?([A-Za-z_]+)", part, flags=re.M))
-
-
-def test_the_readme_reference_lists_exactly_the_public_names() -> None:
-    documented = _readme_names("### Reference")
-    public = set(sandbox.__all__) | set(continuum.__all__)
+def test_the_api_reference_lists_exactly_the_public_names() -> None:
+    """The documentation's API page documents every public name of ``sandbox`` and
+    ``continuum`` (``__version__`` aside), and no other of theirs."""
+    text = (ROOT / "docs" / "reference" / "api.md").read_text()
+    documented = set(re.findall(r"^\.\. auto\w+:: (?:sandbox|continuum)\.(\w+)$", text, re.M))
+    public = (set(sandbox.__all__) | set(continuum.__all__)) - {"__version__"}
     assert documented == public
 
 

@@ -17,8 +17,8 @@ import pytest
 
 import sandbox
 from sandbox.app.cli import main
-from sandbox.app.tables import score_table
 from sandbox.app.parser import COMMANDS
+from sandbox.app.tables import score_table
 from sandbox.errors import ConfigError
 from tests.helpers import ROOT
 
@@ -212,3 +212,14 @@ def test_the_notebook_extra_installs_what_the_notebook_needs() -> None:
 
 def test_sweeps_are_not_committed() -> None:
     assert "sweeps/" in (ROOT / ".gitignore").read_text().splitlines()
+
+
+def test_the_report_says_which_equal_throughput_rule_was_used(tmp_path: Path) -> None:
+    run = _run(tmp_path, "r", [{"kind": "straight", "name": "mine", "width_m": 0.05,
+                                "length_m": 0.3}])  # fmt: skip
+    assert main(["report", str(run)]) == 0
+    page = (run / "report.html").read_text()
+    assert "Equal throughput: equal grains per second on every chute." in page
+    numbers = json.loads((run / "report.json").read_text())
+    assert numbers["folder"]["equal_throughput"] == ["equal grains per second on every chute"]
+    assert numbers["headline"].startswith("Least yield loss: mine")

@@ -1,0 +1,138 @@
+"""The documentation stands on the code: the generated reference pages name every
+configuration key with its default and every command and option of the parser; the
+README stays short and points to the docs; every public name has a docstring; the
+version is one number everywhere; no measured figure is typed into the user pages."""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import inspect
+import pkgutil
+import re
+import sys
+import tomllib
+
+import pytest
+
+from tests.helpers import ROOT
+
+sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+import chute_docs  # noqa: E402
+
+from sandbox.app.parser import COMMANDS  # noqa: E402
+
+
+def test_every_configuration_key_is_on_the_reference_page_with_its_default() -> None:
+    page = chute_docs.config_page()
+    for section, key, default in chute_docs.config_keys():
+        row = f"| `{key}` |"
+        assert row in page, (section, key)
+        assert f"`{default}`" in page, (section, key, default)
+    from sandbox.config import FeedConfig
+
+    feed = page.split("## [feed]", 1)[1].split("\n## ", 1)[0]
+    for f in dataclasses.fields(FeedConfig):
+        assert f"| `{f.name}` |" in feed
+
+
+def test_every_command_and_option_is_on_the_cli_page() -> None:
+    page = chute_docs.cli_page()
+    for c in COMMANDS.values():
+        section = page.split(f"## `chute {c.name}`", 1)[1].split("\n## ", 1)[0]
+        for o in c.options:
+            shown = o.metavar if o.positional and o.metavar else o.name
+            assert f"| `{shown}` |" in section, (c.name, o.name)
+
+
+def test_the_readme_is_short_and_says_how_to_build_the_docs() -> None:
+    text = (ROOT / "README.md").read_text()
+    assert len(text.splitlines()) <= 200
+    assert "pip install '.[docs]'" in text and "sphinx-build -W -n" in text
+    assert "python3 -m venv .venv && .venv/bin/pip install . && .venv/bin/chute run" in text
+
+
+def _public_objects():  # type: ignore[no-untyped-def]
+    for pkg in ("sandbox", "analysis", "continuum"):
+        root = importlib.import_module(pkg)
+        for info in pkgutil.walk_packages(root.__path__, pkg + "."):
+            if info.name.endswith("__main__"):
+                continue
+            mod = importlib.import_module(info.name)
+            names = getattr(mod, "__all__", None) or [n for n in vars(mod) if not n.startswith("_")]
+            for n in names:
+                v = getattr(mod, n, None)
+                if (inspect.isfunction(v) or inspect.isclass(v)) and v.__module__ == mod.__name__:
+                    yield f"{mod.__name__}.{n}", v
+
+
+def test_every_public_function_and_class_has_a_docstring() -> None:
+    lacking = []
+    for name, v in _public_objects():
+        doc = inspect.getdoc(v) or ""
+        generated = inspect.isclass(v) and doc.startswith(v.__name__ + "(")  # a dataclass's
+        if not doc.strip() or generated:
+            lacking.append(name)
+    assert lacking == []
+
+
+NUMPYDOC = ("Parameters", "Returns")
+
+
+@pytest.mark.parametrize("name", ["configure", "simulate", "load_result", "score", "draw_linescan"])
+def test_the_main_api_functions_say_parameters_and_returns(name: str) -> None:
+    import sandbox
+
+    doc = inspect.getdoc(getattr(sandbox, name)) or ""
+    for section in NUMPYDOC:
+        assert re.search(rf"^{section}\n-+$", doc, re.M), (name, section)
+
+
+def test_the_version_is_one_number_everywhere() -> None:
+    import sandbox
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    changelog = (ROOT / "CHANGELOG.md").read_text()
+    release = re.search(r"^## \[(\d+\.\d+\.\d+)\] - \d{4}-\d{2}-\d{2}$", changelog, re.M)
+    assert release is not None, "no dated release in CHANGELOG.md"
+    assert project["version"] == release.group(1)
+    assert sandbox.__version__ in (project["version"], "0+unknown")
+
+
+FIGURE = re.compile(r"(?<![\w.`/-])(\d+\.\d{3,}|\d+\.\d+ ?%)(?![\w`/-])")
+"""A measured-looking figure outside code: a decimal of three or more places, or a
+percentage with decimals (a default such as 0.02 s or a version such as 3.11 is not)."""
+
+
+USER_PAGES = [
+    "README.md",
+    "docs/getting-started.md",
+    "docs/index.md",
+    "docs/development.md",
+    "docs/user-guide/throughput.md",
+    "docs/user-guide/errors.md",
+    "docs/user-guide/api.md",
+    "docs/user-guide/paraview.md",
+    "docs/user-guide/rice.md",
+    "docs/user-guide/scores.md",
+    "docs/user-guide/sweeps.md",
+    "docs/user-guide/capacity.md",
+    "docs/user-guide/configuration.md",
+    "docs/user-guide/continuum.md",
+    "docs/theory/scores.md",
+    "docs/theory/continuum.md",
+    "docs/theory/validation.md",
+    "docs/reference/run-folder.md",
+]
+"""The pages whose prose holds no measured figure (the theory of the step and of the
+kinetic models still quote their studies' figures: they are to move to results files)."""
+
+
+@pytest.mark.parametrize("page", USER_PAGES)
+def test_no_measured_figure_is_typed_into_the_user_pages(page: str) -> None:
+    """The rule: tables of results come only from ``docs/results/*.json``; a user page
+    quotes constants of the method (defaults, bounds) but no measured figure."""
+    text = re.sub(r"```.*?```", "", (ROOT / page).read_text(), flags=re.S)  # code blocks
+    text = re.sub(r"`[^`]*`", "", text)  # inline code
+    text = re.sub(r"\(\d+\.\d+[a-z]?\)", "", text)  # the thesis's equation numbers
+    assert FIGURE.findall(text) == []
