@@ -132,7 +132,7 @@ def _boundary(t: Any, where: str, d: diagrams.FundamentalDiagram) -> Boundary:
         raise bad(where, t, "a table with kind = dirichlet, wall or flux")
     kind = t.get("kind")
     keys = {"dirichlet": ("kind", "rho", "branch"), "wall": ("kind",), "flux": ("kind", "q")}
-    if kind not in keys:
+    if not isinstance(kind, str) or kind not in keys:  # a list or table is no kind
         raise bad(f"{where}.kind", kind, "dirichlet, wall or flux")
     unknown = sorted(set(t) - set(keys[kind]))
     if unknown:

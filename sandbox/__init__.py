@@ -1,6 +1,7 @@
 """The chute sandbox: a pymunk 2-D world of the chute plane.
 
-The Python API (:mod:`sandbox.app.api`), for scripts and notebooks:
+The Python API (:mod:`sandbox.app.api`, its figures :mod:`sandbox.app.plots`), for
+scripts and notebooks:
 
 >>> import sandbox
 >>> config = sandbox.configure(feed={"batches": 4}, score={"frames": 4, "box_m": 0.005},
@@ -26,17 +27,8 @@ The rooms, from the bottom up (each imports only those below it):
 
 from importlib import metadata as _metadata
 
-from .app.api import (
-    RunResult,
-    configure,
-    draw_dispersion,
-    draw_linescan,
-    draw_scores,
-    draw_snapshot,
-    load_result,
-    score,
-    simulate,
-)
+from .app.api import RunResult, configure, load_result, score, simulate
+from .app.plots import draw_dispersion, draw_linescan, draw_scores, draw_snapshot
 from .config import ExperimentConfig, load
 from .errors import ConfigError, ResultsError
 from .geometry import (

@@ -29,12 +29,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from analysis.ladder import LadderRung
 from analysis.scores import FeedScore
 
 from .. import config as cfgmod
 from ..config import ExperimentConfig
-from ..draw import figures
 from ..errors import ConfigError
 from ..geometry import Chute
 from ..model.pool import simulate_all
@@ -109,14 +107,28 @@ def configure(data: Mapping[str, Any] | None = None, /, **settings: Any) -> Expe
 
 
 def _table(value: Any) -> Any:
-    """A section or chute object as the table a TOML file would hold."""
+    """A section or chute object as the table a TOML file would hold; numpy scalars
+    (``np.int64(3)``, ``np.float32``, ``np.bool_``) as the Python values they hold."""
     if isinstance(value, Chute):
         return {"kind": value.kind, **dataclasses.asdict(value)}
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return dataclasses.asdict(value)
     if isinstance(value, list | tuple):
         return [_table(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _table(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
     return value
+
+
+def _workers(workers: Any) -> int:
+    """``workers`` checked: a whole number >= 1 (a numpy integer too)."""
+    if isinstance(workers, np.integer):
+        workers = int(workers)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers = {workers!r} is not allowed: a whole number >= 1")
+    return workers
 
 
 @dataclass(frozen=True)
@@ -225,6 +237,12 @@ def simulate(
     (100, ['straight'])
     """
     config = config if config is not None else ExperimentConfig()
+    if not isinstance(config, ExperimentConfig):
+        raise ConfigError(
+            f"config = a {type(config).__name__} is not allowed: an ExperimentConfig "
+            "(sandbox.configure(...) makes one from a dict)"
+        )
+    workers = _workers(workers)
     bar = None
     if progress:
         from ..model.run import planned_grains
@@ -360,125 +378,14 @@ def score(
             )
         chute = names[0]
     columns = {n: np.asarray(exits[n]) for n in column_names(exits)}
+    missing = [c for c in SCORED_COLUMNS if c not in columns]
+    if missing:
+        raise ResultsError(
+            f"the exit records lack the columns {missing}: the scores need {list(SCORED_COLUMNS)}"
+        )
     columns.setdefault("type", np.full(len(columns["t"]), config.grains.name))
     return scoring.score_records(config, {chute: columns}, chutes=[chute])[chute]
 
 
-def _new_axes(ax: Any) -> Any:
-    if ax is not None:
-        return ax
-    import matplotlib.pyplot as plt
-
-    return plt.subplots()[1]
-
-
-def _sizes(config: ExperimentConfig) -> tuple[float, float | None]:
-    gr = config.grains
-    return (gr.width_m, gr.length_m) if gr.rice else (gr.diameter_m, None)
-
-
-def draw_linescan(result: RunResult, chute: str, ax: Any = None) -> Any:
-    """A chute's line-scan exit image (position across against exit time, grains to
-    scale) on ``ax`` (default: a new one); returns the Axes.
-
-    Parameters
-    ----------
-    result : RunResult
-        A run, in memory or read back.
-    chute : str
-        One of its chutes.
-    ax : matplotlib Axes, optional
-        Where to draw; a new figure's without it.
-
-    Returns
-    -------
-    matplotlib Axes
-        The Axes drawn on.
-
-    Raises
-    ------
-    ValueError
-        A chute the run does not have, or one that was not scored.
-
-    Examples
-    --------
-    >>> import sandbox
-    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
-    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
-    >>> config = sandbox.configure(small)
-    >>> sandbox.draw_linescan(sandbox.simulate(config), "straight").get_xlabel()
-    'x across the exit, from the left wall (m)'
-    """
-    if chute not in result.exits or chute not in result.scores:
-        raise ValueError(f"chute = {chute!r} is not allowed: one of {sorted(result.exits)}")
-    if not result.scores[chute]:
-        raise ValueError(f"chute {chute!r} was not scored: it has no line-scan image")
-    ex = result.exits[chute]
-    width, length = _sizes(result.config)
-    return figures.linescan_axes(
-        _new_axes(ax),
-        chute,
-        ex["x"],
-        ex["t"],
-        result.scores[chute],
-        width,
-        length,
-        -ex["angle"],  # the scan sees the front of a grain first: the image is mirrored
-    )
-
-
-def draw_snapshot(result: RunResult, chute: str, t: float | None = None, ax: Any = None) -> Any:
-    """A chute with its grains at snapshot time ``t`` (default: the first) on ``ax``;
-    returns the Axes.
-
-    >>> import sandbox
-    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
-    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
-    >>> config = sandbox.configure(small, snapshot_times_s=[0.1])
-    >>> sandbox.draw_snapshot(sandbox.simulate(config), "straight").get_title()
-    'straight: 100 grains'
-    """
-    snaps = result.snapshots.get(chute, {})
-    if not snaps:
-        raise ValueError(f"chute {chute!r} has no snapshots (set snapshot_times_s)")
-    t = min(snaps) if t is None else t
-    if t not in snaps:
-        raise ValueError(f"t = {t!r} is not allowed: one of the snapshot times {sorted(snaps)}")
-    config = result.config
-    width, length = _sizes(config)
-    chute_obj = next(c for c in config.chutes if c.name == chute)
-    return figures.snapshot_axes(_new_axes(ax), chute_obj, snaps[t], width, length)
-
-
-def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> Any:
-    """A bar per chute of one score (with its standard error where there is one) on
-    ``ax``; returns the Axes.
-
-    >>> import sandbox
-    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
-    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
-    >>> config = sandbox.configure(small)
-    >>> sandbox.draw_scores(sandbox.simulate(config)).get_ylabel()
-    'yield loss (%)'
-    """
-    return figures.score_axes(_new_axes(ax), result.scores, key)
-
-
-def ladders(result: RunResult) -> dict[str, list[LadderRung]]:
-    """Per chute, the count statistics against box size on its scored frames."""
-    exits = {n: {c: a[c] for c in column_names(a)} for n, a in result.exits.items()}
-    return scoring.run_ladders(result.config, exits, result.scores)
-
-
-def draw_dispersion(result: RunResult, statistic: str = "dispersion", ax: Any = None) -> Any:
-    """One count statistic (``dispersion``, ``morisita``, ``morisita_std``, ``chi2_p``)
-    against box size, a line per chute, on ``ax``; returns the Axes.
-
-    >>> import sandbox
-    >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
-    ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
-    >>> config = sandbox.configure(small)
-    >>> sandbox.draw_dispersion(sandbox.simulate(config)).get_xlabel()
-    'box size (mm)'
-    """
-    return figures.ladder_axes(_new_axes(ax), ladders(result), statistic)
+SCORED_COLUMNS = ("t", "x", "vy", "angle")
+"""The exit records' columns the scores read (``type`` too, for a mixture)."""

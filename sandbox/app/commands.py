@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import config as cfgmod
-from ..errors import ConfigError
+from ..errors import ConfigError, ResultsError
 from .tables import compare_table, score_table
 
 
@@ -363,13 +363,7 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
 
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``chute compare``: a run's flow against the continuum models."""
-    import os
-
-    from ..compare.batches import first_batches
-    from ..compare.models import ModelOptions, ModelsComparison, compare_models
-    from ..compare.settings import CompareSettings
-    from ..draw.compare import models_figure
-    from ..store.folder import load_run, read_trajectories, save_figure, write_json
+    from ..store.folder import load_run, lock_folder, unlock_folder
 
     if not 4 <= args.classes <= 256:
         raise ConfigError(f"--classes = {args.classes} is not allowed: a whole number 4-256")
@@ -377,6 +371,34 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise ConfigError(f"--refine = {args.refine} is not allowed: a whole number 1-16")
     run_dir = Path(args.run_dir)
     config, _ = load_run(run_dir)  # the manifest checks of every command
+    if config.trajectory_every_grain != 1:
+        raise ConfigError(
+            f"{run_dir}: chute compare follows every grain of a batch, and this run recorded "
+            f"the trajectories of one grain in {config.trajectory_every_grain} "
+            "(trajectory_every_grain): run it again with trajectory_every_grain = 1"
+        )
+    # a quick look (--batches) is written beside a full comparison, never over it
+    stem = "compare" if args.batches is None else f"compare_first{args.batches}"
+    lock_folder(run_dir)  # one writer: two compares never mix their files
+    try:
+        return _compare_into(args, run_dir, config, stem)
+    finally:
+        unlock_folder(run_dir)
+
+
+def _compare_into(args: argparse.Namespace, run_dir: Path, config: Any, stem: str) -> int:
+    """:func:`cmd_compare` once the folder is checked and locked."""
+    import os
+
+    from ..compare.batches import first_batches
+    from ..compare.models import ModelOptions, ModelsComparison, compare_models
+    from ..compare.settings import CompareSettings
+    from ..draw.compare import models_figure
+    from ..model.stop import sigterm_raises
+    from ..store.folder import read_trajectories, save_figure, write_json
+
+    if not os.access(run_dir, os.W_OK):
+        raise ResultsError(f"{run_dir} is not writable: chute compare writes {stem}.json there")
     traj = first_batches(read_trajectories(run_dir / "trajectories.npz"), args.batches)
     settings = CompareSettings(
         cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
@@ -390,18 +412,21 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
             raise ValueError(f"--diagram = {args.diagram!r} is not allowed: it must be closed")
     workers = min(os.cpu_count() or 1, 4)
     options = ModelOptions(args.classes, args.refine, args.particle_collisions)
-    results = compare_models(config, traj, settings, diagram, workers, options)
+    with sigterm_raises(KeyboardInterrupt):  # stops as run and sweep do
+        results = compare_models(config, traj, settings, diagram, workers, options)
     out = {name: r.as_dict() for name, r in results.items()}
     summary = {"format_version": 2, "settings": dataclasses.asdict(settings), "chutes": out}
-    write_json(run_dir / "compare.json", summary)
+    # the figures first, the numbers last: a compare stopped between them leaves no
+    # numbers without their figures
     for name, r in results.items():
         if isinstance(r, ModelsComparison):
-            save_figure(models_figure(name, r), run_dir / f"compare_{name}.png", 150)
+            save_figure(models_figure(name, r), run_dir / f"{stem}_{name}.png", 150)
+    write_json(run_dir / f"{stem}.json", summary)
     if args.json:
         print(json.dumps(out, indent=2, allow_nan=True))
         return 0
     print(compare_table(out))
-    print(f"\nwritten: {run_dir / 'compare.json'} and compare_<chute>.png")
+    print(f"\nwritten: {run_dir / (stem + '.json')} and {stem}_<chute>.png")
     return 0
 
 

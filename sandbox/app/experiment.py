@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import ExperimentConfig
-from ..config.sections import THROUGHPUT_RULES
+from ..config.feedline import THROUGHPUT_RULES
 from ..draw import animation, figures
 from ..errors import ResultsError
 from ..model.pool import simulate_all
@@ -162,7 +162,7 @@ def run_experiment(
 
 def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
     """Continue a run folder that did not complete (``chute run --resume DIR``)."""
-    config, manifest = load_run(Path(run_dir))
+    config, manifest = load_run(Path(run_dir), complete=False)
     if manifest.get("status") == "complete":
         raise ResultsError(f"{run_dir} is complete: there is nothing to resume")
     return run_experiment(config, Path(run_dir), resume=True, **kwargs)

@@ -302,7 +302,8 @@ COMPARE = Command(
         Option("--particle-collisions", rules_help(), choices=tuple(COLLISION_RULES),
                default=DEFAULT_RULE),
         Option("--batches", "compare only each chute's first N batches, N >= 2 (all): a "
-               "quick look", type=int, metavar="N"),
+               "quick look, written to compare_firstN.json and compare_firstN_<chute>.png "
+               "beside a full comparison, never over it", type=int, metavar="N"),
     ),
 )  # fmt: skip
 

@@ -22,7 +22,7 @@ from scipy import stats
 
 from analysis.boxcount import Signal, discriminant
 
-from ..config.sections import THROUGHPUT_RULES
+from ..config.feedline import THROUGHPUT_RULES
 from ..errors import ResultsError
 from ..store.folder import load_run, read_exits, read_json, regular_file_inside
 from ..store.run_folder import folder_status

@@ -5,6 +5,8 @@ of them."""
 
 from __future__ import annotations
 
+import os
+import signal
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -15,6 +17,7 @@ from continuum.wave.diagrams import FundamentalDiagram
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
+from ..model.stop import die_with_parent, stop_pool
 from .batches import batches_meet
 from .kinetic import (
     CLASSES,
@@ -232,15 +235,28 @@ def _task(
                        diagram, options)  # fmt: skip
 
 
+def _init_worker(parent_pid: int) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
+    die_with_parent(parent_pid)
+
+
 def _run_all(tasks: list[CompareTask], workers: int) -> list[TaskResult]:
     """Every task's result in the tasks' order; in ``workers`` processes, the longest
-    first, where there are several."""
+    first, where there are several. An interrupt or an error stops every worker at
+    once (they die with the parent too)."""
     if workers <= 1 or len(tasks) <= 1:
         return [run_task(t) for t in tasks]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     first = sorted(range(len(tasks)), key=lambda i: tasks[i].cost(), reverse=True)
-    with ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn")) as ex:
-        futures = {i: ex.submit(run_task, tasks[i]) for i in first}  # longest first
+    pool = ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn"),
+                               initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
+    try:
+        futures = {i: pool.submit(run_task, tasks[i]) for i in first}  # longest first
         return [futures[i].result() for i in range(len(tasks))]
+    except BaseException:
+        stop_pool(pool, wait=False)
+        raise
+    finally:
+        pool.shutdown(wait=True)

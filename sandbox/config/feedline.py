@@ -43,6 +43,14 @@ def spawn_x(chute: Chute, spacing_m: float, spawn_y_m: float) -> NDArray[np.floa
     return np.concatenate(out) if out else np.zeros(0)
 
 
+THROUGHPUT_RULES = {
+    "per_chute": "equal grains per second on every chute",
+    "per_width": "equal grains per second per metre of inlet width",
+    "none": "not made equal: each chute fed as its own inlet takes",
+}
+"""The equal-throughput rules (``feed.equal_throughput``) and what each means."""
+
+
 def line_count(feed: FeedConfig, chutes: Sequence[Chute]) -> int:
     """Grains per batch line for an experiment of these chutes: ``feed.count``, or with
     ``feed.equal_throughput = "per_chute"`` and ``count = 0`` (several chutes, batches)

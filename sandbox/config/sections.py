@@ -20,6 +20,10 @@ MAX_STEPS = 1e9
 MAX_LENGTH_M = 100.0
 """The largest length a configuration may give (metres): a chute is a metre or two."""
 MAX_SPEED_M_S = 100.0
+MIN_MASS_KG = 1e-12
+"""The lightest grain pymunk is given (kg): a 10 um particle of water's density."""
+MAX_MASS_KG = 10.0
+"""The heaviest (kg): far beyond any grain a sorter sorts."""
 """The fastest speed a configuration may give (m/s): grains leave a chute at 4-5 m/s."""
 
 
@@ -280,6 +284,21 @@ class GrainConfig:
         check_number("grains.density_kg_m3", self.density_kg_m3, lo=0, lo_open=True, unit="kg/m^3")
         check_number("grains.thickness_m", self.thickness_m, lo=0, lo_open=True, unit="metres")
         check_number("grains.mass_kg", self.mass_kg, lo=0, unit="kg per grain; 0: from density")
+        self._check_mass()
+
+    def _check_mass(self) -> None:
+        """The mass pymunk is given, of the smallest and the largest grain, finite and in
+        the contact solver's range: an infinite mass aborts Chipmunk, a subnormal one
+        trips its assertions (checked here, before any world is built)."""
+        m = self.mass_nominal_kg
+        low, high = m * (1.0 - self.size_spread) ** 2, m * (1.0 + self.size_spread) ** 2
+        if math.isfinite(high) and MIN_MASS_KG <= low and high <= MAX_MASS_KG:
+            return
+        key = "grains.mass_kg" if self.mass_kg else "grains.density_kg_m3"
+        given = self.mass_kg if self.mass_kg else self.density_kg_m3
+        made = "" if self.mass_kg else " with grains.thickness_m and the grain's area"
+        raise bad(key, given, f"a grain of {MIN_MASS_KG:g} to {MAX_MASS_KG:g} kg{made} (this "
+                  f"one weighs {m:.3g} kg)")  # fmt: skip
 
     @property
     def rice(self) -> bool:
@@ -321,14 +340,6 @@ class GrainConfig:
         return self.mass_kg or self.density_kg_m3 * self.area_m2 * self.thickness_m
 
 
-THROUGHPUT_RULES = {
-    "per_chute": "equal grains per second on every chute",
-    "per_width": "equal grains per second per metre of inlet width",
-    "none": "not made equal: each chute fed as its own inlet takes",
-}
-"""The equal-throughput rules (``feed.equal_throughput``) and what each means."""
-
-
 @dataclass(frozen=True, kw_only=True)
 class FeedConfig:
     """Grains entering on a line across the top of the chute.
@@ -357,7 +368,8 @@ class FeedConfig:
     """Grains per batch line, centred ``spacing_m`` apart; 0 fills the line (with
     ``equal_throughput``, the shortest line of the experiment's chutes)."""
     equal_throughput: bool | str = True
-    """How the chutes' feed rates are made equal (:data:`THROUGHPUT_RULES`):
+    """How the chutes' feed rates are made equal
+    (:data:`sandbox.config.feedline.THROUGHPUT_RULES`):
     ``"per_chute"`` (or ``true``): every chute fed the same grains per second (batches:
     as many grains a line as the narrowest inlet takes, with ``count = 0``);
     ``"per_width"``: the same grains per second per metre of inlet width (the rates

@@ -57,7 +57,7 @@ def _chute_from_table(table: Any, i: int) -> Chute:
     if not isinstance(table, dict):
         raise bad(where, table, "a [[chutes]] table")
     kind = table.get("kind")
-    if kind not in CHUTE_KINDS:
+    if not isinstance(kind, str) or kind not in CHUTE_KINDS:  # a list or table is no kind
         raise bad(f"{where}.kind", kind, "one of " + ", ".join(repr(k) for k in CHUTE_KINDS))
     rest = {k: v for k, v in table.items() if k != "kind"}
     rest.setdefault("name", kind)
@@ -120,6 +120,8 @@ def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, A
         raise ConfigError(f"{what} {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid TOML: it is nested too deeply") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not valid TOML: it is not UTF-8 text") from None
     except IsADirectoryError:

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 
 from ..config import ExperimentConfig
 from ..config import load as load_config
-from ..errors import ResultsError
+from ..errors import ConfigError, ResultsError
 from ..model.records import REQUIRED_TRAJECTORY_COLUMNS
 
 FORMAT_VERSION = 1
@@ -199,14 +199,17 @@ def exits_csv(run: str, shapes: dict[str, str], per_chute: Iterable[tuple[str, A
 
 def read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
     """Exit records per chute from ``exits.csv``, with clear errors for bad files
-    (``type``: each grain's type name; "" in files written before grain mixtures)."""
+    (``type``: each grain's type name; "" in files written before grain mixtures).
+    The errors say where a file is wrong, never what it holds (a run folder may come
+    from someone else, and a file may be a copy of any other)."""
     path = Path(path)
+    _refuse_link(path)
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
     try:
         return _read_exits(path)
     except (csv.Error, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{path} is not a readable CSV file: {exc}") from None
+        raise ResultsError(f"{path} is not a readable CSV file ({type(exc).__name__})") from None
 
 
 def _read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
@@ -218,7 +221,9 @@ def _read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
         # "type" came with grain mixtures: a file without it has one type, the first
         missing = [c for c in EXITS_HEADER if c not in header and c != "type"]
         if missing:
-            raise ResultsError(f"{path}: missing columns {missing}; header is {header}")
+            raise ResultsError(
+                f"{path}: missing columns {missing}: not the exits.csv this toolkit writes"
+            )
         idx = {c: header.index(c) for c in EXITS_HEADER if c in header}
         rows: dict[str, list[list[float]]] = {}
         types: dict[str, list[str]] = {}
@@ -233,11 +238,9 @@ def _read_exits(path: Path) -> dict[str, dict[str, NDArray[Any]]]:
                 try:
                     v = float(cell)
                 except ValueError:
-                    raise ResultsError(
-                        f"{path}, line {lineno}, column {c}: {cell!r} is not a number"
-                    ) from None
+                    raise ResultsError(f"{path}, line {lineno}, column {c}: not a number") from None
                 if not np.isfinite(v):
-                    raise ResultsError(f"{path}, line {lineno}, column {c}: {cell!r} is not finite")
+                    raise ResultsError(f"{path}, line {lineno}, column {c}: not finite")
                 vals.append(v)
             rows.setdefault(row[idx["chute"]], []).append(vals)
             types.setdefault(row[idx["chute"]], []).append(
@@ -293,6 +296,15 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
     return path
 
 
+def regular_bytes(run_dir: Path, name: str) -> bytes:
+    """The bytes of the run folder's file ``name``: a regular file inside it, never a
+    link (a :class:`ResultsError` otherwise, or where it is missing)."""
+    path = regular_file_inside(Path(run_dir), Path(run_dir) / name)
+    if path is None:
+        raise ResultsError(f"{Path(run_dir) / name} is missing")
+    return path.read_bytes()
+
+
 def read_json(path: Path) -> Any:
     """A JSON file of a run folder, refused if it is a link or malformed."""
     path = Path(path)
@@ -301,8 +313,8 @@ def read_json(path: Path) -> Any:
         raise ResultsError(f"{path} does not exist: is this a run folder?")
     try:
         return json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ResultsError(f"{path} is not valid JSON: {exc}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise ResultsError(f"{path} is not valid JSON ({type(exc).__name__})") from None
 
 
 def check_version(manifest: Any, where: Path) -> None:
@@ -310,10 +322,10 @@ def check_version(manifest: Any, where: Path) -> None:
     if not isinstance(manifest, dict):
         raise ResultsError(f"{where} is not a JSON object (it holds a {type(manifest).__name__})")
     v = manifest.get("format_version")
-    if not isinstance(v, int) or v > FORMAT_VERSION:
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= FORMAT_VERSION:
         raise ResultsError(
-            f"{where}: run-folder format_version {v!r} is not one this version "
-            f"reads (<= {FORMAT_VERSION}); upgrade the toolkit"
+            f"{where}: its run-folder format_version is not one this version reads (a whole "
+            f"number from 1 to {FORMAT_VERSION}); a newer folder needs a newer toolkit"
         )
 
 
@@ -335,7 +347,9 @@ def write_trajectories(path: Path, trajectories: dict[str, dict[str, NDArray[np.
 
 
 def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
-    """Read ``trajectories.npz``; raises ResultsError if it is missing or malformed."""
+    """Read ``trajectories.npz``; raises ResultsError if it is missing, a link or
+    malformed."""
+    _refuse_link(Path(path))
     if not Path(path).is_file():
         raise ResultsError(
             f"{path} does not exist: the run recorded no trajectories "
@@ -349,7 +363,7 @@ def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
                 whole = name in ("grain_id", "batch")
                 out.setdefault(chute, {})[name] = z[key].astype(np.int64 if whole else float)
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise ResultsError(f"{path} could not be read: {exc}") from None
+        raise ResultsError(f"{path} could not be read ({type(exc).__name__})") from None
     for chute, cols in out.items():
         missing = [c for c in REQUIRED_TRAJECTORY_COLUMNS if c not in cols]
         if missing:
@@ -358,7 +372,9 @@ def read_trajectories(path: Path) -> dict[str, dict[str, NDArray[np.float64]]]:
 
 
 def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
-    """``snapshots.npz``: per chute, time -> rows (x, y, angle); empty if there is none."""
+    """``snapshots.npz``: per chute, time -> rows (x, y, angle); empty if there is none;
+    a link is refused."""
+    _refuse_link(Path(path))
     out: dict[str, dict[float, NDArray[np.float64]]] = {}
     if not Path(path).is_file():
         return out
@@ -372,8 +388,10 @@ def read_snapshots(path: Path) -> dict[str, dict[float, NDArray[np.float64]]]:
     return out
 
 
-RECORDED_FILES = ("exits.csv", "summary.json", "snapshots.npz", "trajectories.npz")
-"""The data files whose size, row count and SHA-256 a complete run's manifest records."""
+RECORDED_FILES = ("config.toml", "exits.csv", "summary.json", "snapshots.npz", "trajectories.npz")
+"""The files whose size, row count and SHA-256 a complete run's manifest records."""
+REQUIRED_FILES = ("config.toml", "exits.csv", "summary.json", "snapshots.npz")
+"""The files every complete run has (``trajectories.npz`` where it recorded them)."""
 
 
 def file_records(run_dir: Path) -> dict[str, dict[str, Any]]:
@@ -391,17 +409,31 @@ def file_records(run_dir: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
-def check_files(run_dir: Path, manifest: dict[str, Any]) -> None:
-    """Every data file the manifest records is there, whole and unchanged: a file cut
-    short (say at a row boundary) or edited is refused, never read in part."""
+def check_files(run_dir: Path, manifest: dict[str, Any], complete: bool = True) -> None:
+    """Every file the manifest records is there, whole and unchanged: a file cut short
+    (say at a row boundary) or edited is refused, never read in part. A complete run
+    (``complete``) must record every file it needs, ``config.toml`` included, and every
+    data file it holds: a manifest without them is refused, so that the checks cannot
+    be switched off by deleting them."""
     records = manifest.get("files")
-    if records is None:
-        return  # a folder written before files were recorded
+    where = run_dir / "manifest.json"
+    if records is None and not complete:
+        return  # a run that has not completed records its files when it does
     if not isinstance(records, dict):
-        raise ResultsError(f"{run_dir / 'manifest.json'}: 'files' is not a table")
+        raise ResultsError(
+            f"{where}: it records no files (size and SHA-256 of each): not a complete run "
+            "folder this toolkit wrote, or one whose records were taken out"
+        )
+    if any(name not in RECORDED_FILES or not isinstance(rec, dict)
+           for name, rec in records.items()):  # fmt: skip
+        raise ResultsError(f"{where}: 'files' records something that is not a run-folder file")
+    present = [n for n in RECORDED_FILES if (Path(run_dir) / n).exists() or
+               (Path(run_dir) / n).is_symlink()]  # fmt: skip
+    unrecorded = sorted(set(REQUIRED_FILES) | set(present)) if complete else []
+    missing = [n for n in unrecorded if n not in records]
+    if missing:
+        raise ResultsError(f"{where}: it does not record {missing}: the folder cannot be verified")
     for name, rec in records.items():
-        if name not in RECORDED_FILES or not isinstance(rec, dict):
-            raise ResultsError(f"{run_dir / 'manifest.json'}: files.{name} is not a data file")
         path = regular_file_inside(Path(run_dir), Path(run_dir) / name)
         if path is None:
             raise ResultsError(f"{Path(run_dir) / name} is missing: the manifest records it")
@@ -415,13 +447,23 @@ def check_files(run_dir: Path, manifest: dict[str, Any]) -> None:
             )
 
 
-def load_run(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
+def load_run(run_dir: Path, complete: bool = True) -> tuple[ExperimentConfig, dict[str, Any]]:
     """The configuration and manifest of a saved run, checked: the manifest's version,
-    and every data file it records (whole and unchanged)."""
+    and every file it records, ``config.toml`` included (whole and unchanged; with
+    ``complete``, every file a complete run has must be recorded). No file of the
+    folder may be a link, and an error names the file, never what it holds."""
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise ResultsError(f"{run_dir} is not a folder")
     manifest = read_json(run_dir / "manifest.json")
     check_version(manifest, run_dir / "manifest.json")
-    check_files(run_dir, manifest)
-    return load_config(run_dir / "config.toml"), manifest
+    check_files(run_dir, manifest, complete)
+    path = run_dir / "config.toml"
+    _refuse_link(path)
+    try:
+        return load_config(path), manifest
+    except ConfigError:
+        raise ResultsError(
+            f"{path} is not a configuration this toolkit reads (it fails the configuration "
+            "checks; run it with chute run to see which)"
+        ) from None

@@ -25,6 +25,7 @@ The protocol:
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import platform
 import shutil
 from collections.abc import Mapping, Sequence
@@ -96,10 +97,15 @@ def folder_status(run_dir: Path) -> str:
 def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
     """The run folder's ``config.toml`` is ``config`` (a :class:`ResultsError` if it
     cannot be read)."""
+    path = folder.regular_file_inside(Path(run_dir), Path(run_dir) / "config.toml")
+    if path is None:
+        raise ResultsError(f"{run_dir}: it has no config.toml")
     try:
-        stored = cfgmod.load(Path(run_dir) / "config.toml")
-    except ConfigError as exc:
-        raise ResultsError(f"{run_dir}: unreadable config.toml ({exc})") from None
+        stored = cfgmod.load(path)
+    except ConfigError:
+        raise ResultsError(
+            f"{path} is not a configuration this toolkit reads (it fails the configuration checks)"
+        ) from None
     return cfgmod.to_dict(stored) == cfgmod.to_dict(config)
 
 
@@ -138,9 +144,11 @@ class RunFolder:
             )
         path = folder.new_output_folder(Path(path))
         try:
-            folder.write_atomic(path / "config.toml", cfgmod.to_toml(config))
-            run = cls(path, new_manifest(config, "running", command, workers=workers),
-                      checkpoint_every_s)  # fmt: skip
+            text = cfgmod.to_toml(config)
+            folder.write_atomic(path / "config.toml", text)
+            manifest = new_manifest(config, "running", command, workers=workers)
+            manifest["config_sha256"] = hashlib.sha256(text.encode()).hexdigest()
+            run = cls(path, manifest, checkpoint_every_s)
             run.write_manifest()
         except BaseException:
             folder.unlock_folder(path)
@@ -158,6 +166,14 @@ class RunFolder:
         folder.lock_folder(path)  # not while another command writes it
         try:
             manifest: dict[str, Any] = folder.read_json(path / "manifest.json")
+            folder.check_version(manifest, path / "manifest.json")
+            started = manifest.get("config_sha256")
+            now_sha = hashlib.sha256(folder.regular_bytes(path, "config.toml")).hexdigest()
+            if not isinstance(started, str) or started != now_sha:
+                raise ResultsError(
+                    f"{path}/config.toml is not the configuration the run started under (its "
+                    "SHA-256 differs from the manifest's): a run is resumed only as it began"
+                )
             if not holds_config(path, config):
                 raise ResultsError(f"{path}: the configuration to resume is not the folder's own")
             was, this = manifest.get("versions", {}).get("pymunk"), versions()["pymunk"]
@@ -207,9 +223,10 @@ class RunFolder:
         folder.write_json(self.path / "manifest.json", self.manifest)
 
     def record_files(self) -> None:
-        """Record every data file now written (size, rows, SHA-256) in the manifest, for
-        the checks of every read."""
+        """Record every file now written (size, rows, SHA-256) in the manifest, and write
+        it: every read checks them (the run's own images are drawn from the folder)."""
         self.manifest["files"] = folder.file_records(self.path)
+        self.write_manifest()
 
     def drop_checkpoints(self) -> None:
         """Remove the chutes' checkpoints: every result is written."""

@@ -21,3 +21,18 @@ def small_config(**feed: object) -> ExperimentConfig:
             StraightChute(name="narrow", width_m=0.05, length_m=0.3),
         ),
     )
+
+
+def rerecord(run_dir: object) -> None:
+    """Record a run folder's files in its manifest again, as they now are: a folder
+    damaged and then made consistent (by hand, or by someone else), so that the
+    readers' own checks speak, not the records'."""
+    import json
+    from pathlib import Path
+
+    from sandbox.store.folder import file_records
+
+    d = Path(str(run_dir))
+    manifest = json.loads((d / "manifest.json").read_text())
+    manifest["files"] = file_records(d)
+    (d / "manifest.json").write_text(json.dumps(manifest))

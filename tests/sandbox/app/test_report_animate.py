@@ -22,6 +22,7 @@ from sandbox.app.scoring import score_run
 from sandbox.errors import ConfigError, ResultsError
 from sandbox.store.folder import read_trajectories
 from tests.sandbox.app.test_sweep import TINY
+from tests.sandbox.helpers import rerecord
 
 
 @pytest.fixture(scope="module")
@@ -230,7 +231,7 @@ def _summary(run: Path, entry: dict[str, object]) -> None:
                 .read_text()
                 .replace('"format_version": 1', '"format_version": 99')
             ),
-            "format_version 99 is not one this version reads",
+            "format_version is not one this version reads",
         ),
     ],
 )
@@ -239,12 +240,11 @@ def test_report_of_damaged_run_folders(replicated: Path, tmp_path: Path, damage,
 
     run = tmp_path / "run"
     shutil.copytree(next((replicated / "runs").iterdir()), run)
-    # as a folder of an older version, whose manifest records no files: the summary's own
-    # checks speak (with the records, the changed summary is refused as changed)
-    manifest = json.loads((run / "manifest.json").read_text())
-    manifest.pop("files")
-    (run / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    # damaged and recorded again (a forged folder): the summary's own checks speak (with
+    # the first records, the changed summary is refused as changed)
     damage(run)
+    if (run / "manifest.json").read_text().count('"format_version": 1'):
+        rerecord(run)
     with pytest.raises(ResultsError, match=words):
         report.write_report(run)
     assert main(["report", str(run)]) == 2  # a clear error on the command line, no traceback

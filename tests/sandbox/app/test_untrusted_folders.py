@@ -11,6 +11,7 @@ import pytest
 import sandbox
 from sandbox.app.cli import main
 from tests.helpers import EXAMPLES
+from tests.sandbox.helpers import rerecord
 
 SMALL = {
     "feed": {"batches": 4},
@@ -87,9 +88,7 @@ def test_a_summary_naming_a_chute_the_config_lacks(
     summary = json.loads((run / "summary.json").read_text())
     summary["chutes"]["ghost"] = summary["chutes"]["s"]
     (run / "summary.json").write_text(json.dumps(summary))
-    manifest = json.loads((run / "manifest.json").read_text())
-    manifest.pop("files")  # as a folder of an older version: no records to catch it
-    (run / "manifest.json").write_text(json.dumps(manifest))
+    rerecord(run)  # a forged folder, consistent with its records
     assert main(["report", str(run)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "names chutes ['ghost']" in err[0]

@@ -181,7 +181,7 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
             assert r["models"][model]["l1"][0] == pytest.approx(0.0, abs=1e-9)  # its start
         assert r["l1"][0] == pytest.approx(0.0, abs=1e-9)  # the initial condition itself
         assert r["l1_ballistic"][0] == pytest.approx(0.0, abs=1e-9)
-        assert (default_run / f"compare_{name}.png").stat().st_size > 10_000
+        assert (default_run / f"compare_first3_{name}.png").stat().st_size > 10_000
     # batches meet on the bent chute (11 grains a batch in all 16), never on the straight
     assert out["straight"]["batches_meet_grains"] == 0.0
     assert out["bent"]["batches_meet_grains"] > 1.0
@@ -194,7 +194,7 @@ def test_compare_on_the_default_run(default_run, capsys) -> None:  # type: ignor
         assert thesis["mass_lost"][0] == pytest.approx(0.0, abs=1e-9)
     for name in ("straight", "bent"):  # fixed walls: the scheme keeps every grain
         assert max(abs(v) for v in out[name]["models"]["thesis"]["mass_lost"]) < 1e-9
-    saved = json.loads((default_run / "compare.json").read_text())
+    saved = json.loads((default_run / "compare_first3.json").read_text())
     assert saved["chutes"]["straight"]["l1"] == out["straight"]["l1"]
 
 

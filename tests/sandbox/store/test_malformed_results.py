@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from sandbox.app.cli import main
+from tests.sandbox.helpers import rerecord
 
 
 def _lines(path: Path, edit: Callable[[list[str]], list[str]]) -> None:
@@ -25,16 +26,21 @@ def _cell(lines: list[str], column: str, value: str) -> list[str]:
 
 
 def _unrecorded(damage: Callable[[Path], None]) -> Callable[[Path], None]:
-    """The damage done to a folder whose manifest records no files (as folders written
-    before files were recorded), so that the reader's own checks speak."""
+    """The damage done to a folder and then recorded in its manifest as if it were what
+    the run wrote (a forged folder), so that the reader's own checks speak."""
 
     def both(d: Path) -> None:
-        manifest = json.loads((d / "manifest.json").read_text())
-        manifest.pop("files", None)
-        (d / "manifest.json").write_text(json.dumps(manifest))
         damage(d)
+        rerecord(d)
 
     return both
+
+
+def _stripped(d: Path) -> None:
+    """The records taken out of the manifest: the checks cannot be switched off."""
+    manifest = json.loads((d / "manifest.json").read_text())
+    manifest.pop("files", None)
+    (d / "manifest.json").write_text(json.dumps(manifest))
 
 
 def _torn(d: Path) -> None:
@@ -48,7 +54,13 @@ CASES: list[tuple[str, Callable[[Path], None], str]] = [
     ("edited summary", lambda d: (d / "summary.json").write_text("{}"), "torn or was changed"),
     ("manifest a list", lambda d: (d / "manifest.json").write_text("[]"), "not a JSON object"),
     ("no exits", lambda d: (d / "exits.csv").unlink(), "exits.csv is missing"),
-    ("unrecorded no exits", _unrecorded(lambda d: (d / "exits.csv").unlink()), "does not exist"),
+    (
+        "unrecorded no exits",
+        _unrecorded(lambda d: (d / "exits.csv").unlink()),
+        "does not record ['exits.csv']",
+    ),
+    ("records taken out", _stripped, "it records no files"),
+    ("records taken out, then torn", lambda d: (_stripped(d), _torn(d)), "it records no files"),
     ("empty exits", _unrecorded(lambda d: (d / "exits.csv").write_text("")), "is empty"),
     (
         "missing column",
@@ -60,12 +72,12 @@ CASES: list[tuple[str, Callable[[Path], None], str]] = [
     (
         "non-numeric",
         _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "x", "abc"))),
-        "'abc' is not a number",
+        "column x: not a number",
     ),
     (
         "nan",
         _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "vy", "nan"))),
-        "is not finite",
+        "column vy: not finite",
     ),
     (
         "short row",
@@ -77,9 +89,25 @@ CASES: list[tuple[str, Callable[[Path], None], str]] = [
         lambda d: (d / "manifest.json").write_text(
             json.dumps({**json.loads((d / "manifest.json").read_text()), "format_version": 99})
         ),
-        "format_version 99",
+        "format_version is not one this version reads",
     ),
-    ("bad config", lambda d: (d / "config.toml").write_text("seed = 'one'\n"), "seed"),
+    (
+        "format_version true",
+        lambda d: (d / "manifest.json").write_text(
+            json.dumps({**json.loads((d / "manifest.json").read_text()), "format_version": True})
+        ),
+        "format_version is not one this version reads",
+    ),
+    (
+        "edited config",
+        lambda d: (d / "config.toml").write_text("seed = 2\n"),
+        "config.toml does not match its record",
+    ),
+    (
+        "bad config",
+        _unrecorded(lambda d: (d / "config.toml").write_text("seed = 'one'\n")),
+        "config.toml is not a configuration this toolkit reads",
+    ),
     (
         "a 200 kB field",
         _unrecorded(lambda d: _lines(d / "exits.csv", lambda ls: _cell(ls, "x", "9" * 200_000))),

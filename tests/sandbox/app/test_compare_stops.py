@@ -1,0 +1,116 @@
+"""``chute compare`` stops as run and sweep do: SIGINT or SIGTERM to its process group
+ends it within seconds with no worker left; it takes its folder's lock; a quick look is
+written beside a full comparison; a run that recorded a share of its grains is refused."""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from sandbox.app.cli import main
+
+
+def _group_alive(pgid: int) -> list[int]:
+    """The processes still in the process group ``pgid``."""
+    alive = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if fields[0] != "Z" and int(fields[2]) == pgid:
+            alive.append(int(entry.name))
+    return alive
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc for the process group")
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_large_compare_stops_within_seconds(default_run: Path, tmp_path: Path, sig) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run"
+    shutil.copytree(default_run, run)
+    p = subprocess.Popen(
+        [sys.executable, "-m", "sandbox", "compare", str(run), "--classes", "128", "--refine",
+         "8"],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
+    )  # fmt: skip
+    try:
+        time.sleep(8)  # the workers are spawned and at work
+        assert p.poll() is None, "the compare ended before it was stopped"
+        os.killpg(p.pid, sig)
+        start = time.monotonic()
+        p.wait(timeout=30)
+        took = time.monotonic() - start
+        deadline = time.monotonic() + 5
+        while _group_alive(p.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert took < 5, took
+        assert _group_alive(p.pid) == []
+        assert "interrupted" in p.stderr.read().decode()  # type: ignore[union-attr]
+        assert not (run / "compare.json").exists()
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+        p.stderr.close()  # type: ignore[union-attr]
+
+
+def test_a_quick_look_is_written_beside_a_full_comparison(
+    default_run: Path, tmp_path: Path
+) -> None:  # type: ignore[no-untyped-def]
+    run = tmp_path / "run"
+    shutil.copytree(default_run, run)
+    (run / "compare.json").write_text('{"full": true}')
+    args = ["compare", str(run), "--batches", "2", "--classes", "4", "--refine", "1"]
+    assert main(args) == 0
+    assert json.loads((run / "compare.json").read_text()) == {"full": True}  # kept
+    quick = json.loads((run / "compare_first2.json").read_text())
+    assert all(c.get("batches", 2) == 2 for c in quick["chutes"].values())
+    assert (run / "compare_first2_straight.png").is_file()
+
+
+def test_a_compare_waits_for_no_one_and_is_refused_while_another_writes(
+    default_run: Path, tmp_path: Path, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    from sandbox.store.folder import lock_folder, unlock_folder
+
+    run = tmp_path / "run"
+    shutil.copytree(default_run, run)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from sandbox.store.folder import "
+         "lock_folder; lock_folder(sys.argv[1]); print('held', flush=True); time.sleep(30)",
+         str(run)], stdout=subprocess.PIPE,
+    )  # fmt: skip
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == b"held"
+        assert main(["compare", str(run), "--batches", "2"]) == 2
+        assert "being written by another chute command" in capsys.readouterr().err
+    finally:
+        holder.kill()
+        holder.wait()
+        holder.stdout.close()  # type: ignore[union-attr]
+    lock_folder(run)  # free again once the other has gone
+    unlock_folder(run)
+
+
+def test_a_run_that_recorded_a_share_of_its_grains_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import sandbox
+
+    config = sandbox.configure(trajectory_every_grain=7, feed={"batches": 3},
+                               score={"frames": 4, "box_m": 0.005},
+                               chutes=[{"kind": "straight", "width_m": 0.05,
+                                        "length_m": 0.3}])  # fmt: skip
+    run = sandbox.simulate(config).save(tmp_path / "run")
+    assert main(["compare", str(run)]) == 2
+    err = capsys.readouterr().err
+    assert "one grain in 7" in err and not (run / "compare.json").exists()
