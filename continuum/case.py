@@ -275,6 +275,33 @@ def load(path: Path) -> Case:
     return from_dict(data, Path(path).parent)
 
 
+MAX_CELL_STEPS = 1e10
+"""The most cell-steps a case may plan (about an hour of marching): more is refused
+before the march, naming the keys that set it."""
+
+
+def planned_cell_steps(case: Case) -> float:
+    """The cell-steps the march will take, from the first step's length (the scheme's
+    CFL step at the initial state, or ``dt_max``): cells times the time to the last
+    output over that step."""
+    dt = case.scheme.max_dt(case.problem, case.state) if case.scheme.explicit else math.inf
+    if case.dt_max is not None:
+        dt = min(dt, case.dt_max)
+    span = float(case.times[-1]) - float(case.state.t)
+    if not math.isfinite(dt) or span <= 0:
+        return float(case.problem.grid.cells)
+    return case.problem.grid.cells * span / dt
+
+
 def run(case: Case, progress: Any = None) -> MarchResult:
-    """March the case to its output times."""
+    """March the case to its output times, refusing first a march beyond
+    :data:`MAX_CELL_STEPS`."""
+    work = planned_cell_steps(case)
+    if work > MAX_CELL_STEPS:
+        raise bad(
+            "output.times", [float(case.times[0]), float(case.times[-1])],
+            f"a march of at most {MAX_CELL_STEPS:.0e} cell-steps (grid.cells x the time to "
+            f"the last output / the step); this one plans {work:.3g}: fewer cells or an "
+            "earlier last output",
+        )  # fmt: skip
     return march(case.problem, case.scheme, case.state, case.times, case.dt_max, progress)

@@ -361,6 +361,10 @@ def cmd_continuum(args: argparse.Namespace, argv: Sequence[str]) -> int:
     return 0
 
 
+MAX_CLASS_CELLS = 1_000_000
+"""The most cells times velocity classes ``chute compare`` lets the class model take."""
+
+
 def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     """``chute compare``: a run's flow against the continuum models."""
     from ..store.folder import load_run, lock_folder, unlock_folder
@@ -369,6 +373,17 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise ConfigError(f"--classes = {args.classes} is not allowed: a whole number 4-256")
     if not 1 <= args.refine <= 16:
         raise ConfigError(f"--refine = {args.refine} is not allowed: a whole number 1-16")
+    work = args.cells * args.refine * args.classes
+    if work > MAX_CLASS_CELLS:  # the class model's cells x classes, each stepped
+        raise ConfigError(
+            f"--cells {args.cells} x --refine {args.refine} x --classes {args.classes} = "
+            f"{work:.3g} is not allowed: at most {MAX_CLASS_CELLS:.0e} cells x classes for "
+            "the class model (the defaults take 9600); lower one of them"
+        )
+    from ..compare.settings import CompareSettings
+
+    # the fields' settings checked now, before any file is read
+    CompareSettings(cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0)
     run_dir = Path(args.run_dir)
     config, _ = load_run(run_dir)  # the manifest checks of every command
     if config.trajectory_every_grain != 1:

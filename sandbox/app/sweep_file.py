@@ -40,6 +40,7 @@ import copy
 import functools
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
@@ -53,6 +54,9 @@ from ..config import ExperimentConfig
 from ..errors import ConfigError, bad, check_name
 
 _TOP = {"name", "base", "replicates", "axes", "points"}
+MAX_RUNS = 100_000
+"""The most runs (points times replicates) a sweep may have: a sweep file of a few
+lines could otherwise ask for 10^8 runs, their list alone gigabytes."""
 
 
 @dataclass(frozen=True)
@@ -207,11 +211,19 @@ def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:
             if not isinstance(v, list) or not v:
                 raise bad(f"axes.{k}", v, "a non-empty list of values")
         keys = tuple(axes)
+        count = math.prod(len(v) for v in axes.values())
+        if count * reps > MAX_RUNS:  # counted before a list of them is built
+            raise bad("axes", f"{' x '.join(str(len(v)) for v in axes.values())} values",
+                      f"a sweep of at most {MAX_RUNS} runs (points x replicates); this one "
+                      f"has {count * reps:.3g}")  # fmt: skip
         settings = [dict(zip(keys, combo, strict=True)) for combo in product(*axes.values())]
     elif "points" in data:
         pts = data["points"]
         if not isinstance(pts, list) or not pts or not all(isinstance(p, dict) for p in pts):
             raise bad("points", pts, "a non-empty list of [[points]] tables")
+        if len(pts) * reps > MAX_RUNS:
+            raise bad("points", f"{len(pts)} points",
+                      f"a sweep of at most {MAX_RUNS} runs (points x replicates)")  # fmt: skip
         settings = [_flatten(p) for p in pts]
         keys = tuple(dict.fromkeys(k for s in settings for k in s))
     else:

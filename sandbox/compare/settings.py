@@ -17,6 +17,10 @@ from ..errors import ConfigError
 Array = NDArray[np.float64]
 
 
+MAX_KERNEL_M = 0.05
+"""The widest coarse-graining kernel (metres)."""
+
+
 @dataclass(frozen=True, kw_only=True)
 class CompareSettings:
     """How fields are made and compared."""
@@ -44,8 +48,11 @@ class CompareSettings:
             raise ConfigError(
                 f"cells = {self.cells!r} is not allowed: a whole number from 10 to 100000"
             )
-        if not (self.width_m > 0):
-            raise ConfigError(f"width_m = {self.width_m!r} is not allowed: > 0 (metres)")
+        if not (0 < self.width_m <= MAX_KERNEL_M):
+            raise ConfigError(
+                f"width_m = {self.width_m!r} is not allowed: > 0 and <= {MAX_KERNEL_M:g} "
+                "(metres: a kernel wider than a chute smooths every profile flat)"
+            )
         if self.kernel not in ("gaussian", "lucy"):
             raise ConfigError(f"kernel = {self.kernel!r} is not allowed: gaussian or lucy")
         if not (self.tau0_s >= 0):

@@ -11,6 +11,7 @@ from analysis.ejection import EjectorArray
 
 from ..errors import bad
 from ..geometry import Chute, thesis_chutes
+from .budget import check_budget
 from .feedline import check_feed, line_count, line_counts, spawn_x, width_shares
 from .mixture import Mixture
 from .sections import FeedConfig, GrainConfig, PhysicsConfig, ScoreConfig
@@ -89,6 +90,7 @@ class ExperimentConfig:
         for chute, share in zip(self.chutes, shares, strict=True):
             check_feed(self.feed, self.mixture, self.physics_of(chute), chute, share)
         self._check_width_feed()
+        check_budget(self)  # the memory its frames and records will take, before any work
 
     def _check_width_feed(self) -> None:
         """Under ``"per_width"`` each chute's scaled batch line fits its inlet."""

@@ -24,11 +24,12 @@ The protocol:
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import platform
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 from types import TracebackType
@@ -115,6 +116,16 @@ def verify(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
     return folder.load_run(Path(run_dir))
 
 
+@contextlib.contextmanager
+def _unlocked_on_error(path: Path) -> Iterator[None]:
+    """The folder's lock let go where what is inside fails: no half-made start holds it."""
+    try:
+        yield
+    except BaseException:
+        folder.unlock_folder(path)
+        raise
+
+
 class RunFolder:
     """One run folder being written, holding its lock (see the module docstring)."""
 
@@ -143,16 +154,13 @@ class RunFolder:
                 f"it with chute run --resume {path}, or choose another --out"
             )
         path = folder.new_output_folder(Path(path))
-        try:
+        with _unlocked_on_error(path):
             text = cfgmod.to_toml(config)
             folder.write_atomic(path / "config.toml", text)
             manifest = new_manifest(config, "running", command, workers=workers)
             manifest["config_sha256"] = hashlib.sha256(text.encode()).hexdigest()
             run = cls(path, manifest, checkpoint_every_s)
             run.write_manifest()
-        except BaseException:
-            folder.unlock_folder(path)
-            raise
         return run
 
     @classmethod
@@ -164,7 +172,7 @@ class RunFolder:
         ``running`` with the time it was resumed."""
         path = Path(path)
         folder.lock_folder(path)  # not while another command writes it
-        try:
+        with _unlocked_on_error(path):
             manifest: dict[str, Any] = folder.read_json(path / "manifest.json")
             folder.check_version(manifest, path / "manifest.json")
             started = manifest.get("config_sha256")
@@ -189,9 +197,6 @@ class RunFolder:
             manifest.pop("files", None)  # recorded again when the run completes
             run = cls(path, manifest, checkpoint_every_s)
             run.write_manifest()
-        except BaseException:
-            folder.unlock_folder(path)
-            raise
         return run
 
     # -- 2. the files ------------------------------------------------------------------
