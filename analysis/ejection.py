@@ -59,8 +59,10 @@ class EjectorArray:
     """The share of grains that are defects."""
 
     def __post_init__(self) -> None:
-        for name, most in (("valve_pitch_m", 1.0), ("open_time_s", 1.0)):
-            check_number(f"ejector.{name}", getattr(self, name), lo=0, lo_open=True, hi=most)
+        # the least a valve's pitch (10 um) and open time (1 us) can be: smaller ones
+        # make footprint counts beyond any integer
+        for name, least in (("valve_pitch_m", 1e-5), ("open_time_s", 1e-6)):
+            check_number(f"ejector.{name}", getattr(self, name), lo=least, hi=1.0)
         check_number("ejector.jitter_s", self.jitter_s, lo=0, hi=1.0, unit="seconds")
         rule = whole_rule(self.valves_per_defect, lo=1, hi=1000)
         if rule is not None:

@@ -45,6 +45,11 @@ class Grid:
                 raise bad(f"grid.{key}", getattr(self, key), "a finite number")
         if not (self.x_right > self.x_left):
             raise bad("grid.x_right", self.x_right, f"must be > x_left = {self.x_left!r}")
+        span = self.x_right - self.x_left
+        if not (span >= 1e-9 * max(1.0, abs(self.x_left), abs(self.x_right)) and span >= 1e-12):
+            raise bad("grid.x_right", self.x_right,
+                      f"at least 1e-12 beyond x_left = {self.x_left!r} (cells of a width "
+                      "round-off cannot tell apart)")  # fmt: skip
 
     @property
     def dx(self) -> float:

@@ -150,6 +150,22 @@ class RunResult:
         """The chute names, in the configuration's order (``result.chutes``)."""
         return [c.name for c in self.config.chutes]
 
+    def _check_savable(self) -> None:
+        """The records as a run folder can hold them: finite, and as many exits per chute
+        as the summary counts (arrays changed after the run would be saved beside a
+        summary that no longer describes them)."""
+        for name, ex in self.exits.items():
+            _finite_columns(name, ex, "exit")
+            counted = self.summary.get("chutes", {}).get(name, {}).get("exited")
+            if counted is not None and int(counted) != len(ex):
+                raise ResultsError(
+                    f"chute {name!r}: {len(ex)} exit records, and its summary counts "
+                    f"{counted}: the records were changed after the run; simulate again, "
+                    "or score the records with sandbox.score"
+                )
+        for name, tr in self.trajectories.items():
+            _finite_columns(name, tr, "trajectory")
+
     @property
     def scores(self) -> dict[str, dict[str, Any]]:
         """Per chute, its scores (the keys of ``summary.json``'s ``scores``); a chute that
@@ -192,6 +208,7 @@ class RunResult:
         ['config.toml', 'exits.csv', 'manifest.json', 'snapshots.npz', 'summary.json',
          'trajectories.npz']
         """
+        self._check_savable()
         return experiment.write_run_folder(
             self.config,
             Path(folder),
@@ -202,6 +219,17 @@ class RunResult:
             images=images,
             command=["python", "sandbox.simulate"],
         )
+
+
+def _finite_columns(name: str, records: NDArray[Any], what: str) -> None:
+    """Every number of a chute's records finite (a :class:`ResultsError` naming it)."""
+    for column in column_names(records):
+        values = np.asarray(records[column])
+        if values.dtype.kind in "fi" and not np.all(np.isfinite(values)):
+            raise ResultsError(
+                f"chute {name!r}: its {what} column {column!r} holds values that are not "
+                "finite; a run folder of them could not be read back"
+            )
 
 
 def simulate(

@@ -209,6 +209,8 @@ def cmd_capacity(args: argparse.Namespace, argv: Sequence[str]) -> int:
         raise ConfigError(f"--workers = {args.workers} is not allowed: a whole number >= 1")
     target = cap.parse_target(args.target_loss)
     config = cfgmod.load(args.config)
+    if args.rates is not None and not args.rates.strip():
+        raise ConfigError("--rates = '' is not allowed: feed rates in t/h, comma-separated")
     rates = cap.parse_rates(args.rates) if args.rates else cap.default_rates(config)
     spec = cap.ladder(config, rates, args.replicates)  # every check before any work
     out = args.out or Path("sweeps") / spec.name

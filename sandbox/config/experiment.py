@@ -71,7 +71,7 @@ class ExperimentConfig:
             hi=self.physics.t_max_s,
             unit="seconds (0 records no trajectories)",
         )
-        check_int("trajectory_every_grain", self.trajectory_every_grain, lo=1)
+        check_int("trajectory_every_grain", self.trajectory_every_grain, lo=1, hi=10**9)
         if 0 < self.trajectory_interval_s < self.physics.dt_least_s:
             which = "physics.dt_s" if self.physics.dt_s > 0 else "physics.dt_min_s"
             raise bad(

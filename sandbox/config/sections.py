@@ -83,7 +83,7 @@ class PhysicsConfig:
     that a grain sliding freely tends to v_t (thesis 2.32-2.35: ~4.5 m/s); 0: off."""
 
     def __post_init__(self) -> None:
-        check_number("physics.gravity_m_s2", self.gravity_m_s2, lo=0, unit="m/s^2")
+        check_number("physics.gravity_m_s2", self.gravity_m_s2, lo=0, hi=1000, unit="m/s^2")
         check_number(
             "physics.incline_deg",
             self.incline_deg,
@@ -154,8 +154,12 @@ class PhysicsConfig:
             "physics.air_terminal_speed_m_s",
             self.air_terminal_speed_m_s,
             lo=0,
+            hi=MAX_SPEED_M_S,
             unit="m/s; 0 turns air drag off",
         )
+        if 0 < self.air_terminal_speed_m_s < 0.01:  # the drag constant g/v_t^2 overflows
+            raise bad("physics.air_terminal_speed_m_s", self.air_terminal_speed_m_s,
+                      "0 (no air drag) or at least 0.01 m/s")  # fmt: skip
 
     @property
     def adaptive(self) -> bool:
@@ -439,7 +443,7 @@ class FeedConfig:
             "feed.u_distribution", self.u_distribution, ("uniform", "normal", "cosine", "thesis")
         )
         check_number(
-            "feed.u_wavelength_m", self.u_wavelength_m, lo=0, hi=MAX_LENGTH_M, lo_open=True,
+            "feed.u_wavelength_m", self.u_wavelength_m, lo=1e-5, hi=MAX_LENGTH_M,
             unit="metres",
         )  # fmt: skip
         for key in ("u_fluctuation_m_s", "v_mean_m_s", "v_fluctuation_m_s"):

@@ -14,12 +14,15 @@ Per chute, in the output folder:
   :data:`CORNER_SEGMENTS` segments) with the same data per cell, so ParaView draws rice
   as rice.
 
-Every file is written to a temporary name and renamed into place.
+Every file is written into a hidden folder beside the output, and the folder renamed
+into place once all of it is written: a killed export leaves nothing half-done, and
+the next one starts afresh.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -30,11 +33,13 @@ import meshio
 import numpy as np
 from numpy.typing import NDArray
 
+from ..errors import ResultsError
 from ..geometry import Chute
-from .folder import new_output_folder, unlock_folder, write_atomic
+from .folder import lock_folder, new_output_folder, unlock_folder, write_atomic
 
 
-def _write_mesh(path: Path, mesh: meshio.Mesh) -> None:
+def write_mesh(path: Path, mesh: meshio.Mesh) -> None:
+    """``mesh`` as a binary ``.vtu`` at ``path``, through a temporary file and a rename."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".vtu")
     os.close(fd)
     try:
@@ -154,7 +159,10 @@ def export_vtk(
     >>> [p.name for p in paths], back.point_data["grain_id"].tolist()
     (['straight.pvd', 'straight_walls.vtu'], [0, 1])
     """
-    out_dir = new_output_folder(Path(out_dir))
+    final = Path(out_dir)
+    if final.exists() and (not final.is_dir() or any(final.iterdir())):
+        raise ResultsError(f"output folder {final} exists and is not empty: choose another --out")
+    out_dir = _partial_folder(final)
     written = []
     for chute in chutes:
         cols = trajectories.get(chute.name)
@@ -163,20 +171,36 @@ def export_vtk(
             times = np.unique(cols["t"])
             for k, t in enumerate(times):
                 name = f"{chute.name}_{k:04d}.vtu"
-                _write_mesh(out_dir / name, frame_mesh(cols, cols["t"] == t))
+                write_mesh(out_dir / name, frame_mesh(cols, cols["t"] == t))
                 entries.append((float(t), name))
                 if outline is not None:
                     name = f"{chute.name}_outline_{k:04d}.vtu"
-                    _write_mesh(out_dir / name, outline_mesh(cols, cols["t"] == t, outline))
+                    write_mesh(out_dir / name, outline_mesh(cols, cols["t"] == t, outline))
                     shapes.append((float(t), name))
         pvd = out_dir / f"{chute.name}.pvd"
         write_atomic(pvd, _pvd(entries))
         walls = out_dir / f"{chute.name}_walls.vtu"
-        _write_mesh(walls, walls_mesh(chute))
+        write_mesh(walls, walls_mesh(chute))
         written += [pvd, walls]
         if outline is not None:
             shapes_pvd = out_dir / f"{chute.name}_outline.pvd"
             write_atomic(shapes_pvd, _pvd(shapes))
             written.append(shapes_pvd)
+    if final.is_dir():
+        final.rmdir()  # empty, checked above
+    os.replace(out_dir, final)  # all of it, or none: a killed export leaves no half folder
     unlock_folder(out_dir)
-    return written
+    return [final / p.name for p in written]
+
+
+def _partial_folder(final: Path) -> Path:
+    """A hidden folder beside ``final`` to write the export into, locked; one left by an
+    export that was killed is taken over (refused while another export writes it)."""
+    partial = final.parent / f".{final.name}.partial"
+    if partial.is_symlink():
+        raise ResultsError(f"{partial} is a symbolic link: it is never followed")
+    if partial.exists():
+        lock_folder(partial)  # refused while another export is writing it
+        shutil.rmtree(partial)
+        unlock_folder(partial)
+    return new_output_folder(partial)

@@ -80,3 +80,20 @@ def test_numpy_scalars_are_taken_as_their_values() -> None:
     assert sandbox.config.to_toml(a) == sandbox.config.to_toml(b)
     assert sandbox.simulate(sandbox.configure(SMALL), workers=np.int64(1)).chutes == ["straight"]
     assert json.loads(json.dumps(sandbox.config.to_dict(a)))["seed"] == 3
+
+
+def test_save_refuses_records_a_folder_could_not_hold(tmp_path: Path) -> None:
+    result = sandbox.simulate(sandbox.configure(SMALL))
+    result.exits["straight"]["vy"][3] = np.nan
+    with pytest.raises(ResultsError, match="column 'vy' holds values that are not finite"):
+        result.save(tmp_path / "nan")
+    assert not (tmp_path / "nan").exists()
+
+
+def test_save_refuses_records_changed_after_the_run(tmp_path: Path) -> None:
+    import dataclasses
+
+    result = sandbox.simulate(sandbox.configure(SMALL))
+    cut = dataclasses.replace(result, exits={"straight": result.exits["straight"][:10]})
+    with pytest.raises(ResultsError, match="10 exit records, and its summary counts"):
+        cut.save(tmp_path / "cut")

@@ -112,3 +112,26 @@ def test_rice_is_exported_with_its_angle_and_outline(rice_run: Path, capsys) -> 
     along = ((pts - pts.mean(axis=1, keepdims=True)) * axis[:, None, :]).sum(-1)
     np.testing.assert_allclose(np.ptp(along, axis=1), gr.length_m, rtol=1e-6)
     assert np.ptp(traj["angle"]) > 0.01  # the grains turn: the test sees the angle
+
+
+def test_an_export_stopped_midway_leaves_nothing_and_the_next_one_completes(
+    run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:  # type: ignore[no-untyped-def]
+    from sandbox.store import vtk
+
+    real, count = vtk.write_mesh, {"n": 0}
+
+    def dies_on_the_fifth(path: Path, mesh: object) -> None:
+        count["n"] += 1
+        if count["n"] == 5:
+            raise KeyboardInterrupt
+        real(path, mesh)  # type: ignore[arg-type]
+
+    out = tmp_path / "vtk"
+    monkeypatch.setattr(vtk, "write_mesh", dies_on_the_fifth)
+    assert main(["export", str(run), "--vtk", "--out", str(out)]) == 130  # interrupted
+    assert not out.exists()  # no half folder where the user looks
+    monkeypatch.setattr(vtk, "write_mesh", real)
+    assert main(["export", str(run), "--vtk", "--out", str(out)]) == 0
+    assert (out / "straight.pvd").is_file() or any(out.glob("*.pvd"))
+    assert not any(p.name.startswith(".") for p in tmp_path.iterdir())
