@@ -122,10 +122,14 @@ USER_PAGES = [
     "docs/theory/scores.md",
     "docs/theory/continuum.md",
     "docs/theory/validation.md",
+    "docs/theory/model.md",
+    "docs/theory/kinetic.md",
+    "docs/theory/index.md",
     "docs/reference/run-folder.md",
+    "docs/reference/layout.md",
 ]
-"""The pages whose prose holds no measured figure (the theory of the step and of the
-kinetic models still quote their studies' figures: they are to move to results files)."""
+"""Every page of the site written by hand (the generated pages render the results
+files)."""
 
 
 @pytest.mark.parametrize("page", USER_PAGES)
