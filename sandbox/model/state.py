@@ -21,6 +21,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import zipfile
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -167,8 +168,9 @@ def load_state(blob: bytes, config: ExperimentConfig, chute: Chute) -> LoopState
         with np.load(io.BytesIO(blob), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
         meta = json.loads(str(arrays.pop("meta")))
-    except (OSError, ValueError, KeyError, EOFError) as exc:
-        raise ResultsError(f"not a chute checkpoint: {exc}") from None
+    except (OSError, ValueError, KeyError, EOFError, TypeError, AttributeError,
+            zipfile.BadZipFile) as exc:  # fmt: skip  # a .npy, a torn or foreign file
+        raise ResultsError(f"not a chute checkpoint ({type(exc).__name__})") from None
     fmt = _get(meta, "format")
     if not isinstance(meta, dict) or fmt not in (1, CHECKPOINT_FORMAT):
         raise ResultsError(f"a checkpoint of format {fmt!r}, not {CHECKPOINT_FORMAT}")

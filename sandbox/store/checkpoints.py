@@ -12,6 +12,7 @@ from __future__ import annotations
 import io
 import json
 import math
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -120,8 +121,9 @@ def result_from_bytes(blob: bytes, where: Path | str = "checkpoint") -> ChuteRes
             trajectories=traj,
             invariants={str(k): float(v) for k, v in dict(meta["invariants"]).items()},
         )
-    except (OSError, ValueError, KeyError, TypeError, EOFError) as exc:
-        raise ResultsError(f"{where} does not hold a chute result: {exc}") from None
+    except (OSError, ValueError, KeyError, TypeError, EOFError, AttributeError,
+            zipfile.BadZipFile) as exc:  # fmt: skip  # a .npy, a torn or foreign file
+        raise ResultsError(f"{where} does not hold a chute result ({type(exc).__name__})") from None
     lengths = {len(v) for v in exits.values()}
     if len(lengths) > 1 or not all(math.isfinite(v) for v in result.invariants.values()):
         raise ResultsError(f"{where} does not hold a chute result: its columns are damaged")

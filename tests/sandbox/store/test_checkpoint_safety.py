@@ -123,3 +123,31 @@ def test_a_result_round_trips(tmp_path: Path) -> None:
     link = Checkpoints(tmp_path)
     with pytest.raises(ResultsError, match="not a regular file"):
         link.result("link")
+
+
+def _npy() -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, np.arange(5.0))
+    return buf.getvalue()
+
+
+@pytest.mark.parametrize(
+    "blob",
+    [b"PK\x03\x04 torn zip", b"\x00" * 64, _npy(), b""],
+    ids=["torn zip", "garbage", "a .npy", "empty"],
+)
+def test_a_torn_or_foreign_checkpoint_is_one_clear_error(blob: bytes) -> None:
+    """Truncated or garbage ``.state.npz`` and ``.result.npz``, and a ``.npy`` given as
+    one: a ResultsError naming what is wrong, never ``BadZipFile`` or ``AttributeError``."""
+    with pytest.raises(ResultsError, match="not a chute checkpoint"):
+        load_state(blob, CONFIG, CONFIG.chutes[0])
+    with pytest.raises(ResultsError, match="does not hold a chute result"):
+        result_from_bytes(blob, "x.result.npz")
+
+
+def test_a_result_cut_short_is_one_clear_error() -> None:
+    from sandbox.model.pool import simulate_all
+
+    blob = result_to_bytes(simulate_all(CONFIG, workers=1)[0])
+    with pytest.raises(ResultsError, match="does not hold a chute result"):
+        result_from_bytes(blob[: len(blob) // 2], "x.result.npz")
