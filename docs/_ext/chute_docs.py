@@ -73,7 +73,7 @@ def _md(text: str) -> str:
 
 
 # -- the configuration --------------------------------------------------------------
-def _field_docs(cls: type) -> dict[str, str]:
+def field_docs(cls: type) -> dict[str, str]:
     """The docstrings written under a dataclass's fields (or ``#:`` comments above
     them), its base classes' first."""
     out: dict[str, str] = {}
@@ -108,7 +108,7 @@ def _own_field_docs(cls: type) -> dict[str, str]:
     return out
 
 
-def _field_bounds(cls: type) -> dict[str, str]:
+def field_bounds(cls: type) -> dict[str, str]:
     """The bounds a class's checks state with literal numbers: ``check_number("x.key",
     ..., lo=0, hi=1)`` as ``> 0 and <= 1`` (a check built in a loop is not read)."""
     try:
@@ -196,7 +196,7 @@ def config_page() -> str:
            "error they give) and meaning. A run folder's `config.toml` is the resolved "
            "configuration, every key written out.\n"]  # fmt: skip
     for title, cls, note in config_sections():
-        docs, bounds = _field_docs(cls), _field_bounds(cls)
+        docs, bounds = field_docs(cls), field_bounds(cls)
         out += [f"## {title}\n", (cls.__doc__ or "").strip().split("\n\n")[0] + "\n"]
         if note:
             out.append(f"({note})\n")
