@@ -354,7 +354,9 @@ class KineticModel:
         numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit for bit)."""
         t = self.table
         if compiled.enabled():
-            return compiled.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
+            fast = compiled.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
+            if fast is not None:
+                return fast
         pairs = t.g * f[:, t.j] * f[:, t.k]  # collisions per metre per second
         return np.asarray((self.gain @ pairs.T).T, dtype=float)
 

@@ -13,6 +13,8 @@ the same with and without numba.
 
 from __future__ import annotations
 
+import pickle
+import warnings
 from typing import Any
 
 import numpy as np
@@ -27,9 +29,35 @@ Ints = NDArray[np.int64]
 _compile = jit.compile_loop
 
 
+_DAMAGED: list[str] = []
+"""The loops whose cache numba could not read (in this process): the numpy path runs."""
+
+_CACHE_ERRORS = (pickle.UnpicklingError, EOFError)
+"""What numba raises where its cache files on disk are damaged."""
+
+
 def enabled() -> bool:
-    """The policy of :mod:`continuum.jit`: numba installed, not switched off."""
-    return jit.enabled()
+    """The policy of :mod:`continuum.jit`: numba installed, not switched off, and its
+    cache of these loops readable (a damaged one turns them off for the process)."""
+    return jit.enabled() and not _DAMAGED
+
+
+def _call(loop: Any, *args: Any) -> Any:
+    """``loop(*args)``, or None where numba cannot read its cache: the numpy path then
+    computes the same numbers, and a warning says so once."""
+    try:
+        return loop(*args)
+    except _CACHE_ERRORS as exc:
+        if not _DAMAGED:
+            warnings.warn(
+                f"numba's cache of the class model's loops is damaged ({type(exc).__name__}); "
+                "the numpy path runs, with the same numbers (delete the __pycache__ folder "
+                "of continuum/kinetic, or NUMBA_CACHE_DIR, to compile them afresh)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+        _DAMAGED.append(type(exc).__name__)
+        return None
 
 
 def cached_on_disk() -> bool:
@@ -54,15 +82,18 @@ def heun_step(
     then says so)."""
     _, w0, dl0, dw0 = at_t
     _, w1, dl1, dw1 = at_end
-    out, ok = _heun(r, u, xi_faces, w0, dl0, dw0, w1, dl1, dw1, dt, e_w)
+    got = _call(_heun, r, u, xi_faces, w0, dl0, dw0, w1, dl1, dw1, dt, e_w)
+    if got is None:
+        return None
+    out, ok = got
     return out if ok else None
 
 
-def collision_rate(f: Array, j: Ints, k: Ints, g: Array, gain: Any) -> Array:
-    """:meth:`KineticModel.collision_rate` compiled; ``gain`` the CSR matrix."""
-    return np.asarray(
-        _collision_rate(f, j, k, g, gain.indptr, gain.indices, gain.data), dtype=float
-    )
+def collision_rate(f: Array, j: Ints, k: Ints, g: Array, gain: Any) -> Array | None:
+    """:meth:`KineticModel.collision_rate` compiled; ``gain`` the CSR matrix. None where
+    numba's cache is damaged (the numpy path then runs)."""
+    got = _call(_collision_rate, f, j, k, g, gain.indptr, gain.indices, gain.data)
+    return None if got is None else np.asarray(got, dtype=float)
 
 
 # the loops, compiled by numba at their first call

@@ -124,3 +124,37 @@ def test_with_nowhere_to_cache_the_loops_still_compile(monkeypatch) -> None:
     finally:
         monkeypatch.undo()
         importlib.reload(kinetic_jit)
+
+
+def test_a_damaged_numba_cache_falls_back_to_the_same_numbers(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """numba's cache files damaged on disk (a full disk, a killed write): the class model
+    warns once and runs on numpy, giving the same numbers, instead of an
+    ``UnpicklingError`` traceback."""
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import numpy as np\n"
+        "from continuum.kinetic import KineticModel, VelocityClasses\n"
+        "m = KineticModel(0.1, 20, VelocityClasses.spanning(8, 0.5), 0.5, 0.9)\n"
+        "f = np.random.default_rng(1).random((20, 8))\n"
+        "print(repr(float(m.collision_rate(f).sum())))\n"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    env.pop("CHUTE_NO_JIT", None)
+
+    def run() -> subprocess.CompletedProcess[str]:
+        return subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                              env=env, timeout=300)  # fmt: skip
+
+    first = run()
+    assert first.returncode == 0, first.stderr
+    damaged = [p for p in (tmp_path / "cache").rglob("*") if p.suffix in (".nbi", ".nbc")]
+    assert damaged, "numba wrote no cache to damage"
+    for p in damaged:
+        p.write_bytes(b"garbage")
+    second = run()
+    assert second.returncode == 0, second.stderr
+    assert second.stdout == first.stdout  # the numpy path's numbers: the same, bit for bit
+    assert second.stderr.count("numba's cache of the class model's loops is damaged") == 1
