@@ -11,11 +11,14 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import config as cfgmod
 from ..errors import ConfigError, ResultsError
 from .tables import compare_table, score_table
+
+if TYPE_CHECKING:  # imported by the command that needs it, not at start-up
+    from ..compare.settings import CompareSettings
 
 
 def _default_out(name: str) -> Path:
@@ -385,7 +388,9 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     from ..compare.settings import CompareSettings
 
     # the fields' settings checked now, before any file is read
-    CompareSettings(cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0)
+    settings = CompareSettings(
+        cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
+    )
     run_dir = Path(args.run_dir)
     config, _ = load_run(run_dir)  # the manifest checks of every command
     if config.trajectory_every_grain != 1:
@@ -398,18 +403,19 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
     stem = "compare" if args.batches is None else f"compare_first{args.batches}"
     lock_folder(run_dir)  # one writer: two compares never mix their files
     try:
-        return _compare_into(args, run_dir, config, stem)
+        return _compare_into(args, run_dir, config, stem, settings)
     finally:
         unlock_folder(run_dir)
 
 
-def _compare_into(args: argparse.Namespace, run_dir: Path, config: Any, stem: str) -> int:
+def _compare_into(
+    args: argparse.Namespace, run_dir: Path, config: Any, stem: str, settings: CompareSettings
+) -> int:
     """:func:`cmd_compare` once the folder is checked and locked."""
     import os
 
     from ..compare.batches import first_batches
     from ..compare.models import ModelOptions, ModelsComparison, compare_models
-    from ..compare.settings import CompareSettings
     from ..draw.compare import models_figure
     from ..model.stop import sigterm_raises
     from ..store.folder import read_trajectories, save_figure, write_json
@@ -417,9 +423,6 @@ def _compare_into(args: argparse.Namespace, run_dir: Path, config: Any, stem: st
     if not os.access(run_dir, os.W_OK):
         raise ResultsError(f"{run_dir} is not writable: chute compare writes {stem}.json there")
     traj = first_batches(read_trajectories(run_dir / "trajectories.npz"), args.batches)
-    settings = CompareSettings(
-        cells=args.cells, width_m=args.width_m, kernel=args.kernel, tau0_s=args.tau0
-    )
     diagram = None
     if args.diagram:
         from continuum.wave import diagrams as dg

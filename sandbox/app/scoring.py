@@ -247,11 +247,9 @@ def score_run(
 def unlike_runs(a: ExperimentConfig, b: ExperimentConfig) -> list[str]:
     """How two runs' feeds and grains differ (empty where they do not): the sections a
     comparison of their chutes takes to be the same."""
-    out = []
-    for section in ("feed", "grains", "grain_types"):
-        if to_dict(a).get(section) != to_dict(b).get(section):
-            out.append(f"their [{section}] differ")
-    return out
+    da, db = to_dict(a), to_dict(b)
+    return [f"their [{s}] differ" for s in ("feed", "grains", "grain_types")
+            if da.get(s) != db.get(s)]  # fmt: skip
 
 
 def ranking(scores: dict[str, dict[str, Any]]) -> list[str]:

@@ -11,7 +11,13 @@ import os
 from typing import Any
 
 from ..errors import ConfigError
-from .feedline import line_x, max_speed_m_s, resolved_duration_s, resolved_rate_grains_s
+from .feedline import (
+    line_x,
+    max_speed_m_s,
+    resolved_duration_s,
+    resolved_rate_grains_s,
+    transit_s,
+)
 
 DEFAULT_BUDGET_GIB = 4.0
 """The memory a command may plan to take (GiB), unless ``CHUTE_MEMORY_GIB`` says more."""
@@ -38,13 +44,6 @@ def budget_bytes() -> float:
     return gib * 2**30
 
 
-def _transit_s(config: Any, length_m: float, g: float) -> float:
-    """About how long a grain takes down a chute (free fall from the inlet speed)."""
-    v0 = config.feed.v_mean_m_s
-    v1 = math.sqrt(max(0.0, v0 * v0 + 2.0 * g * length_m))
-    return 2.0 * length_m / (v0 + v1) if v0 + v1 > 0 else config.physics.t_max_s
-
-
 def _feed_span_s(config: Any) -> float:
     """How long grains go on entering: the batches' releases, or a continuous feed."""
     fd = config.feed
@@ -61,7 +60,7 @@ def check_budget(config: Any) -> None:
     sc, fd = config.score, config.feed
     for chute in config.chutes:
         ph = config.physics_of(chute)
-        transit = min(_transit_s(config, chute.length_m, ph.g_along_m_s2), ph.t_max_s)
+        transit = min(transit_s(fd, ph, chute), ph.t_max_s)
         span = min(_feed_span_s(config) + transit, ph.t_max_s)
         speed = sc.scan_speed_m_s or max_speed_m_s(fd, ph, chute)
         left, right = chute.walls()

@@ -225,6 +225,14 @@ def clear_time_s(feed: FeedConfig, mixture: Mixture, physics: PhysicsConfig) -> 
     return 2.0 * d / (v + math.sqrt(v * v + 2.0 * g * d))
 
 
+def transit_s(feed: FeedConfig, physics: PhysicsConfig, chute: Chute) -> float:
+    """About how long a grain of the feed takes down ``chute``: free fall from the mean
+    inlet speed over its length (inf when nothing moves it)."""
+    v0, g = feed.v_mean_m_s, physics.g_along_m_s2
+    v1 = math.sqrt(max(0.0, v0 * v0 + 2.0 * g * chute.length_m))
+    return 2.0 * chute.length_m / (v0 + v1) if v0 + v1 > 0 else math.inf
+
+
 def max_speed_m_s(feed: FeedConfig, physics: PhysicsConfig, chute: Chute) -> float:
     """The nominal top speed on the chute: the fastest inlet speed plus free fall
     over the chute's length. Collisions can push a few grains past it (oblique

@@ -24,7 +24,6 @@ checkpoint of it is data (arrays and a JSON text), from which the space is rebui
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import ExperimentConfig, Mixture
-from ..config.feedline import line_x, resolved_duration_s, resolved_rate_grains_s
+from ..config.feedline import line_x, resolved_duration_s, resolved_rate_grains_s, transit_s
 from ..geometry import Chute
 from . import world
 from .energy import check_energy
@@ -92,21 +91,15 @@ def _plan(config: ExperimentConfig, chute: Chute) -> _Plan:
         continuous=continuous,
         rate=rate,
         planned=planned,
-        at_once=int(min(planned, rate * _transit_s(config, chute))) if continuous else planned,
+        at_once=int(min(planned, rate * transit_s(config.feed, config.physics, chute)))
+        if continuous
+        else planned,
         # rice turns in any contact; disks only under contact friction
         spins=gr.rice or ph.friction_grain_grain > 0 or ph.friction_grain_wall > 0,
         wall_left=wall_left,
         wall_right=wall_right,
         ridges=chute.ridges(),
     )
-
-
-def _transit_s(config: ExperimentConfig, chute: Chute) -> float:
-    """About how long a grain of the feed takes down ``chute``: free fall from the mean
-    inlet speed over its length (inf when nothing moves it)."""
-    v0, g = config.feed.v_mean_m_s, config.physics.g_along_m_s2
-    v1 = math.sqrt(max(0.0, v0 * v0 + 2.0 * g * chute.length_m))
-    return 2.0 * chute.length_m / (v0 + v1) if v0 + v1 > 0 else math.inf
 
 
 def planned_grains(config: ExperimentConfig, chute: Chute) -> int:
