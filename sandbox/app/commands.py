@@ -401,17 +401,30 @@ def cmd_compare(args: argparse.Namespace, argv: Sequence[str]) -> int:
         )
     # a quick look (--batches) is written beside a full comparison, never over it
     stem = "compare" if args.batches is None else f"compare_first{args.batches}"
-    lock_folder(run_dir)  # one writer: two compares never mix their files
+    out_dir = run_dir if args.out is None else Path(args.out)
+    if args.out is not None:
+        if out_dir.is_symlink() or (out_dir.exists() and not out_dir.is_dir()):
+            raise ConfigError(f"--out = {str(out_dir)!r} is not allowed: it must be a folder")
+        try:
+            out_dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ResultsError(f"--out {out_dir}: cannot make it ({exc.strerror})") from None
+    lock_folder(out_dir)  # one writer: two compares never mix their files
     try:
-        return _compare_into(args, run_dir, config, stem, settings)
+        return _compare_into(args, run_dir, config, stem, settings, out_dir)
     finally:
-        unlock_folder(run_dir)
+        unlock_folder(out_dir)
 
 
 def _compare_into(
-    args: argparse.Namespace, run_dir: Path, config: Any, stem: str, settings: CompareSettings
+    args: argparse.Namespace,
+    run_dir: Path,
+    config: Any,
+    stem: str,
+    settings: CompareSettings,
+    out_dir: Path,
 ) -> int:
-    """:func:`cmd_compare` once the folder is checked and locked."""
+    """:func:`cmd_compare` once the folder is checked and the output folder locked."""
     import os
 
     from ..compare.batches import first_batches
@@ -420,8 +433,11 @@ def _compare_into(
     from ..model.stop import sigterm_raises
     from ..store.folder import read_trajectories, save_figure, write_json
 
-    if not os.access(run_dir, os.W_OK):
-        raise ResultsError(f"{run_dir} is not writable: chute compare writes {stem}.json there")
+    if not os.access(out_dir, os.W_OK):
+        hint = "; --out DIR writes elsewhere" if out_dir == run_dir else ""
+        raise ResultsError(
+            f"{out_dir} is not writable: chute compare writes {stem}.json there{hint}"
+        )
     traj = first_batches(read_trajectories(run_dir / "trajectories.npz"), args.batches)
     diagram = None
     if args.diagram:
@@ -440,13 +456,13 @@ def _compare_into(
     # numbers without their figures
     for name, r in results.items():
         if isinstance(r, ModelsComparison):
-            save_figure(models_figure(name, r), run_dir / f"{stem}_{name}.png", 150)
-    write_json(run_dir / f"{stem}.json", summary)
+            save_figure(models_figure(name, r), out_dir / f"{stem}_{name}.png", 150)
+    write_json(out_dir / f"{stem}.json", summary)
     if args.json:
         print(json.dumps(out, indent=2, allow_nan=True))
         return 0
     print(compare_table(out))
-    print(f"\nwritten: {run_dir / (stem + '.json')} and {stem}_<chute>.png")
+    print(f"\nwritten: {out_dir / (stem + '.json')} and {stem}_<chute>.png")
     return 0
 
 

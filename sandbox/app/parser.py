@@ -304,6 +304,8 @@ COMPARE = Command(
         Option("--batches", "compare only each chute's first N batches, N >= 2 (all): a "
                "quick look, written to compare_firstN.json and compare_firstN_<chute>.png "
                "beside a full comparison, never over it", type=int, metavar="N"),
+        _out("write compare.json and the figures into this folder instead of the run "
+             "folder (made if missing): for a run folder you cannot write to"),
     ),
 )  # fmt: skip
 

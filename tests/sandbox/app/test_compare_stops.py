@@ -114,3 +114,38 @@ def test_a_run_that_recorded_a_share_of_its_grains_is_refused(tmp_path: Path, ca
     assert main(["compare", str(run)]) == 2
     err = capsys.readouterr().err
     assert "one grain in 7" in err and not (run / "compare.json").exists()
+
+
+def _bytes_of(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def test_a_folder_that_cannot_be_written_is_refused_before_the_work_and_out_writes_elsewhere(
+    default_run: Path, tmp_path: Path, capsys, monkeypatch
+) -> None:  # type: ignore[no-untyped-def]
+    import sandbox.compare.models as models
+
+    run = tmp_path / "run"
+    shutil.copytree(default_run, run)
+    before = _bytes_of(run)
+    real_access = os.access
+    # the run folder as a user without write access sees it (the suite may run as root,
+    # for whom chmod does not refuse)
+    monkeypatch.setattr(os, "access", lambda p, mode: False if Path(p) == run and mode == os.W_OK
+                        else real_access(p, mode))  # fmt: skip
+    started = []
+    real_compare = models.compare_models
+    monkeypatch.setattr(models, "compare_models",
+                        lambda *a, **k: started.append(1) or real_compare(*a, **k))  # fmt: skip
+    assert main(["compare", str(run), "--batches", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "is not writable" in err and "--out DIR" in err and not started
+    out = tmp_path / "elsewhere" / "cmp"
+    assert main(["compare", str(run), "--batches", "2", "--out", str(out)]) == 0
+    assert started and _bytes_of(run) == before
+    written = json.loads((out / "compare_first2.json").read_text())
+    assert set(written["chutes"]) == set(json.loads((run / "summary.json").read_text())["chutes"])
+    assert sorted(p.name for p in out.glob("compare_first2_*.png"))
+    (tmp_path / "a-file").write_text("x")
+    assert main(["compare", str(run), "--batches", "2", "--out", str(tmp_path / "a-file")]) == 2
+    assert "--out" in capsys.readouterr().err
