@@ -6,10 +6,13 @@ from __future__ import annotations
 import sys
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 
 import matplotlib
 
 from ..errors import ConfigError, ResultsError
+from ..model.stop import Terminated
+from ..store.run_folder import folder_status
 from . import commands
 from .parser import parser as parser_of_commands
 
@@ -39,15 +42,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"chute {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Terminated) as exc:
+        # a stop may come at any moment, also between a command's own handlers
         hint = ""
         if args.command == "run":
             folder = args.resume or args.out
-            hint = f"; continue it with: chute run --resume {folder}" if folder else ""
+            if folder and folder_status(Path(folder)) == "complete":
+                hint = f"; the run had completed: {folder} is whole"
+            elif folder:
+                hint = f"; continue it with: chute run --resume {folder}"
         elif args.command == "sweep":
             hint = "; run the same command again to continue"
         print(f"chute {args.command}: interrupted{hint}", file=sys.stderr)
-        return 130
+        return 143 if isinstance(exc, Terminated) else 130
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from ..errors import ResultsError
 from ..model.pool import simulate_all
 from ..model.records import INVARIANT_LIMITS, ChuteResult, violations
 from ..model.run import planned_grains
-from ..model.stop import STOP, sigterm_raises
+from ..model.stop import STOP, Terminated, sigterm_raises
 from ..store import folder
 from ..store.folder import load_run, save_figure
 from ..store.run_folder import Columns, RunFolder
@@ -121,11 +121,6 @@ def animate_run(
         dpi=animation.ANIMATION_DPI if dpi is None else dpi,
         every=every,
     )
-
-
-class Terminated(Exception):
-    """A SIGTERM, raised in the run's main thread so that its manifest says
-    ``interrupted``."""
 
 
 def run_experiment(

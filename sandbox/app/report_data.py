@@ -106,14 +106,20 @@ def setting_text(setting: tuple[tuple[str, str], ...]) -> str:
 def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
     """Every complete run's per-chute scores, and facts about the folder."""
     folder = Path(folder)
-    if (folder / "sweep.toml").exists():
-        spec = sweep.load(folder / "sweep.toml")
+    marker = regular_file_inside(folder, folder / "sweep.toml")  # never through a link
+    if marker is not None:
+        spec = sweep.load(marker)
         points = spec.points()
         info = {"kind": "sweep", "name": spec.name, "keys": list(spec.keys), "runs": len(points)}
         items: list[tuple[sweep.SweepPoint | None, Path]] = [
-            (p, folder / "runs" / p.key) for p in points
+            (p, sweep.point_dir(folder, p)) for p in points
         ]
     elif (folder / "manifest.json").exists():
+        if folder_status(folder) != "complete":
+            load_run(folder)  # a damaged manifest says what is wrong with it
+            raise ResultsError(
+                f"{folder}: the run is {folder_status(folder)}, not complete: nothing to report"
+            )
         info = {"kind": "run", "name": folder.name, "keys": [], "runs": 1}
         items = [(None, folder)]
     else:

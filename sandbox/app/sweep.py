@@ -28,7 +28,15 @@ from typing import Any
 from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
 from ..model.stop import die_with_parent, sigterm_raises, stop_pool
-from ..store.folder import LOCK_NAME, lock_folder, read_json, unlock_folder, write_atomic
+from ..store.folder import (
+    LOCK_NAME,
+    folder_inside,
+    lock_folder,
+    read_json,
+    regular_file_inside,
+    unlock_folder,
+    write_atomic,
+)
 from ..store.run_folder import folder_status, holds_config
 from .progress import SweepProgress
 from .sweep_file import (
@@ -152,7 +160,7 @@ def _table_rows(
         if p.index in done:
             rows.extend(done[p.index])
             continue
-        run_dir = out_dir / "runs" / p.key
+        run_dir = point_dir(out_dir, p)
         info = outcome.get(p.index, {})
         status = folder_status(run_dir)
         base = {
@@ -240,6 +248,12 @@ class SweepOutcome:
     statuses: dict[str, str] = field(default_factory=dict)
 
 
+def point_dir(out_dir: Path, point: SweepPoint) -> Path:
+    """The run folder of ``point`` in the sweep folder ``out_dir``, reached through no
+    link (a sweep folder from someone else may link a run folder anywhere)."""
+    return folder_inside(Path(out_dir), Path(out_dir) / "runs" / point.key)
+
+
 def prepare(sweep: Sweep, out_dir: Path) -> None:
     """Create the sweep folder, or check that an existing one holds the same sweep; take
     its lock, so that one sweep at a time writes it."""
@@ -250,8 +264,8 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
         raise ResultsError(f"{out_dir} exists and is not a folder")
     out_dir.mkdir(parents=True, exist_ok=True)
     lock_folder(out_dir)
-    if marker.exists():
-        if marker.read_text() != text:
+    if regular_file_inside(out_dir, marker) is not None:
+        if marker.read_bytes() != text.encode():
             raise ResultsError(
                 f"{out_dir} holds a different sweep (its sweep.toml differs); "
                 "use another --out folder or the same sweep file"
@@ -260,7 +274,7 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
         if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
             raise ResultsError(f"{out_dir} exists, is not empty and holds no sweep.toml")
         write_atomic(marker, text)
-    (out_dir / "runs").mkdir(exist_ok=True)
+    folder_inside(out_dir, out_dir / "runs").mkdir(exist_ok=True)
 
 
 def run_sweep(
@@ -303,7 +317,7 @@ def _run_sweep(
     todo: list[SweepPoint] = []
     resume: set[int] = set()
     for p in points:
-        run_dir = out_dir / "runs" / p.key
+        run_dir = point_dir(out_dir, p)
         status = folder_status(run_dir)
         if run_dir.exists() and status != "missing":
             _check_same_config(run_dir, p)
@@ -328,13 +342,13 @@ def _run_sweep(
     n_workers = workers if workers is not None else (os.cpu_count() or 1)
     if executor is None and (n_workers <= 1 or len(todo) <= 1):
         for p in todo:
-            point_dir = str(out_dir / "runs" / p.key)
-            finished(p, run_point(p.config, point_dir, verbose, p.index in resume))
+            folder_s = str(point_dir(out_dir, p))
+            finished(p, run_point(p.config, folder_s, verbose, p.index in resume))
     else:
         _run_parallel(todo, out_dir, executor, n_workers, verbose, resume, finished)
     if bar:
         bar.close()
-    statuses = {p.key: folder_status(out_dir / "runs" / p.key) for p in points}
+    statuses = {p.key: folder_status(point_dir(out_dir, p)) for p in points}
     counts = {s: sum(v == s for v in statuses.values()) for s in ("complete", "interrupted")}
     return SweepOutcome(
         total=len(points),
@@ -375,7 +389,7 @@ def _run_parallel(
             pool.submit(
                 run_point,
                 p.config,
-                str(out_dir / "runs" / p.key),
+                str(point_dir(out_dir, p)),
                 verbose,
                 p.index in resume,
                 **extra,

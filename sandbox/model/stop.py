@@ -14,6 +14,11 @@ from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 
+class Terminated(Exception):
+    """A SIGTERM, raised in a command's main thread so that what it writes says
+    ``interrupted``."""
+
+
 class StopRequest:
     """A stop asked for by a signal. The signal handler raises at once, but an
     exception raised while pymunk runs a Python callback (the restitution handlers)
@@ -24,6 +29,31 @@ class StopRequest:
 
 
 STOP = StopRequest()
+
+
+class _Held:
+    depth = 0
+    pending: type[BaseException] | None = None
+
+
+_HELD = _Held()
+
+
+@contextlib.contextmanager
+def signals_held() -> Iterator[None]:
+    """Inside, a stop that a signal asks for (through :func:`sigterm_raises`'
+    handlers) waits, and is raised once the block is done: a manifest being written
+    when it comes is written whole. (Blocking the signal would not do: a process's
+    signal may be taken by any of its threads, and Python runs the handler in the main
+    thread at once.)"""
+    _HELD.depth += 1
+    try:
+        yield
+    finally:
+        _HELD.depth -= 1
+    if _HELD.depth == 0 and _HELD.pending is not None:
+        exc, _HELD.pending = _HELD.pending, None
+        raise exc
 
 
 @contextlib.contextmanager
@@ -38,10 +68,16 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
 
     def handler(signum: int, frame: Any) -> None:
         STOP.exc = exc
+        if _HELD.depth:
+            _HELD.pending = _HELD.pending or exc
+            return
         raise exc
 
     def interrupt(signum: int, frame: Any) -> None:
         STOP.exc = KeyboardInterrupt
+        if _HELD.depth:
+            _HELD.pending = _HELD.pending or KeyboardInterrupt
+            return
         raise KeyboardInterrupt
 
     def quiet(unraisable: Any) -> None:

@@ -296,6 +296,24 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
     return path
 
 
+def folder_inside(folder: Path, path: Path) -> Path:
+    """``path``, a folder inside ``folder`` (or not there yet) reached through no symbolic
+    link: a run folder of a sweep that links elsewhere is refused with
+    :class:`ResultsError`, never read or written."""
+    folder, path = Path(folder), Path(path)
+    try:
+        parts = path.relative_to(folder).parts
+    except ValueError:
+        raise ResultsError(f"{path} is not inside {folder}") from None
+    step = folder
+    for part in parts:
+        step = step / part
+        _refuse_link(step)
+    if path.exists() and not path.is_dir():
+        raise ResultsError(f"{path} is not a folder")
+    return path
+
+
 def regular_bytes(run_dir: Path, name: str) -> bytes:
     """The bytes of the run folder's file ``name``: a regular file inside it, never a
     link (a :class:`ResultsError` otherwise, or where it is missing)."""
@@ -312,9 +330,20 @@ def read_json(path: Path) -> Any:
     if not path.is_file():
         raise ResultsError(f"{path} does not exist: is this a run folder?")
     try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
-        raise ResultsError(f"{path} is not valid JSON ({type(exc).__name__})") from None
+        text = path.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ResultsError(
+            f"{path} is not UTF-8 text (byte {exc.start} is not): JSON files of a run folder "
+            "are written as UTF-8; this one was damaged or written by another program"
+        ) from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ResultsError(
+            f"{path} is not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+        ) from None
+    except RecursionError:
+        raise ResultsError(f"{path} is not valid JSON: it is nested too deeply") from None
 
 
 def check_version(manifest: Any, where: Path) -> None:

@@ -40,6 +40,7 @@ import numpy as np
 from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
+from ..model.stop import signals_held
 from . import folder
 from .checkpoints import Checkpoints
 
@@ -85,14 +86,17 @@ def new_manifest(
 
 
 def folder_status(run_dir: Path) -> str:
-    """What a run folder's manifest says of it: one of :data:`STATUS`, or ``missing``
-    (no readable manifest, or no status in it)."""
+    """What a run folder's manifest says of it: one of :data:`STATUS`, ``missing`` (no
+    readable manifest, or no status in it) or ``unknown`` (a status this toolkit does
+    not write, never echoed: the folder may come from someone else)."""
     try:
         manifest = folder.read_json(Path(run_dir) / "manifest.json")
     except ResultsError:
         return "missing"
     status = manifest.get("status") if isinstance(manifest, dict) else None
-    return status if isinstance(status, str) else "missing"
+    if not isinstance(status, str):
+        return "missing"
+    return status if status in STATUS else "unknown"
 
 
 def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
@@ -224,8 +228,9 @@ class RunFolder:
         folder.write_json(self.path / "summary.json", summary)
 
     def write_manifest(self) -> None:
-        """``manifest.json`` as it stands."""
-        folder.write_json(self.path / "manifest.json", self.manifest)
+        """``manifest.json`` as it stands; a stop that comes meanwhile waits for it."""
+        with signals_held():
+            folder.write_json(self.path / "manifest.json", self.manifest)
 
     def record_files(self) -> None:
         """Record every file now written (size, rows, SHA-256) in the manifest, and write

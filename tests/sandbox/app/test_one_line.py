@@ -54,6 +54,26 @@ def test_a_deeply_nested_manifest_is_one_line(tmp_path: Path) -> None:
         sandbox.load_result(run)
 
 
+def test_a_manifest_that_is_not_utf8_names_the_file_and_the_cause(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from sandbox.app.cli import main
+
+    run = sandbox.simulate(sandbox.configure(SMALL)).save(tmp_path / "run")
+    secret = b'{"status": "complete", "token": "s3cr\xff\xfet"}'
+    (run / "manifest.json").write_bytes(secret)
+    for read in (sandbox.load_result,):
+        with pytest.raises(ResultsError) as info:
+            read(run)
+        message = str(info.value)
+        assert str(run / "manifest.json") in message and "is not UTF-8 text" in message
+        assert "s3cr" not in message and "\n" not in message
+    for command in ("score", "report", "compare"):
+        assert main([command, str(run)]) == 2
+        err = capsys.readouterr().err
+        assert "manifest.json is not UTF-8 text" in err and "s3cr" not in err, err
+
+
 def test_simulate_of_a_dict_names_what_it_needs() -> None:
     with pytest.raises(ConfigError, match="config = a dict is not allowed: an ExperimentConfig"):
         sandbox.simulate({"feed": {"batches": 2}})  # type: ignore[arg-type]
@@ -97,3 +117,22 @@ def test_save_refuses_records_changed_after_the_run(tmp_path: Path) -> None:
     cut = dataclasses.replace(result, exits={"straight": result.exits["straight"][:10]})
     with pytest.raises(ResultsError, match="10 exit records, and its summary counts"):
         cut.save(tmp_path / "cut")
+
+
+def test_a_status_this_toolkit_does_not_write_is_never_echoed(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import json
+
+    from sandbox.app.cli import main
+    from sandbox.store.run_folder import folder_status
+
+    run = sandbox.simulate(sandbox.configure(SMALL)).save(tmp_path / "run")
+    manifest = json.loads((run / "manifest.json").read_text())
+    for status, said in (("token-4f2a", "unknown"), ("interrupted", "interrupted")):
+        manifest["status"] = status
+        (run / "manifest.json").write_text(json.dumps(manifest))
+        assert folder_status(run) == said
+        assert main(["report", str(run)]) == 2
+        err = capsys.readouterr().err
+        assert f"the run is {said}, not complete" in err and "token" not in err, err

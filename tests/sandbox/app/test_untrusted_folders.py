@@ -92,3 +92,57 @@ def test_a_summary_naming_a_chute_the_config_lacks(
     assert main(["report", str(run)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "names chutes ['ghost']" in err[0]
+
+
+SWEEP = """name = "t"
+replicates = 1
+[base]
+feed.batches = 2
+score.frames = 4
+score.box_m = 0.005
+[[base.chutes]]
+kind = "straight"
+width_m = 0.05
+length_m = 0.3
+[axes]
+physics.restitution_grain_grain = [0.3, 0.5]
+"""
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("sweep")
+    (root / "sw.toml").write_text(SWEEP)
+    assert main(["sweep", str(root / "sw.toml"), "--out", str(root / "sw"), "--quiet",
+                 "--workers", "1"]) == 0  # fmt: skip
+    return root / "sw.toml", root / "sw"
+
+
+@pytest.mark.parametrize("linked", ["sweep.toml", "runs", "a run folder"])
+def test_a_sweep_folder_links_nowhere(
+    linked: str, small_sweep: tuple[Path, Path], tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    import shutil
+
+    spec, made = small_sweep
+    sw = tmp_path / "sw"
+    shutil.copytree(made, sw)
+    secret = tmp_path / "secret"
+    if linked == "sweep.toml":
+        secret.write_text('api_token = "s3cret-value"\n')
+        (sw / "sweep.toml").unlink()
+        (sw / "sweep.toml").symlink_to(secret)
+    else:
+        inside = sw / "runs" if linked == "runs" else next((sw / "runs").iterdir())
+        shutil.move(inside, secret)
+        inside.symlink_to(secret)
+    before = {p: p.read_bytes() for p in secret.rglob("*") if p.is_file()} if secret.is_dir() \
+        else {secret: secret.read_bytes()}  # fmt: skip
+    for argv in (["report", str(sw)], ["sweep", str(spec), "--out", str(sw), "--quiet"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "is a symbolic link" in err and "api_token" not in err and "s3cret" not in err, err
+    after = {p: p.read_bytes() for p in secret.rglob("*") if p.is_file()} if secret.is_dir() \
+        else {secret: secret.read_bytes()}  # fmt: skip
+    assert after == before and not (sw / "report.html").exists()

@@ -68,7 +68,6 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
 
     import numpy as np
 
-    from sandbox.app import experiment
     from sandbox.model import world
     from sandbox.model.run import simulate_chute
 
@@ -83,10 +82,10 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
 
     monkeypatch.setattr(world, "set_restitution", set_and_signal)
     cfg = small_config()
-    from sandbox.model.stop import sigterm_raises
+    from sandbox.model.stop import Terminated, sigterm_raises
 
-    with sigterm_raises(experiment.Terminated):
-        with pytest.raises(experiment.Terminated):
+    with sigterm_raises(Terminated):
+        with pytest.raises(Terminated):
             simulate_chute(cfg, cfg.chutes[0], np.random.default_rng(0))
     assert sent
 
@@ -126,3 +125,49 @@ def test_a_stop_that_surfaces_as_another_error_is_an_interruption(
     data = json.loads((out / "manifest.json").read_text())
     assert data["status"] == ("interrupted" if signalled else "failed")
     assert ("error" in data) is not signalled
+
+
+@pytest.mark.parametrize("when", ["complete", "interrupted"])
+def test_a_stop_while_the_manifest_is_written_waits_for_it_and_is_one_line(
+    when: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A SIGTERM that comes while the final manifest is written (``timeout`` sends one
+    to the whole group, so it may land anywhere) takes effect once the manifest is
+    whole, and the command ends with one line, not a traceback."""
+    import os
+
+    from sandbox.app.cli import main
+    from sandbox.store import folder
+
+    path = tmp_path / "c.toml"
+    path.write_text(cfgmod.to_toml(small_config()))
+    real = folder.write_json
+    sent: list[str] = []
+
+    def write_and_signal(target: Path, obj: object) -> None:
+        status = obj.get("status") if isinstance(obj, dict) else None
+        if Path(target).name == "manifest.json" and status in ("complete", "interrupted"):
+            if not sent:
+                sent.append(str(status))
+                os.kill(os.getpid(), signal.SIGTERM)  # held until the write is done
+        real(target, obj)
+
+    monkeypatch.setattr(folder, "write_json", write_and_signal)
+    if when == "interrupted":  # a first stop, then a second one during its manifest
+        from sandbox.app import experiment
+
+        def stopped(*a: object, **k: object) -> None:
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(experiment, "simulate_all", stopped)
+    out = tmp_path / "run"
+    rc = main(["run", str(path), "--out", str(out), "--quiet", "--workers", "1"])
+    err = capsys.readouterr().err
+    assert sent == [when] and "Traceback" not in err
+    assert json.loads((out / "manifest.json").read_text())["status"] == when
+    lines = [line for line in err.splitlines() if "interrupted" in line]
+    assert len(lines) == 1, err
+    if when == "complete":
+        assert rc == 143 and "the run had completed" in lines[0]
+    else:
+        assert rc in (130, 143) and "chute run --resume" in lines[0]
