@@ -18,6 +18,9 @@ over defects rather than one random draw:
   defect independently with probability ``defect_fraction``: a grain that
   ``m`` defects' footprints would reach is lost with probability
   ``1 - (1 - f)^m``;
+- ``removal_efficiency``: the share of defects whose own outline the footprint covers
+  to at least ``removal_threshold`` of its area (:mod:`analysis.removal`), with its
+  standard error: the other side of yield loss;
 - ``ratio_to_random``: ``mean_hits`` over its value for a random (Poisson) feed of the
   same density in the same window, computed in closed form from the
   footprints' dilated areas: 1 random, > 1 clustered (more collateral).
@@ -39,6 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from .patterns import Window, as_points
+from .removal import covered_fraction
 from .shapes import PlacedOutlines, cores, polygon_distance
 from .values import check_number, is_number, whole_rule
 
@@ -57,6 +61,9 @@ class EjectorArray:
     """The standard deviation of the valves' timing error (s)."""
     defect_fraction: float = 0.02
     """The share of grains that are defects."""
+    removal_threshold: float = 0.5
+    """A defect counts as removed when its footprint covers at least this share of its
+    outline's area."""
 
     def __post_init__(self) -> None:
         # the least a valve's pitch (10 um) and open time (1 us) can be: smaller ones
@@ -69,6 +76,7 @@ class EjectorArray:
             raise ValueError(
                 f"ejector.valves_per_defect = {self.valves_per_defect!r} is not allowed: {rule}"
             )
+        check_number("ejector.removal_threshold", self.removal_threshold, lo=1e-3, hi=1.0)
         f = self.defect_fraction
         if not (is_number(f) and 0 < f < 1):
             raise ValueError(f"ejector.defect_fraction = {f!r} is not allowed: between 0 and 1")
@@ -106,6 +114,11 @@ class Collateral(NamedTuple):
     ratio_to_random: float
     footprint_m: tuple[float, float]
     """Footprint across and along (metres), before clipping at the walls."""
+    removal_efficiency: float = math.nan
+    """The share of defects removed: their own footprint covers at least
+    ``removal_threshold`` of their outline (:mod:`analysis.removal`)."""
+    removal_se: float = math.nan
+    """Standard error of ``removal_efficiency`` (batch means along the feed)."""
 
 
 def footprints(
@@ -224,6 +237,8 @@ def collateral(
         trial_means = np.mean(per_trial, axis=1)
         null = np.mean(per_trial, axis=0)
         null_se = float(trial_means.std(ddof=1) / math.sqrt(null_trials))
+    covered = covered_fraction(rects, pts, radius_m, outlines)
+    removed = (covered >= ejector.removal_threshold - 1e-12).astype(np.float64)
     hits = np.bincount(i, minlength=n).astype(np.float64)
     reached = np.bincount(j, minlength=n)
     f = ejector.defect_fraction
@@ -241,6 +256,8 @@ def collateral(
             ejector.valves_per_defect * ejector.valve_pitch_m,
             scan_speed_m_s * ejector.open_time_s,
         ),
+        removal_efficiency=float(removed.mean()) if n else math.nan,
+        removal_se=batch_means_se(removed, pts[:, 1]) if n else math.nan,
     )
 
 

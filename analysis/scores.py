@@ -82,6 +82,10 @@ class FeedScore(NamedTuple):
     p_no_collateral: float
     yield_loss: float
     """Good grains ejected / good grains at the ejector's defect fraction."""
+    removal_efficiency: float
+    """Defects removed / defects: the footprint covers at least the ejector's
+    ``removal_threshold`` of the defect's outline (the other side of ``yield_loss``)."""
+    removal_efficiency_se: float
     collateral_index: float
     """``collateral_hits`` over its value for a random feed of equal density (1 random)."""
     collateral_index_se: float
@@ -237,6 +241,8 @@ def score_frames(
         collateral_hits_se=col.hits_se,
         p_no_collateral=col.p_no_collateral,
         yield_loss=col.yield_loss,
+        removal_efficiency=col.removal_efficiency,
+        removal_efficiency_se=col.removal_se,
         collateral_index=col.ratio_to_random,
         collateral_index_se=col.ratio_to_random * col.null_se / col.null_mean_hits
         if col.null_mean_hits > 0

@@ -32,6 +32,7 @@ from .scoring import THROUGHPUT_TOLERANCE
 
 METRICS = (
     ("yield_loss", "yield loss", "good grains ejected / good grains", 100.0, "%"),
+    ("removal_efficiency", "removal", "defects removed / defects", 100.0, "%"),
     ("collateral_hits", "hits per defect", "good grains hit per defect", 1.0, ""),
     ("p_no_collateral", "P(no collateral)", "defects that hit no good grain", 1.0, ""),
     ("collateral_index", "collateral index", "hits / hits of a random feed (1 random)", 1.0, ""),
@@ -46,6 +47,7 @@ METRICS = (
 
 METRIC_RANGE = {
     "yield_loss": (0.0, 1.0),
+    "removal_efficiency": (0.0, 1.0),
     "collateral_hits": (0.0, None),
     "p_no_collateral": (0.0, 1.0),
     "collateral_index": (0.0, None),
@@ -55,6 +57,9 @@ METRIC_RANGE = {
 """The values a metric can take, where bounded: an interval shown is cut to them (a
 Student-t interval over three replicates can reach below 0 for a yield loss)."""
 
+
+LATER_METRICS = ("removal_efficiency",)
+"""Metrics that run folders written before them lack: shown as not known there."""
 
 IGNORED_KEYS = ("chutes", "seed")
 
@@ -158,6 +163,7 @@ def collect(folder: Path) -> tuple[list[Record], dict[str, Any]]:
 def _scores(summary: Any, path: Path) -> list[tuple[str, dict[str, Any]]]:
     """(chute, scores) of a summary.json, checked: every metric the report uses is a number."""
     need = {key for key, *_ in METRICS} | {"noise", "dispersion_noise", "frames"}
+    need -= set(LATER_METRICS)
     if not isinstance(summary, dict) or not isinstance(summary.get("chutes"), dict):
         raise ResultsError(f"{path}: malformed, it has no table of chutes")
     out = []
@@ -175,7 +181,10 @@ def _scores(summary: Any, path: Path) -> list[tuple[str, dict[str, Any]]]:
         ]
         if wrong:
             raise ResultsError(f"{path}: chute {chute!r} has non-numeric scores {sorted(wrong)}")
-        out.append((str(chute), scores))
+        later = {k: scores.get(k, math.nan) for k in LATER_METRICS}
+        if any(isinstance(v, bool) or not isinstance(v, int | float) for v in later.values()):
+            raise ResultsError(f"{path}: chute {chute!r} has non-numeric scores")
+        out.append((str(chute), {**scores, **later}))
     return out
 
 

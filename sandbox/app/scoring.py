@@ -102,6 +102,13 @@ SCORE_MEANINGS = {
         "0 is perfect; a random (Poisson) feed of the same density sets the usual level, "
         "so compare chutes at one throughput",
     ),
+    "removal_efficiency": (
+        "removal efficiency",
+        "defects blown out, per defect: the jet footprint covers at least "
+        "ejector.removal_threshold of the defect's outline",
+        "1 is perfect; a shorter or narrower jet loses fewer good grains and removes fewer "
+        "defects, so read it beside the yield loss",
+    ),
     "collateral_index": (
         "collateral index",
         "good grains hit per defect, against the hits of a random feed at the same rate",

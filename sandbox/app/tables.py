@@ -27,6 +27,7 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
         ("hits/def", "collateral_hits", 3),
         ("P(none)", "p_no_collateral", 3),
         ("loss %", "yield_loss", 3),
+        ("removed %", "removal_efficiency", 1),
         ("index", "collateral_index", 3),
         ("c", "c", 3),
         ("c_corr", "c_donnelly", 3),
@@ -39,20 +40,24 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
         cols += [("d", "d", 2), ("d_ID", "d_id", 2)]
     w = max(12, *(len(n) + 2 for n in names)) if names else 12  # long names keep columns
     head = f"{'rank':>4}  {'chute':<{w}}{'fed g/s':>8}{'n':>6}" + "".join(
-        f"{h:>9}" for h, _, _ in cols
+        f"{h:>{max(9, len(h) + 1)}}" for h, _, _ in cols
     )
     lines = [head, "-" * len(head)]
+    head_of = {key: h for h, key, _ in cols}
     for i, n in enumerate(names, 1):
         sc = scores[n]
         vals = []
         for _, key, prec in cols:
             v = sc.get(key, float("nan"))
-            vals.append(_fmt(100 * v if key == "yield_loss" else v, prec=prec))
+            percent = key in ("yield_loss", "removal_efficiency")
+            vals.append(_fmt(100 * v if percent else v, max(9, len(head_of[key]) + 1), prec))
         rate = sc.get("feed_rate_grains_s", float("nan"))
         lines.append(f"{i:>4}  {n:<{w}}{_fmt(rate, 8, 0)}{sc['n']:>6d}" + "".join(vals))
     lines += [
         "Ranked by yield loss: good grains blown out with defects / good grains, for the "
         "configured [ejector]; fed g/s: the rate each chute is fed at, n: grains scored.",
+        "removed %: defects whose own outline the footprint covers to the configured "
+        "ejector.removal_threshold (the other side of the loss); "
         "hits/def: good grains hit per defect; P(none): defects with no collateral; index: "
         "hits / hits of a random feed (1 random, > 1 clustered).",
         "c: nearest-neighbour statistic (C.1) as in the thesis, biased up by the image edges; "
