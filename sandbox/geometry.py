@@ -391,10 +391,81 @@ class PolylineChute(Chute):
         return np.array(self.left, dtype=float), np.array(self.right, dtype=float)
 
 
+MAX_CONTROL_POINTS = 50
+"""The most control points a spline wall may have."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SplineChute(Chute):
+    """Walls as smooth curves, for a study to shape: each wall's inward offset from the
+    sides of a ``width_m`` frame at equally spaced depths, inlet to exit, joined by a
+    monotone cubic (PCHIP: it never overshoots its control points, so a wall stays
+    within the frame) and drawn as ``points`` segments.
+
+    ``left_m = [0, 0.02, 0.05]`` puts the left wall at x = 0 at the inlet, 2 cm in at
+    half the length and 5 cm in at the exit. Walls that come closer than
+    ``min_gap_m`` anywhere are refused: the chute would close.
+    """
+
+    kind: ClassVar[str] = "spline"
+    width_m: float = 0.3
+    """The frame's width (m): offsets are measured in from x = 0 and x = width_m."""
+    left_m: tuple[float, ...] = (0.0, 0.0)
+    """The left wall's inward offsets (m) at equally spaced depths, inlet to exit."""
+    right_m: tuple[float, ...] = (0.0, 0.0)
+    """The right wall's inward offsets (m), at the same depths as ``left_m``."""
+    min_gap_m: float = 0.01
+    """The least width between the walls anywhere (m)."""
+    points: int = 64
+    """Segments each wall is drawn with."""
+
+    def _check(self) -> None:
+        p = self._prefix
+        _positive(f"{p}.width_m", self.width_m)
+        _positive(f"{p}.min_gap_m", self.min_gap_m)
+        if (
+            isinstance(self.points, bool)
+            or not isinstance(self.points, int)
+            or not (2 <= self.points <= MAX_VERTICES - 1)
+        ):
+            raise bad(f"{p}.points", self.points, f"a whole number from 2 to {MAX_VERTICES - 1}")
+        for side in ("left_m", "right_m"):
+            v = getattr(self, side)
+            if (
+                not isinstance(v, list | tuple)
+                or not 2 <= len(v) <= MAX_CONTROL_POINTS
+                or not all(_number(x) and 0 <= x < self.width_m for x in v)
+            ):
+                raise bad(f"{p}.{side}", v, f"a list of 2 to {MAX_CONTROL_POINTS} offsets >= 0 "
+                          f"and < width_m ({self.width_m:g} m), inlet to exit")  # fmt: skip
+            object.__setattr__(self, side, tuple(float(x) for x in v))
+        if len(self.left_m) != len(self.right_m):
+            raise bad(f"{p}.right_m", list(self.right_m),
+                      f"as many offsets as left_m ({len(self.left_m)})")  # fmt: skip
+        left, right = self.walls()
+        gap = right[:, 0] - left[:, 0]
+        if gap.min() < self.min_gap_m:
+            k = int(np.argmin(gap))
+            where = f"{gap[k]:.4g} m at y = {left[k, 1]:.4g} m"
+            raise bad(f"{p}.left_m", list(self.left_m),
+                      f"walls that keep min_gap_m = {self.min_gap_m:g} m apart: they come to "
+                      f"{where}, and the chute would close")  # fmt: skip
+
+    def walls(self) -> tuple[Polyline, Polyline]:
+        from scipy.interpolate import PchipInterpolator
+
+        y_k = np.linspace(0.0, self.length_m, len(self.left_m))
+        y = np.linspace(0.0, self.length_m, self.points + 1)
+        left = PchipInterpolator(y_k, self.left_m)(y)
+        right = self.width_m - PchipInterpolator(y_k, self.right_m)(y)
+        return np.column_stack([left, y]), np.column_stack([right, y])
+
+
 CHUTE_KINDS: dict[str, type[Chute]] = {
     c.kind: c
-    for c in (StraightChute, WideningChute, TaperedChute, BentChute, ChannelledChute, PolylineChute)
-}
+    for c in (StraightChute, WideningChute, TaperedChute, BentChute, ChannelledChute,
+              PolylineChute, SplineChute)
+}  # fmt: skip
 
 
 def thesis_chutes() -> tuple[Chute, ...]:
