@@ -58,6 +58,7 @@ __all__ = [
     "Sweep",
     "SweepOutcome",
     "SweepPoint",
+    "local_pool",
     "config_hash",
     "check_scheduler",
     "dask_executor",
@@ -81,6 +82,7 @@ SCHEDULER_ENV = "CHUTE_SCHEDULER"
 
 SCORE_COLUMNS = (
     "yield_loss",
+    "removal_efficiency",
     "collateral_hits",
     "collateral_hits_se",
     "p_no_collateral",
@@ -110,6 +112,14 @@ def _check_same_config(run_dir: Path, point: SweepPoint) -> None:
             f"{run_dir} holds a different configuration from sweep point {point.index} "
             "with the same hash; move that folder away"
         )
+
+
+def local_pool(workers: int) -> ProcessPoolExecutor:
+    """A process pool of ``workers`` for runs: spawned, each worker ignoring Ctrl-C (the
+    parent stops it) and ending with its parent; for a caller that runs several sweeps
+    on one pool (``chute optimize``), stopped with :func:`sandbox.model.stop.stop_pool`."""
+    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+                               initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
 
 
 def _init_worker(parent_pid: int) -> None:
@@ -374,16 +384,11 @@ def _run_parallel(
     own = executor is None
     pool: Executor
     if executor is None:
-        ctx = mp.get_context("spawn")
-        pool = ProcessPoolExecutor(
-            min(n_workers, len(todo)),
-            mp_context=ctx,
-            initializer=_init_worker,
-            initargs=(os.getpid(),),
-        )
+        pool = local_pool(min(n_workers, len(todo)))
     else:
         pool = executor
-    extra: dict[str, Any] = {} if own else {"pure": False}  # Dask: never merge two runs
+    dask = not isinstance(pool, ProcessPoolExecutor)
+    extra: dict[str, Any] = {"pure": False} if dask else {}  # Dask: never merge two runs
     try:
         futures: dict[Future[dict[str, Any]], SweepPoint] = {
             pool.submit(
