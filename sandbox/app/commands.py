@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from .. import config as cfgmod
 from ..errors import ConfigError, ResultsError
+from .optimize_cli import cmd_optimize
 from .tables import compare_table, score_table
 
 if TYPE_CHECKING:  # imported by the command that needs it, not at start-up
@@ -486,6 +487,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace, Sequence[str]], int]] = {
     "score": cmd_score,
     "render": cmd_render,
     "sweep": cmd_sweep,
+    "optimize": cmd_optimize,
     "capacity": cmd_capacity,
     "validate": cmd_validate,
     "report": cmd_report,

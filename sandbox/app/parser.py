@@ -155,6 +155,11 @@ RENDER = Command(
     ),
 )  # fmt: skip
 
+SCHEDULER = Option("--scheduler", "run on this Dask distributed scheduler (needs the 'dask' "
+                   "extra; default: the CHUTE_SCHEDULER environment variable, else a local "
+                   "process pool); the workers must see DIR at the same path",
+                   metavar="tcp://HOST:PORT")  # fmt: skip
+
 SWEEP = Command(
     "sweep",
     "run a parameter sweep: many experiments, in parallel, resumable",
@@ -169,12 +174,32 @@ SWEEP = Command(
         Option("sweep", "sweep file", type=Path, metavar="SWEEP.toml"),
         _out("sweep folder (default: sweeps/<name>); re-running into it resumes the sweep"),
         WORKERS,
-        Option("--scheduler", "run on this Dask distributed scheduler (needs the 'dask' "
-               "extra; default: the CHUTE_SCHEDULER environment variable, else a local "
-               "process pool); the workers must see DIR at the same path",
-               metavar="tcp://HOST:PORT"),
+        SCHEDULER,
         QUIET,
         Option("--verbose", "also each run's own progress (debug)", flag=True),
+    ),
+)  # fmt: skip
+
+OPTIMIZE = Command(
+    "optimize",
+    "design a chute and its ejector: search a family of designs with optuna",
+    "Search the designs a study file describes (parameters with bounds on a base "
+    "configuration, an objective such as yield_loss, constraints such as "
+    "removal_efficiency >= 0.95; see examples/optimize_*.toml and the "
+    "sandbox.app.study_file docstring) with optuna's samplers (TPE by default), a round "
+    "of designs at a time, each the mean of its replicates on the same seeds. The study "
+    "lives in DIR/study.db (SQLite) with every round's runs in DIR/rounds/; re-running "
+    "the same command continues a stopped study. Then the best designs are run again on "
+    "fresh seeds, paired with the base design, and DIR gets trials.csv, validation.json, "
+    "best.toml (for chute run as it is) and optimize.html.",
+    (
+        Option("study", "study file", type=Path, metavar="STUDY.toml"),
+        _out("study folder (default: studies/<name>); re-running into it continues the study"),
+        WORKERS,
+        SCHEDULER,
+        QUIET,
+        Option("--no-validate", "skip the re-run of the best designs on fresh seeds",
+               flag=True),
     ),
 )  # fmt: skip
 
@@ -330,6 +355,7 @@ COMMANDS: dict[str, Command] = {
         SCORE,
         RENDER,
         SWEEP,
+        OPTIMIZE,
         CAPACITY,
         VALIDATE,
         REPORT,

@@ -5,7 +5,8 @@ terminal; written at most every 10 s otherwise, so that logs stay short):
 
 - :class:`ChuteProgress`: the chutes of one run, grains out of those planned;
 - :class:`SweepProgress`: the runs of a sweep, with failures and the time left;
-- :class:`MarchProgress`: a continuum march, simulated time out of the end time.
+- :class:`MarchProgress`: a continuum march, simulated time out of the end time;
+- :class:`TrialProgress`: the trials of a study, with the best so far and the time left.
 """
 
 from __future__ import annotations
@@ -95,6 +96,23 @@ class MarchProgress:
         if self.bar.total != t_end:
             self.bar.total = t_end
         self.bar.update(t - self.bar.n)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+class TrialProgress:
+    """Trials told out of the study's, those told before counted from the start, with
+    the best feasible objective so far."""
+
+    def __init__(self, total: int, done: int, stream: Any = None) -> None:
+        self.bar = _bar(stream, desc="trials", unit=" trials", total=total, initial=done)
+
+    def told(self, done: int, best: str) -> None:
+        """``done`` trials told now; ``best``: the best so far, in words."""
+        self.bar.set_postfix_str(f"best {best}", False)
+        self.bar.update(done - self.bar.n)
+        self.bar.refresh()
 
     def close(self) -> None:
         self.bar.close()

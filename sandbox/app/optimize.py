@@ -1,0 +1,536 @@
+"""``chute optimize``: search a family of chute and ejector designs with optuna.
+
+One driver asks the sampler for a round of ``batch`` designs, runs every design's
+replicates at once (a sweep folder a round: the process pool or the Dask cluster of
+``chute sweep``), and tells the sampler each design's replicate means. The study lives
+in SQLite through optuna's RDB storage (``study.db``), inside the study folder with
+each round's runs, so that a study killed at any moment and started again continues:
+
+- the designs of a round are asked before any of them is told, each with a sampler
+  seeded by the study's seed and the trial's number, so a design depends only on the
+  trials told before its round (and the round's size): a resumed study asks exactly
+  what an unbroken one would;
+- a trial asked and not told (killed mid-round) is run again from its round's sweep
+  folder, whose finished runs are kept: no trial is lost or asked twice, no run is
+  done twice;
+- every other file is written whole (a temporary file and a rename).
+
+Every design is the mean of its replicates on common random numbers (replicate ``r``
+has the same seed for every design, as in sweeps), with its standard error recorded.
+After the search the best designs are run again on fresh seeds, paired with the base
+design on the same seeds (:mod:`sandbox.app.optimize_check`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import warnings
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import ConfigError, ResultsError
+from ..model.stop import sigterm_raises
+from ..store.folder import (
+    LOCK_NAME,
+    lock_folder,
+    read_json,
+    regular_file_inside,
+    unlock_folder,
+    write_atomic,
+)
+from . import study_file as sf
+from .sweep_file import Sweep, replicate_seed
+
+STUDY_DB = "study.db"
+STUDY_TOML = "study.json"
+"""The study as parsed, the folder's marker (a different study is refused)."""
+STATS = ("yield_loss", "removal_efficiency", "feed_rate_t_h", "collateral_index")
+"""Scores every trial records (mean and standard error), besides its objectives."""
+
+
+@dataclass(frozen=True)
+class Design:
+    """One trial to evaluate: its number and settings."""
+
+    number: int
+    settings: dict[str, Any]
+
+
+@dataclass
+class Evaluation:
+    """One design's replicates: each score's values (one per replicate), or why the
+    design could not be evaluated."""
+
+    values: dict[str, list[float]] = field(default_factory=dict)
+    error: str | None = None
+    folders: list[str] = field(default_factory=list)
+
+
+class Evaluator(Protocol):
+    """Runs a round of designs; the study's runs (:class:`SweepEvaluator`) or, in
+    tests, an analytic objective through the same driver."""
+
+    def __call__(self, study: sf.Study, designs: Sequence[Design], round_dir: Path
+                 ) -> list[Evaluation]: ...  # fmt: skip
+
+
+def expanded(study: sf.Study, settings: dict[str, Any]) -> dict[str, Any]:
+    """A design's settings as a sweep takes them: an element ``key[i]`` of a list
+    becomes the whole list (the base's, with the element set)."""
+    out: dict[str, Any] = {}
+    data = json.loads(json.dumps(study.base))
+    for key, value in settings.items():
+        if "[" in key:
+            whole = key.split("[", 1)[0]
+            sf.put(data, key, value)
+            out[whole] = sf.get(data, whole)
+        else:
+            out[key] = value
+    return out
+
+
+class SweepEvaluator:
+    """Each round a sweep folder: every design's replicates, on the same seeds for every
+    design, run through ``chute sweep``'s machinery (pool, Dask, resume)."""
+
+    def __init__(self, workers: int | None = None, executor: Executor | None = None,
+                 seed_offset: int = 0) -> None:  # fmt: skip
+        self.workers, self.executor, self.seed_offset = workers, executor, seed_offset
+
+    def __call__(self, study: sf.Study, designs: Sequence[Design], round_dir: Path
+                 ) -> list[Evaluation]:  # fmt: skip
+        from .sweep import point_dir, run_sweep
+
+        out: list[Evaluation] = [Evaluation() for _ in designs]
+        unique: dict[str, int] = {}
+        runnable: list[dict[str, Any]] = []
+        slot: list[int | None] = []
+        for d in designs:
+            try:
+                settings = expanded(study, d.settings)
+                study.config(d.settings, 0)  # a design the toolkit refuses is not run
+            except ConfigError as exc:
+                out[len(slot)].error = str(exc)
+                slot.append(None)
+                continue
+            text = json.dumps(settings, sort_keys=True)
+            if text not in unique:
+                unique[text] = len(runnable)
+                runnable.append(settings)
+            slot.append(unique[text])
+        if not runnable:
+            return out
+        base = dict(study.base, seed=seeded(study, self.seed_offset))
+        sweep = Sweep(round_dir.name, base, tuple(runnable), study.replicates,
+                      tuple(dict.fromkeys(k for s in runnable for k in s)),
+                      source={"points": runnable})  # fmt: skip
+        run_sweep(sweep, round_dir, workers=self.workers, executor=self.executor,
+                  progress=False)  # fmt: skip
+        points = sweep.points()
+        for i, k in enumerate(slot):
+            if k is None:
+                continue
+            reps = points[k * study.replicates : (k + 1) * study.replicates]
+            out[i] = _read_replicates(study, [point_dir(round_dir, p) for p in reps])
+        return out
+
+
+def seeded(study: sf.Study, offset: int) -> int:
+    """The base seed the replicates are spawned from: the base's own for the search,
+    a stream apart from it for validation (``offset`` > 0)."""
+    seed = int(study.base.get("seed", 1))
+    return seed if offset == 0 else replicate_seed(seed, offset)
+
+
+def _read_replicates(study: sf.Study, folders: Sequence[Path]) -> Evaluation:
+    ev = Evaluation(folders=[str(f) for f in folders])
+    for folder in folders:
+        path = regular_file_inside(folder, folder / "summary.json")
+        summary = read_json(path) if path is not None else None
+        chute = (summary or {}).get("chutes", {}).get(study.chute) if isinstance(summary, dict) \
+            else None  # fmt: skip
+        scores = chute.get("scores") if isinstance(chute, dict) else None
+        if not isinstance(scores, dict):
+            why = chute.get("score_error") if isinstance(chute, dict) else None
+            ev.error = f"{folder.name}: {why or 'the run did not complete'}"
+            return ev
+        for key in dict.fromkeys(
+            [
+                *STATS,
+                *(k for k, _ in study.objectives),
+                *(c.key for c in study.constraints if c.of == "score"),
+            ]
+        ):
+            v = scores.get(key)
+            ev.values.setdefault(key, []).append(float(v) if isinstance(v, int | float) else
+                                                 math.nan)  # fmt: skip
+    return ev
+
+
+# -- the sampler ------------------------------------------------------------------------
+
+
+def _constraints_of(trial: Any) -> Sequence[float]:
+    """How far a told trial is outside each constraint (<= 0: met)."""
+    return trial.user_attrs.get("violations", [0.0])
+
+
+def sampler_for(study: sf.Study, number: int) -> Any:
+    """The sampler that asks trial ``number``: seeded by the study's seed and the
+    number alone, so a resumed study asks what an unbroken one would."""
+    import optuna
+
+    seed = replicate_seed(study.seed, number) % 2**32  # numpy RandomState seeds
+    # the constraints each told trial carries (Trial.set_constraint) are the samplers' own
+    if study.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    startup = max(4, min(10, study.trials // 4))
+    if study.sampler == "gp":
+        return optuna.samplers.GPSampler(seed=seed, n_startup_trials=startup)
+    if study.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=seed, population_size=max(4, study.batch))
+    return optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup, multivariate=True,
+                                      constant_liar=False)  # fmt: skip
+
+
+def distributions(study: sf.Study) -> dict[str, Any]:
+    """optuna's distribution of each parameter."""
+    import optuna.distributions as od
+
+    out: dict[str, Any] = {}
+    for p in study.parameters:
+        if p.kind == "choice":
+            out[p.key] = od.CategoricalDistribution(list(p.choices))
+        elif p.kind == "int":
+            out[p.key] = od.IntDistribution(int(p.low), int(p.high), log=p.log)  # type: ignore[arg-type]
+        else:
+            out[p.key] = od.FloatDistribution(float(p.low), float(p.high), log=p.log)  # type: ignore[arg-type]
+    return out
+
+
+@contextlib.contextmanager
+def quiet_optuna() -> Iterator[None]:
+    """optuna's info logging and experimental warnings off (the progress bar speaks)."""
+    import optuna
+
+    level = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        try:
+            yield
+        finally:
+            optuna.logging.set_verbosity(level)
+
+
+def directions(study: sf.Study) -> list[Any]:
+    """optuna's direction of each objective."""
+    return [d for _, d in study.objectives]
+
+
+def open_study(study: sf.Study, out_dir: Path) -> Any:
+    """The optuna study in ``out_dir/study.db`` (made, or loaded to continue)."""
+    import optuna
+
+    url = f"sqlite:///{(out_dir / STUDY_DB).resolve()}"
+    storage = optuna.storages.RDBStorage(url, engine_kwargs={"connect_args": {"timeout": 60}})
+    return optuna.create_study(
+        study_name=study.name,
+        storage=storage,
+        directions=directions(study),
+        load_if_exists=True,
+    )
+
+
+def prepare(study: sf.Study, out_dir: Path) -> None:
+    """Make the study folder, or check that it holds this study; take its lock."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ResultsError(f"{out_dir} exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lock_folder(out_dir)
+    text = json.dumps(marker(study), indent=2, sort_keys=True) + "\n"
+    held = regular_file_inside(out_dir, out_dir / STUDY_TOML)
+    if held is not None:
+        if held.read_bytes() != text.encode():
+            raise ResultsError(f"{out_dir} holds a different study (its {STUDY_TOML} differs); "
+                               "use another --out folder or the same study file")  # fmt: skip
+    else:
+        if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
+            raise ResultsError(f"{out_dir} exists, is not empty and holds no study")
+        write_atomic(out_dir / STUDY_TOML, text)
+    (out_dir / "rounds").mkdir(exist_ok=True)
+
+
+def marker(study: sf.Study) -> dict[str, Any]:
+    """What makes a study itself: changing any of it is another study."""
+    return {"format_version": 1, "name": study.name, "base": study.base, "chute": study.chute,
+            "trials": study.trials, "batch": study.batch, "replicates": study.replicates,
+            "seed": study.seed, "sampler": study.sampler,
+            "objectives": [list(o) for o in study.objectives],
+            "constraints": [[c.of, c.key, _finite(c.min), _finite(c.max)]
+                            for c in study.constraints],
+            "parameters": [[p.key, p.kind, p.low, p.high, p.log, list(p.choices)]
+                           for p in study.parameters],
+            "validate": [study.validate_designs, study.validate_seeds]}  # fmt: skip
+
+
+def _finite(v: float) -> float | None:
+    return v if math.isfinite(v) else None
+
+
+# -- the loop ---------------------------------------------------------------------------
+
+
+@dataclass
+class Outcome:
+    """What a call of :func:`run_study` did."""
+
+    told: int
+    asked_before: int
+    trials: list[Any]
+
+
+def _tell(ostudy: Any, study: sf.Study, number: int, ev: Evaluation, round_no: int,
+          out_dir: Path) -> None:  # fmt: skip
+    import optuna
+
+    trial = next(t for t in ostudy.get_trials(deepcopy=False) if t.number == number)
+    handle = optuna.trial.Trial(ostudy, trial._trial_id)
+    handle.set_user_attr("round", round_no)
+    handle.set_user_attr("folders", [Path(f).relative_to(out_dir).as_posix() for f in ev.folders
+                                     if Path(f).is_relative_to(out_dir)])  # fmt: skip
+    ostudy.sampler = sampler_for(study, number)
+    if ev.error is not None:
+        handle.set_user_attr("error", ev.error[:500])
+        ostudy.tell(number, state=optuna.trial.TrialState.FAIL)
+        return
+    stats: dict[str, float] = {}
+    for key, vals in ev.values.items():
+        arr = np.asarray(vals, dtype=float)
+        stats[f"{key}_mean"] = float(arr.mean())
+        stats[f"{key}_se"] = (float(arr.std(ddof=1) / math.sqrt(arr.size)) if arr.size > 1
+                              else math.nan)  # fmt: skip
+    for k, x in stats.items():
+        handle.set_user_attr(k, x if math.isfinite(x) else None)
+    values = [stats.get(f"{k}_mean", math.nan) for k, _ in study.objectives]
+    if not all(math.isfinite(v) for v in values):
+        handle.set_user_attr("error", "an objective is not a number in some replicate")
+        ostudy.tell(number, state=optuna.trial.TrialState.FAIL)
+        return
+    violations: list[float] = []
+    for c in study.constraints:
+        here = stats.get(f"{c.key}_mean", math.nan) if c.of == "score" else trial.params[c.key]
+        v = c.violation(float(here))
+        violations.append(v if math.isfinite(v) else 1.0)
+    handle.set_user_attr("violations", violations or [0.0])
+    for c, v in zip(study.constraints, violations, strict=True):
+        handle.set_constraint(f"{c.of}:{c.key}:{c.min}:{c.max}", v)  # <= 0: met
+    ostudy.tell(number, values if len(values) > 1 else values[0])
+
+
+def _suggest(ostudy: Any, study: sf.Study, number: int, dists: dict[str, Any]) -> dict[str, Any]:
+    """Trial ``number``'s parameters, asked of its own sampler in memory, from the trials
+    told so far: nothing is written, so a stop here leaves no trial half asked."""
+    import optuna
+
+    told = [
+        t
+        for t in ostudy.get_trials(deepcopy=True)
+        if t.state in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.FAIL)
+    ]
+    shadow = optuna.create_study(directions=directions(study),
+                                 sampler=sampler_for(study, number))  # fmt: skip
+    shadow.add_trials(told)
+    return dict(shadow.ask(dists).params)
+
+
+def _ask(ostudy: Any, study: sf.Study, number: int, dists: dict[str, Any]) -> None:
+    """Put trial ``number`` into the study with its parameters fixed in one write (an
+    enqueued trial), then start it; a trial enqueued before a stop is started as it is."""
+    import optuna
+
+    waiting = ostudy.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,))
+    if not waiting:
+        ostudy.enqueue_trial(_suggest(ostudy, study, number, dists))
+    ostudy.sampler = optuna.samplers.RandomSampler(seed=0)  # the fixed values are all it takes
+    ostudy.ask(dists)
+
+
+def _complete_params(ostudy: Any, dists: dict[str, Any]) -> None:
+    """A trial started and stopped before all its parameters were written gets the rest
+    from the values it was enqueued with."""
+    import optuna
+    import optuna.distributions as od
+
+    for t in ostudy.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        missing = [k for k in dists if k not in t.params]
+        if not missing:
+            continue
+        handle = optuna.trial.Trial(ostudy, t._trial_id)
+        for k in missing:
+            d = dists[k]
+            if isinstance(d, od.CategoricalDistribution):
+                handle.suggest_categorical(k, d.choices)
+            elif isinstance(d, od.IntDistribution):
+                handle.suggest_int(k, d.low, d.high, log=d.log)
+            else:
+                handle.suggest_float(k, d.low, d.high, log=d.log)
+
+
+def _parameter_refusal(study: sf.Study, params: dict[str, Any]) -> str | None:
+    """Why a design breaks a parameter constraint (it is not run), or None."""
+    for c in study.constraints:
+        if c.of == "parameter" and c.violation(float(params[c.key])) > 0:
+            return f"{c.key} = {params[c.key]:g} is outside the constraint [{c.min:g}, {c.max:g}]"
+    return None
+
+
+def run_study(
+    study: sf.Study,
+    out_dir: Path,
+    evaluator: Evaluator,
+    *,
+    on_round: Callable[[int, list[Any]], None] | None = None,
+) -> Outcome:
+    """Ask, evaluate and tell until the study has its trials; resumable at any moment."""
+    import optuna
+
+    out_dir = Path(out_dir)
+    prepare(study, out_dir)
+    dists = distributions(study)
+    with quiet_optuna(), sigterm_raises(KeyboardInterrupt):
+        ostudy = open_study(study, out_dir)
+        asked_before = len(ostudy.get_trials(deepcopy=False))
+        told = 0
+        while True:
+            trials = ostudy.get_trials(deepcopy=False)
+            open_ = [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
+            if not open_ and len(trials) >= study.trials:
+                break
+            # the round of the first trial not told, and its trials: asked first, all
+            first = min((t.number for t in open_), default=len(trials))
+            round_no = first // study.batch
+            end = min((round_no + 1) * study.batch, study.trials)
+            for number in range(len(trials), end):
+                _ask(ostudy, study, number, dists)
+            _complete_params(ostudy, dists)
+            trials = ostudy.get_trials(deepcopy=False)
+            # the whole round is evaluated (its sweep folder is the same whatever was told
+            # before a stop; finished runs are kept), the trials not yet told are told
+            members = [t for t in trials if round_no * study.batch <= t.number < end]
+            todo = [t for t in members if t.state == optuna.trial.TrialState.RUNNING]
+            designs, refused = [], {}
+            for t in members:
+                why = _parameter_refusal(study, t.params)
+                if why is None:
+                    designs.append(Design(t.number, study.settings_of(t.params)))
+                else:
+                    refused[t.number] = Evaluation(error=why)
+            round_dir = out_dir / "rounds" / f"{round_no:04d}"
+            evals = evaluator(study, designs, round_dir) if designs else []
+            results = {d.number: ev for d, ev in zip(designs, evals, strict=True)} | refused
+            for t in todo:
+                _tell(ostudy, study, t.number, results[t.number], round_no, out_dir)
+                told += 1
+            if on_round is not None:
+                on_round(round_no, ostudy.get_trials(deepcopy=False))
+        return Outcome(told, asked_before, ostudy.get_trials(deepcopy=True))
+
+
+# -- reading a study ---------------------------------------------------------------------
+
+
+def trial_rows(study: sf.Study, trials: Sequence[Any]) -> list[dict[str, Any]]:
+    """``trials.csv``'s rows: each trial's state, parameters, scores and feasibility."""
+    rows = []
+    for t in sorted(trials, key=lambda t: t.number):
+        row: dict[str, Any] = {"trial": t.number, "round": t.user_attrs.get("round", ""),
+                               "state": t.state.name.lower()}  # fmt: skip
+        row.update({p.key: t.params.get(p.key, "") for p in study.parameters})
+        keys = dict.fromkeys(
+            [
+                *(k for k, _ in study.objectives),
+                *STATS,
+                *(c.key for c in study.constraints if c.of == "score"),
+            ]
+        )
+        for k in keys:
+            for part in ("mean", "se"):
+                v = t.user_attrs.get(f"{k}_{part}")
+                row[f"{k}_{part}"] = "" if v is None else repr(float(v))
+        row["feasible"] = "" if t.state.name != "COMPLETE" else str(feasible(t)).lower()
+        row["error"] = t.user_attrs.get("error", "")
+        rows.append(row)
+    return rows
+
+
+def feasible(trial: Any) -> bool:
+    """A told trial meets every constraint."""
+    return trial.state.name == "COMPLETE" and all(v <= 0 for v in _constraints_of(trial))
+
+
+def best_trials(study: sf.Study, trials: Sequence[Any], k: int) -> list[Any]:
+    """The ``k`` best feasible trials: by the objective; with several objectives, the
+    Pareto front's members, by the first objective."""
+    ok = [t for t in trials if feasible(t)]
+    if not ok:
+        return []
+    if len(study.objectives) == 1:
+        sign = 1.0 if study.objectives[0][1] == "minimize" else -1.0
+        return sorted(ok, key=lambda t: (sign * t.values[0], t.number))[:k]
+    signs = [1.0 if d == "minimize" else -1.0 for _, d in study.objectives]
+
+    def dominated(a: Any) -> bool:
+        va = [s * v for s, v in zip(signs, a.values, strict=True)]
+        for b in ok:
+            vb = [s * v for s, v in zip(signs, b.values, strict=True)]
+            if all(x <= y for x, y in zip(vb, va, strict=True)) and vb != va:
+                return True
+        return False
+
+    front = [t for t in ok if not dominated(t)]
+    return sorted(front, key=lambda t: (signs[0] * t.values[0], t.number))[:k]
+
+
+def write_trials(study: sf.Study, trials: Sequence[Any], path: Path) -> None:
+    """``trials.csv``, written whole."""
+    rows = trial_rows(study, trials)
+    buf = io.StringIO()
+    if rows:
+        w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    write_atomic(path, buf.getvalue())
+
+
+def release(out_dir: Path) -> None:
+    """Let the study folder's lock go."""
+    unlock_folder(Path(out_dir))
+
+
+__all__ = [
+    "Design",
+    "Evaluation",
+    "Evaluator",
+    "Outcome",
+    "SweepEvaluator",
+    "best_trials",
+    "distributions",
+    "expanded",
+    "feasible",
+    "open_study",
+    "run_study",
+    "sampler_for",
+    "trial_rows",
+    "write_trials",
+]

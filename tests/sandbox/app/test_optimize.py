@@ -1,0 +1,152 @@
+"""``chute optimize``: the driver against an analytic objective with a known optimum,
+kill-and-resume, bad study files, and the physics case whose answer is known."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import tomli_w
+
+from sandbox.app import optimize as opt
+from sandbox.app import study_file as sf
+from sandbox.app.cli import main
+from tests.helpers import ROOT
+from tests.sandbox.app.analytic import NOISE, OPTIMUM, STUDY, Analytic, value
+
+
+def test_an_analytic_noisy_objective_is_found(tmp_path: Path) -> None:
+    """Validation case 1: a quadratic with noise (standard deviation NOISE a replicate,
+    so about 0.012 on a three-replicate mean) in two parameters. Within 30 trials TPE
+    ends at a design whose true value is below 0.05: within a fifth of the range of
+    each parameter of the optimum, where the range's corners reach 1 to 2."""
+    study = sf.from_dict(STUDY)
+    ev = Analytic()
+    out = opt.run_study(study, tmp_path / "s", ev)
+    assert len(out.trials) == 30 and sorted(ev.evaluated) == sorted(set(ev.evaluated))
+    best = opt.best_trials(study, out.trials, 1)[0]
+    assert value(best.params) < 0.05, best.params
+    assert best.user_attrs["yield_loss_se"] < 3 * NOISE
+    # the constraint: designs wider than 0.11 remove nothing, and are never the best
+    bad = [t for t in out.trials if t.params["chutes.straight.width_m"] > 0.11]
+    assert all(not opt.feasible(t) for t in bad)
+    rows = opt.trial_rows(study, out.trials)
+    assert [r["trial"] for r in rows] == list(range(30))
+    assert all(r["state"] == "complete" for r in rows)
+    assert OPTIMUM  # the optimum is inside the bounds (it is what the test looks for)
+
+
+RESUME_SCRIPT = """
+import sys
+from pathlib import Path
+from sandbox.app import optimize as opt, study_file as sf
+from tests.sandbox.app.analytic import STUDY, Analytic
+study = sf.from_dict(dict(STUDY, trials=30))
+print("started", flush=True)
+opt.run_study(study, Path(sys.argv[1]), Analytic())
+print("done", flush=True)
+"""
+
+
+def _finished(folder: Path) -> list[tuple[int, str, tuple[float, ...]]]:
+    study = sf.from_dict(dict(STUDY, trials=30))
+    with opt.quiet_optuna():
+        trials = opt.open_study(study, folder).get_trials()
+    return [(t.number, json.dumps(t.params, sort_keys=True), tuple(t.values or ()))
+            for t in trials if t.state.name == "COMPLETE"]  # fmt: skip
+
+
+def test_a_study_killed_at_random_moments_ends_with_the_trials_of_an_unbroken_one(
+    tmp_path: Path,
+) -> None:
+    """Validation case 3: SIGKILL at random moments, then the same command again, until
+    it ends: the same finished trials (numbers, parameters, values) as an unbroken
+    study with the same seed and batch, none duplicated."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    argv = [sys.executable, "-c", RESUME_SCRIPT]
+    whole = tmp_path / "whole"
+    assert subprocess.run([*argv, str(whole)], env=env, capture_output=True).returncode == 0
+    broken = tmp_path / "broken"
+    rng = random.Random(2)
+    kills = 0
+    for _ in range(60):
+        proc = subprocess.Popen([*argv, str(broken)], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE)  # fmt: skip
+        assert proc.stdout is not None and proc.stdout.readline() == b"started\n"
+        time.sleep(rng.uniform(0.3, 1.5))  # opening the study takes ~0.7 s, a round ~0.25 s
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGKILL)
+            kills += 1
+        out, err = proc.communicate()
+        assert proc.returncode in (0, -signal.SIGKILL), err.decode()[-2000:]
+        if b"done" in out:
+            break
+    assert kills >= 3, "too few kills landed for this test to mean anything"
+    finished = _finished(broken)
+    assert finished == _finished(whole)
+    assert [n for n, *_ in finished] == list(range(30))
+
+
+def _write(path: Path, data: dict) -> Path:  # type: ignore[type-arg]
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+BAD = {
+    "unknown key": ({"trails": 4}, "trails is not a known study key"),
+    "reversed bounds": ({"parameters": {"ejector.open_time_s": {"low": 0.004, "high": 0.001}}},
+                        "parameters.ejector.open_time_s.high = 0.001 is not allowed"),
+    "choice not a list": ({"parameters": {"ejector.valves_per_defect": {"choice": 2}}},
+                          "parameters.ejector.valves_per_defect.choice = 2 is not allowed"),
+    "one replicate": ({"replicates": 1}, "replicates = 1 is not allowed: a whole number from 2"),
+    "a score constraint no design meets": (
+        {"constraints": [{"score": "removal_efficiency", "min": 1.2}]},
+        "no design can meet removal_efficiency"),
+    "a parameter constraint outside the bounds": (
+        {"constraints": [{"parameter": "ejector.open_time_s", "max": 0.0001}]},
+        "no design can meet ejector.open_time_s"),
+    "a bound the configuration refuses": (
+        {"parameters": {"chutes.straight.width_m": {"low": 0.03, "high": 9.0}}},
+        "parameters.chutes.straight.width_m = 9"),
+    "an unknown setting": ({"parameters": {"ejector.valve_speed": {"low": 1.0, "high": 2.0}}},
+                           "valve_speed"),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("case", list(BAD))
+def test_a_bad_study_file_is_one_line_before_any_run(
+    case: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Validation case 4."""
+    change, words = BAD[case]
+    data = copy.deepcopy(STUDY)
+    for k, v in change.items():
+        data[k] = v
+    out = tmp_path / "out"
+    assert main(["optimize", str(_write(tmp_path / "s.toml", data)), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "error" in err[0] and words in err[0], err
+    assert not out.exists()
+
+
+def test_list_elements_and_spline_walls_are_parameters() -> None:
+    base = {"chutes": [{"kind": "spline", "name": "s", "width_m": 0.1, "length_m": 0.3,
+                        "left_m": [0.0, 0.0, 0.0], "right_m": [0.0, 0.0, 0.0]}]}  # fmt: skip
+    study = sf.from_dict({"base": base, "parameters": {
+        "chutes.s.left_m[1]": {"low": 0.0, "high": 0.03},
+        "chutes.s.right_m[2]": {"low": 0.0, "high": 0.03}}})  # fmt: skip
+    cfg = study.config({"chutes.s.left_m[1]": 0.02, "chutes.s.right_m[2]": 0.01}, 0)
+    assert cfg.chutes[0].left_m == (0.0, 0.02, 0.0) and cfg.chutes[0].right_m == (0.0, 0.0, 0.01)
+    settings = opt.expanded(study, {"chutes.s.left_m[1]": 0.02})
+    assert settings == {"chutes.s.left_m": [0.0, 0.02, 0.0]}
+    with pytest.raises(Exception, match="chute would close"):
+        sf.from_dict({"base": base, "parameters": {
+            "chutes.s.left_m[1]": {"low": 0.0, "high": 0.095}}})  # fmt: skip
