@@ -51,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 hint = f"; the run had completed: {folder} is whole"
             elif folder:
                 hint = f"; continue it with: chute run --resume {folder}"
-        elif args.command == "sweep":
+        elif args.command in ("sweep", "optimize"):
             hint = "; run the same command again to continue"
         print(f"chute {args.command}: interrupted{hint}", file=sys.stderr)
         return 143 if isinstance(exc, Terminated) else 130

@@ -22,7 +22,7 @@ from ..errors import ResultsError
 from ..model.pool import simulate_all
 from ..model.records import INVARIANT_LIMITS, ChuteResult, violations
 from ..model.run import planned_grains
-from ..model.stop import STOP, Terminated, sigterm_raises
+from ..model.stop import STOP, Terminated, signals_held, sigterm_raises
 from ..store import folder
 from ..store.folder import load_run, save_figure
 from ..store.run_folder import Columns, RunFolder
@@ -204,9 +204,12 @@ def _run_experiment(
         status, error = "failed", f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        if progress:
-            progress.close()
-        run.finish(status, error=error, wall_s=round(time.perf_counter() - start, 3))
+        # a second signal (``timeout`` sends one to the process and one to its group)
+        # waits until the manifest says how the run ended
+        with signals_held():
+            if progress:
+                progress.close()
+            run.finish(status, error=error, wall_s=round(time.perf_counter() - start, 3))
 
 
 def write_run_folder(
