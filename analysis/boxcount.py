@@ -35,7 +35,20 @@ class Signal(NamedTuple):
 
 
 def tiling_for(window: Window, box_m: float) -> BoxTiling:
-    """The grid of boxes closest to ``box_m`` on a side that tiles ``window``."""
+    """The grid of boxes closest to ``box_m`` on a side that tiles ``window``.
+
+    Parameters
+    ----------
+    window : Window
+        The image.
+    box_m : float
+        The wanted side of a box (m).
+
+    Returns
+    -------
+    BoxTiling
+        Whole numbers of boxes across and along.
+    """
     w = check_window(window)
     if not box_m > 0:
         raise ValueError(f"box size {box_m!r} must be > 0")
@@ -45,7 +58,22 @@ def tiling_for(window: Window, box_m: float) -> BoxTiling:
 
 
 def box_counts(points: ArrayLike, window: Window, grid: BoxTiling) -> NDArray[np.int64]:
-    """Counts per box, shape (ny, nx); a point on an inner edge goes to the upper box."""
+    """Counts per box, shape (ny, nx); a point on an inner edge goes to the upper box.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Grain centres in ``window``.
+    window : Window
+        The image.
+    grid : BoxTiling
+        The boxes, from :func:`tiling_for`.
+
+    Returns
+    -------
+    ndarray of int64, shape (ny, nx)
+        The number of points in each box.
+    """
     p, w = as_points(points, window, min_points=0)
     if grid.nx < 1 or grid.ny < 1 or grid.nx * grid.ny < 2:
         raise ValueError(f"grid {tuple(grid)} must have at least two boxes")
@@ -57,7 +85,18 @@ def box_counts(points: ArrayLike, window: Window, grid: BoxTiling) -> NDArray[np
 
 
 def box_sd(counts: ArrayLike) -> float:
-    """(C.4): the standard deviation of the counts, with N - 1."""
+    """(C.4): the standard deviation of the counts, with N - 1.
+
+    Parameters
+    ----------
+    counts : array_like
+        Box counts of one image, any shape.
+
+    Returns
+    -------
+    float
+        Their sample standard deviation.
+    """
     x = np.asarray(counts, dtype=np.float64).ravel()
     if x.size < 2:
         raise ValueError(f"need at least two boxes; got {x.size}")
@@ -65,7 +104,20 @@ def box_sd(counts: ArrayLike) -> float:
 
 
 def signal(s_values: Sequence[float] | ArrayLike, *, ddof: int = 0) -> Signal:
-    """(C.5)-(C.6): mean and spread of per-image s; ``ddof=0`` is the thesis's 1/D."""
+    """(C.5)-(C.6): mean and spread of per-image s; ``ddof=0`` is the thesis's 1/D.
+
+    Parameters
+    ----------
+    s_values : sequence of float
+        The box-count standard deviation of each image.
+    ddof : int
+        0 for the thesis's ``1/D``; 1 for the sample spread.
+
+    Returns
+    -------
+    Signal
+        The mean ``m``, the spread ``noise`` and the number of images.
+    """
     s = np.asarray(s_values, dtype=np.float64).ravel()
     if s.size < 1 + ddof or not np.all(np.isfinite(s)):
         raise ValueError(f"need at least {1 + ddof} finite per-image values; got {s.tolist()}")
@@ -73,7 +125,18 @@ def signal(s_values: Sequence[float] | ArrayLike, *, ddof: int = 0) -> Signal:
 
 
 def discriminant(a: Signal, b: Signal) -> float:
-    """(C.7): d = (m_A - m_B) / (noise_A + noise_B); negative: A more uniform."""
+    """(C.7): d = (m_A - m_B) / (noise_A + noise_B); negative: A more uniform.
+
+    Parameters
+    ----------
+    a, b : Signal
+        The box-count signals of two feeds (:func:`signal`).
+
+    Returns
+    -------
+    float
+        The discriminant ``d``: beyond about 1 in size the two feeds differ.
+    """
     noise = a.noise + b.noise
     if noise == 0:
         return 0.0 if a.m == b.m else float(np.copysign(np.inf, a.m - b.m))

@@ -99,7 +99,33 @@ def frames_from_exits(
     type_index: ArrayLike | None = None,
 ) -> Frames:
     """Cut exit records (``x`` metres from the left wall, ``t`` seconds, and
-    optionally each grain's ``angle`` in the image and ``type_index``) into frames."""
+    optionally each grain's ``angle`` in the image and ``type_index``) into frames.
+
+    Parameters
+    ----------
+    x, t : array_like
+        Each grain's exit position across (m, from the left wall) and exit time (s).
+    exit_width_m : float
+        The exit's width: the image's.
+    frames : int
+        How many equal frames to cut the span into.
+    scan_speed_m_s : float
+        The camera's line rate as a speed: ``y = v t``.
+    t0_s, t1_s : float
+        The span of exit times imaged.
+    angle, type_index : array_like, optional
+        Each grain's angle in the image (rad) and grain type, carried into the frames.
+
+    Returns
+    -------
+    Frames
+        The frames' point patterns and their window.
+
+    Raises
+    ------
+    ValueError
+        For records that do not match in length, or a span or speed not allowed.
+    """
     xa = np.asarray(x, dtype=np.float64).ravel()
     ta = np.asarray(t, dtype=np.float64).ravel()
     if xa.shape != ta.shape:

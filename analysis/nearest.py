@@ -33,6 +33,18 @@ class NearestNeighbour(NamedTuple):
 def nearest_neighbour(points: ArrayLike, window: Window) -> NearestNeighbour:
     """Naive nearest-neighbour statistic of ``points`` (shape (n, 2)) in ``window``.
 
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Centres in ``window``.
+    window : Window
+        The observation window.
+
+    Returns
+    -------
+    NearestNeighbour
+        The mean nearest-neighbour distance, its value for a random pattern and ``c``.
+
     Examples
     --------
     A 10 x 10 square lattice in the unit square it tiles: r = 1/sqrt(N_A), c = 1.

@@ -45,7 +45,30 @@ def check_window(window: Window) -> Window:
 def as_points(
     points: ArrayLike, window: Window, *, min_points: int = 2
 ) -> tuple[NDArray[np.float64], Window]:
-    """Validate a point pattern: shape (n, 2), finite, inside ``window``."""
+    """Validate a point pattern: shape (n, 2), finite, inside ``window``.
+
+    Parameters
+    ----------
+    points : array_like, shape (n, 2)
+        Centres ``x, y`` (metres).
+    window : Window
+        The observation window they must lie in.
+    min_points : int
+        The fewest points allowed.
+
+    Returns
+    -------
+    points : ndarray, shape (n, 2)
+        The points as float64.
+    window : Window
+        ``window``, unchanged.
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, a non-finite value, a point outside the window or too few
+        points.
+    """
     w = check_window(window)
     p = np.asarray(points, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 2:

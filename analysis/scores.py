@@ -190,6 +190,28 @@ def score_frames(
     grain type, with the frames' ``type_indices``). ``rng`` draws the ejector
     timing errors and the nulls (seeded by default: a score is a pure function
     of the records).
+
+    Parameters
+    ----------
+    fr : Frames
+        The line-scan frames (:func:`frames_from_exits`).
+    box_m : float
+        The box size (m).
+    radius_m : float
+        The grains' radius (disks).
+    ejector : EjectorArray
+        The air jets.
+    rng : Generator or int or None
+        The ejector's timing errors and the nulls' draws (seeded by default).
+    outline : Outlines, optional
+        The grains' outline, or one per grain type.
+    touch_gap_m : float
+        Outline gaps below this count as touching.
+
+    Returns
+    -------
+    FeedScore
+        Every score of the feed.
     """
     if outline is not None and fr.angles is None:
         raise ValueError("scoring with grain outlines needs each grain's angle")
@@ -409,6 +431,44 @@ def score_exits(
     ``radius_m`` for the collateral, null and touching figures unless an
     ``outline`` and each grain's image ``angle`` are given (and, for one outline
     per grain type, each grain's ``type_index``).
+
+    Parameters
+    ----------
+    x, t, vy : array_like
+        Each grain's exit position across (m), exit time (s) and speed down the chute
+        (m/s).
+    exit_width_m : float
+        The exit's width.
+    frames : int
+        Line-scan frames to cut the span into.
+    box_m : float
+        The box size of the box counts (m).
+    radius_m : float
+        The grains' radius (disks).
+    ejector : EjectorArray, optional
+        The air jets; the defaults when None.
+    scan_speed_m_s : float
+        The camera's scan speed; 0 for the mean exit speed.
+    t0_s, t1_s : float, optional
+        The span of exit times; the first and last when None.
+    angle : array_like, optional
+        Each grain's angle in the image (rad), with ``outline``.
+    outline : Outlines, optional
+        The grains' outline (rounded rectangles), or one per grain type.
+    touch_gap_m : float
+        Outline gaps below this count as touching.
+    type_index : array_like, optional
+        Each grain's type, with one outline per type.
+
+    Returns
+    -------
+    FeedScore
+        Every score of the feed.
+
+    Raises
+    ------
+    ValueError
+        For records or settings that cannot be scored, with the reason.
     """
     ta = np.asarray(t, dtype=np.float64)
     if ta.size < 2:

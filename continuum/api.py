@@ -23,6 +23,25 @@ def solve_riemann(
     ``"4+"`` (density 4 moving right), ``"13-"`` or ``(rho, branch)``; ``diagram`` by
     name (``thesis``, ``gamma``, ``circle``, a CSV file) or as an object.
 
+    Parameters
+    ----------
+    left, right : str or tuple or RiemannState
+        The states either side of x = 0: ``"4+"``, ``"13-"`` or ``(rho, branch)``.
+    diagram : str or FundamentalDiagram
+        The fundamental diagram, by name or as an object.
+
+    Returns
+    -------
+    RiemannSolution
+        Its waves (shocks and fans) and the solution at any ``(x, t)``.
+
+    Raises
+    ------
+    ValueError
+        For a state or diagram not allowed.
+
+    Examples
+    --------
     >>> sol = solve_riemann("2-", "3-")
     >>> [(w.kind, round(w.speed, 1)) for w in sol.waves]
     [('shock', -21.6)]
@@ -40,6 +59,23 @@ def run_case(case: str | Path | Mapping[str, Any] | casemod.Case) -> MarchResult
     """March a continuum case to its output times: a case file (as ``chute continuum``
     reads), the same as a dict, or a loaded :class:`~continuum.case.Case`.
 
+    Parameters
+    ----------
+    case : str, Path, mapping or Case
+        A case file, the same as a dict, or a loaded case.
+
+    Returns
+    -------
+    MarchResult
+        The density at each output time, with the mass balance.
+
+    Raises
+    ------
+    ValueError
+        For a case key or value not allowed, before the march starts.
+
+    Examples
+    --------
     >>> case = {"name": "relax", "nu": 0.01, "diagram": {"kind": "gamma"},
     ...         "grid": {"x_left": 0.0, "x_right": 1.0, "cells": 50}, "scheme": {},
     ...         "initial": {"kind": "step", "left": "0.2+", "right": "0.5+", "x0": 0.5},

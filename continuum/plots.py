@@ -78,6 +78,24 @@ def riemann_xt_axes(
     """The x-t diagram of an exact Riemann solution on ``ax``: characteristics of the
     constant states (grey), fan rays (green), shocks (red), up to time ``t``.
 
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    sol : RiemannSolution
+        From :func:`solve_riemann`.
+    t : float
+        The last time shown.
+    x_half : float, optional
+        Half the x range shown; from the waves' speeds when None.
+
+    Returns
+    -------
+    matplotlib Axes
+        ``ax``.
+
+    Examples
+    --------
     >>> from matplotlib.figure import Figure
     >>> from continuum.wave import diagrams, riemann
     >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))
@@ -118,6 +136,24 @@ def riemann_profile_axes(
     """The density profile at time ``t`` of an exact Riemann solution on ``ax``, each
     branch in its colour.
 
+    Parameters
+    ----------
+    ax : matplotlib Axes
+        Where to draw.
+    sol : RiemannSolution
+        From :func:`solve_riemann`.
+    t : float
+        The time of the profile.
+    x_half : float, optional
+        Half the x range shown; from the waves' speeds when None.
+
+    Returns
+    -------
+    matplotlib Axes
+        ``ax``.
+
+    Examples
+    --------
     >>> from matplotlib.figure import Figure
     >>> from continuum.wave import diagrams, riemann
     >>> sol = riemann.solve(diagrams.thesis_piecewise(), (2.0, 1), (3.0, 1))

@@ -176,6 +176,26 @@ class RunResult:
         """The exit records (or ``what="trajectories"``) of every chute as one pandas
         DataFrame with a ``chute`` column; needs pandas.
 
+        Parameters
+        ----------
+        what : str
+            ``exits`` (one row per grain that left) or ``trajectories`` (one row per
+            recorded grain and time).
+
+        Returns
+        -------
+        pandas.DataFrame
+            Every chute's records, with a ``chute`` column.
+
+        Raises
+        ------
+        ImportError
+            Without pandas.
+        ValueError
+            For ``what`` other than those two.
+
+        Examples
+        --------
         >>> import sandbox
         >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
         ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
@@ -198,6 +218,26 @@ class RunResult:
         :func:`load_result` read it); ``folder`` must not exist or be empty. With
         ``images``, the PNGs of ``chute run`` too. Returns the folder.
 
+        Parameters
+        ----------
+        folder : str or Path
+            The run folder to write; it must not exist or be empty.
+        images : bool
+            Also draw the PNG images.
+
+        Returns
+        -------
+        Path
+            The folder written.
+
+        Raises
+        ------
+        ResultsError
+            When the folder holds files, or the records are not finite or no longer
+            the ones the run made (their summary would not match).
+
+        Examples
+        --------
         >>> import tempfile
         >>> import sandbox
         >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},

@@ -84,6 +84,29 @@ def draw_snapshot(result: RunResult, chute: str, t: float | None = None, ax: Any
     """A chute with its grains at snapshot time ``t`` (default: the first) on ``ax``;
     returns the Axes.
 
+    Parameters
+    ----------
+    result : RunResult
+        A run with snapshots (``snapshot_times_s``).
+    chute : str
+        The chute's name.
+    t : float, optional
+        The snapshot time (s); the first when None.
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure's when None.
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes drawn on.
+
+    Raises
+    ------
+    ValueError
+        For a chute without snapshots, or a time it has no snapshot of.
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
@@ -107,6 +130,27 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
     """A bar per chute of one score (with its standard error where there is one) on
     ``ax``; returns the Axes.
 
+    Parameters
+    ----------
+    result : RunResult
+        A run, from :func:`simulate` or :func:`load_result`.
+    key : str
+        The score, a key of ``result.scores[chute]`` (yield loss by default).
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure's when None.
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes drawn on.
+
+    Raises
+    ------
+    ValueError
+        For a score the run does not have.
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}
@@ -127,6 +171,27 @@ def draw_dispersion(result: RunResult, statistic: str = "dispersion", ax: Any = 
     """One count statistic (``dispersion``, ``morisita``, ``morisita_std``, ``chi2_p``)
     against box size, a line per chute, on ``ax``; returns the Axes.
 
+    Parameters
+    ----------
+    result : RunResult
+        A run, from :func:`simulate` or :func:`load_result`.
+    statistic : str
+        One of ``dispersion``, ``morisita``, ``morisita_std`` or ``chi2_p``.
+    ax : matplotlib Axes, optional
+        Where to draw; a new figure's when None.
+
+    Returns
+    -------
+    matplotlib Axes
+        The axes drawn on.
+
+    Raises
+    ------
+    ValueError
+        For a statistic not among those above.
+
+    Examples
+    --------
     >>> import sandbox
     >>> small = {"feed": {"batches": 4}, "score": {"frames": 4, "box_m": 0.005},
     ...          "chutes": [{"kind": "straight", "width_m": 0.05, "length_m": 0.3}]}

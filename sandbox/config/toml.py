@@ -133,6 +133,24 @@ def read_toml(path: str | Path, what: str = "configuration file") -> dict[str, A
 def load(path: str | Path) -> ExperimentConfig:
     """Read a TOML configuration file.
 
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file; keys not given take their defaults.
+
+    Returns
+    -------
+    ExperimentConfig
+        The checked configuration.
+
+    Raises
+    ------
+    ConfigError
+        When the file is missing, not TOML, or a value is not allowed (one line naming
+        the key, the value and what is allowed).
+
+    Examples
+    --------
     >>> import tempfile
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     path = Path(tmp) / "c.toml"

@@ -79,13 +79,47 @@ def test_every_public_function_and_class_has_a_docstring() -> None:
 NUMPYDOC = ("Parameters", "Returns")
 
 
-@pytest.mark.parametrize("name", ["configure", "simulate", "load_result", "score", "draw_linescan"])
-def test_the_main_api_functions_say_parameters_and_returns(name: str) -> None:
-    import sandbox
+def _api_functions() -> list[tuple[str, object]]:
+    """Every function the three packages export at their top (their ``__all__``)."""
+    import importlib
 
-    doc = inspect.getdoc(getattr(sandbox, name)) or ""
+    out = []
+    for pkg in ("sandbox", "analysis", "continuum"):
+        module = importlib.import_module(pkg)
+        for name in module.__all__:
+            obj = getattr(module, name)
+            if inspect.isfunction(obj):
+                out.append((f"{pkg}.{name}", obj))
+    from sandbox import RunResult  # the result's own methods, which users call
+
+    out += [(f"sandbox.RunResult.{k}", v) for k, v in vars(RunResult).items()
+            if inspect.isfunction(v) and not k.startswith("_")]  # fmt: skip
+    return out
+
+
+def _documented_parameters(doc: str) -> list[str]:
+    """The names a numpydoc ``Parameters`` section lists (``x, t : ...`` lists two)."""
+    m = re.search(r"^Parameters\n-+\n(.*?)(?=^\w[\w ]*\n-+$|\Z)", doc, re.M | re.S)
+    if m is None:
+        return []
+    names = []
+    for line in m.group(1).splitlines():
+        if line and not line.startswith(" "):
+            names += [n.strip().lstrip("*") for n in line.split(":")[0].split(",")]
+    return names
+
+
+@pytest.mark.parametrize("name,obj", _api_functions(), ids=[n for n, _ in _api_functions()])
+def test_every_exported_function_says_its_parameters_and_returns(name: str, obj: object) -> None:
+    """numpydoc form: a Parameters section naming exactly the signature's parameters, a
+    Returns section, and the doctests under Examples."""
+    doc = inspect.getdoc(obj) or ""
     for section in NUMPYDOC:
         assert re.search(rf"^{section}\n-+$", doc, re.M), (name, section)
+    signature = [p for p in inspect.signature(obj).parameters if p != "self"]  # type: ignore[arg-type]
+    assert _documented_parameters(doc) == signature, name
+    if ">>>" in doc:
+        assert doc.index(">>>") > doc.index("Examples\n--------"), name
 
 
 def test_the_version_is_one_number_everywhere() -> None:
@@ -116,6 +150,7 @@ USER_PAGES = [
     "docs/user-guide/rice.md",
     "docs/user-guide/scores.md",
     "docs/user-guide/sweeps.md",
+    "docs/user-guide/optimize.md",
     "docs/user-guide/capacity.md",
     "docs/user-guide/configuration.md",
     "docs/user-guide/continuum.md",
