@@ -42,7 +42,6 @@ constraints that no design within the bounds can meet.
 
 from __future__ import annotations
 
-import copy
 import math
 import re
 from dataclasses import dataclass
@@ -52,7 +51,8 @@ from typing import Any
 from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..errors import ConfigError, bad, check_name
-from .sweep_file import _apply, _flatten, label, replicate_seed
+from .sweep_file import _apply, _flatten, label
+from .sweep_file import resolve as sweep_resolve
 
 _TOP = {"name", "base", "chute", "trials", "batch", "replicates", "seed", "sampler",
         "objective", "objectives", "constraints", "parameters", "validate"}  # fmt: skip
@@ -176,15 +176,7 @@ def put(data: dict[str, Any], key: str, value: Any) -> None:
 
 def resolve(base: dict[str, Any], settings: dict[str, Any], replicate: int) -> ExperimentConfig:
     """One design's configuration, seeded as replicate ``replicate`` of the base's seed."""
-    data = copy.deepcopy(base)
-    for key, value in settings.items():
-        put(data, key, value)
-    data["seed"] = replicate_seed(int(data.get("seed", 1)), replicate)
-    try:
-        return cfgmod.from_dict(data)
-    except ConfigError as exc:
-        where = ", ".join(f"{k} = {label(v)}" for k, v in settings.items()) or "the base"
-        raise ConfigError(f"design ({where}): {exc}") from None
+    return sweep_resolve(base, settings, replicate, apply=put, what="design")
 
 
 def _whole(name: str, value: Any, lo: int, hi: int) -> int:

@@ -41,6 +41,7 @@ import functools
 import hashlib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
@@ -163,17 +164,26 @@ def _apply(data: dict[str, Any], key: str, value: Any) -> None:
     node[parts[-1]] = value
 
 
-def resolve(base: dict[str, Any], settings: dict[str, Any], replicate: int) -> ExperimentConfig:
-    """The validated configuration of one run."""
+def resolve(
+    base: dict[str, Any],
+    settings: dict[str, Any],
+    replicate: int,
+    *,
+    apply: Callable[[dict[str, Any], str, Any], None] | None = None,
+    what: str = "sweep point",
+) -> ExperimentConfig:
+    """The validated configuration of one run: ``settings`` put on a copy of ``base``
+    by ``apply`` (a sweep's dotted keys by default), seeded as replicate ``replicate``
+    of the base's seed; a refusal names ``what`` and its settings."""
     data = copy.deepcopy(base)
     for key, value in settings.items():
-        _apply(data, key, value)
+        (apply or _apply)(data, key, value)
     data["seed"] = replicate_seed(int(data.get("seed", 1)), replicate)
     try:
         return cfgmod.from_dict(data)
     except ConfigError as exc:
-        where = ", ".join(f"{k} = {label(v)}" for k, v in settings.items())
-        raise ConfigError(f"sweep point ({where}, replicate {replicate}): {exc}") from None
+        where = ", ".join(f"{k} = {label(v)}" for k, v in settings.items()) or "the base"
+        raise ConfigError(f"{what} ({where}, replicate {replicate}): {exc}") from None
 
 
 def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:

@@ -263,6 +263,18 @@ def _refuse_link(path: Path) -> None:
         )
 
 
+def _no_link_on_the_way(folder: Path, path: Path) -> None:
+    """``path`` is inside ``folder`` and no step from one to the other is a link."""
+    try:
+        parts = path.relative_to(folder).parts
+    except ValueError:
+        raise ResultsError(f"{path} is not inside {folder}") from None
+    step = folder
+    for part in parts:
+        step = step / part
+        _refuse_link(step)
+
+
 def regular_file_inside(folder: Path, path: Path) -> Path | None:
     """``path`` if it is a regular file inside ``folder`` (no symbolic link on the way,
     and resolved it stays inside), None if it does not exist; a link or a path leading
@@ -281,14 +293,7 @@ def regular_file_inside(folder: Path, path: Path) -> Path | None:
     never followed out of it
     """
     folder, path = Path(folder), Path(path)
-    try:
-        parts = path.relative_to(folder).parts
-    except ValueError:
-        raise ResultsError(f"{path} is not inside {folder}") from None
-    step = folder
-    for part in parts:
-        step = step / part
-        _refuse_link(step)
+    _no_link_on_the_way(folder, path)
     if not path.exists():
         return None
     if not path.is_file() or not path.resolve().is_relative_to(folder.resolve()):
@@ -301,14 +306,7 @@ def folder_inside(folder: Path, path: Path) -> Path:
     link: a run folder of a sweep that links elsewhere is refused with
     :class:`ResultsError`, never read or written."""
     folder, path = Path(folder), Path(path)
-    try:
-        parts = path.relative_to(folder).parts
-    except ValueError:
-        raise ResultsError(f"{path} is not inside {folder}") from None
-    step = folder
-    for part in parts:
-        step = step / part
-        _refuse_link(step)
+    _no_link_on_the_way(folder, path)
     if path.exists() and not path.is_dir():
         raise ResultsError(f"{path} is not a folder")
     return path
