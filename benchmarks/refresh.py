@@ -2,7 +2,9 @@
 what it measured to ``docs/results/<name>.json`` (the studies that write their own
 tables, and the ``NAME=VALUE`` lines every other benchmark ends with).
 
-Run: python benchmarks/refresh.py [--quick]
+Run: python benchmarks/refresh.py [--quick] [SCRIPT.py ...]
+
+With script names, only those run (``python benchmarks/refresh.py optimize_speed.py``).
 
 ``--quick`` checks that they still build: every script compiles and imports its
 modules, and the default run's study runs; nothing in ``docs/results`` changes except
@@ -26,8 +28,15 @@ SKIP = ("refresh.py", "_results.py", "_batches.py")
 LINE = re.compile(r"^([A-Za-z][A-Za-z0-9_.]*)=([-+0-9.eEinfa]+)$")
 
 
-def scripts() -> list[Path]:
-    return sorted(p for p in HERE.glob("*.py") if p.name not in SKIP)
+def scripts(only: list[str] | None = None) -> list[Path]:
+    found = sorted(p for p in HERE.glob("*.py") if p.name not in SKIP)
+    if only:
+        unknown = sorted(set(only) - {p.name for p in found})
+        if unknown:
+            raise SystemExit(f"refresh: no benchmark {unknown[0]!r}; one of "
+                             + ", ".join(p.name for p in found))  # fmt: skip
+        found = [p for p in found if p.name in only]
+    return found
 
 
 def values_of(output: str) -> dict[str, float]:
@@ -40,9 +49,9 @@ def values_of(output: str) -> dict[str, float]:
     return out
 
 
-def refresh(quick: bool) -> int:
+def refresh(quick: bool, only: list[str] | None = None) -> int:
     failed = 0
-    for path in scripts():
+    for path in scripts(only):
         py_compile.compile(str(path), doraise=True)
         if quick and path.name not in STUDIES:
             print(f"{path.name}: compiles")
@@ -63,4 +72,5 @@ def refresh(quick: bool) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(1 if refresh("--quick" in sys.argv[1:]) else 0)
+    names = [a for a in sys.argv[1:] if a != "--quick"]
+    sys.exit(1 if refresh("--quick" in sys.argv[1:], names) else 0)

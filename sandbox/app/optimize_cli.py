@@ -67,7 +67,7 @@ def cmd_optimize(args: argparse.Namespace, argv: Sequence[str]) -> int:
     if address:
         executor, client = sw.dask_executor(address)
     elif workers > 1:
-        executor = pool = sw.local_pool(workers)
+        executor = pool = sw.local_pool(workers, warm=True)  # ready by the first round
     bar: TrialProgress | None = None
     try:
         evaluator = opt.SweepEvaluator(1 if executor is None else workers, executor)

@@ -2,7 +2,7 @@
 
 The answer first (the validated best design against the base, with its interval),
 then the search: the objective over the trials with the best so far, the parameters'
-importances (optuna's fANOVA), the objective against each parameter, the Pareto front
+importances (optuna's PED-ANOVA), the objective against each parameter, the Pareto front
 where there are several objectives, the best design's chute drawn beside the base's,
 and the line-scan images of both.
 """
@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import html
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -70,17 +71,22 @@ def importance_figure(ostudy: Any, study: sf.Study) -> Figure | None:
     done = [t for t in ostudy.get_trials(deepcopy=False) if t.state.name == "COMPLETE"]
     if len(study.parameters) < 2 or len(done) < 4:
         return None
+    sign = 1.0 if study.objectives[0][1] == "minimize" else -1.0
     try:
-        imp = optuna.importance.get_param_importances(
-            ostudy, target=(lambda t: t.values[0]) if len(study.objectives) > 1 else None
-        )
+        with warnings.catch_warnings():  # it says that low targets are the good ones: so
+            warnings.simplefilter("ignore", UserWarning)
+            imp = optuna.importance.get_param_importances(
+                ostudy,
+                evaluator=optuna.importance.PedAnovaImportanceEvaluator(),
+                target=lambda t: sign * t.values[0],
+            )
     except (ValueError, RuntimeError):
         return None
     fig = Figure(figsize=(7.5, 0.5 + 0.45 * len(imp)))
     ax = fig.add_subplot()
     names = list(imp)[::-1]
     ax.barh(names, [imp[n] for n in names], color="tab:blue")
-    ax.set_xlabel("importance (fANOVA: share of the objective's variance)")
+    ax.set_xlabel("importance (PED-ANOVA: how much it sets the best designs apart)")
     ax.set_title("Which parameters matter", fontsize=10)
     fig.tight_layout()
     return fig
@@ -105,7 +111,10 @@ def slice_figure(study: sf.Study, trials: list[Any]) -> Figure:
             ax.set_xticks(range(len(p.choices)), [str(c) for c in p.choices])
         ax.scatter(xs, ys, c=colours, cmap="viridis", s=14)
         if p.log:
+            from matplotlib.ticker import NullFormatter
+
             ax.set_xscale("log")
+            ax.xaxis.set_minor_formatter(NullFormatter())  # the decades only: no overlap
         ax.set_xlabel(p.key, fontsize=8)
         if i % cols == 0:
             ax.set_ylabel(label, fontsize=8)
@@ -209,6 +218,8 @@ def page(study: sf.Study, ostudy: Any, trials: list[Any], check: dict[str, Any] 
         table = []
         for r in rows:
             for k, s in r.get("scores", {}).items():
+                if k == "feed_rate_t_h":
+                    continue  # the same for every design of a study at one feed: in the words
                 sc = 100.0 if k in sf.FRACTIONS else 1.0
                 table.append([str(r["trial"]), k, _g(s["base_mean"], sc), _g(s["design_mean"], sc),
                               _g(s["diff"], sc), f"{_g(s['ci_low'], sc)} to {_g(s['ci_high'], sc)}",
@@ -243,10 +254,12 @@ def page(study: sf.Study, ostudy: Any, trials: list[Any], check: dict[str, Any] 
         base_run = (check or {}).get("base_folders", [None])[0] if check else None
         val = rows[0]["folders"][0] if rows and rows[0].get("folders") else None
         best_run = val or (top.user_attrs.get("folders") or [None])[0]
-        parts.append("<div class='pair'>")
+        parts.append("<div style='display:flex;gap:1em'><div style='flex:1'>")
+        parts.append("<h3>Base design</h3>")
         parts.append(_linescan(out_dir, base_run, study.chute, "line scan, base design"))
+        parts.append("</div><div style='flex:1'><h3>Best design</h3>")
         parts.append(_linescan(out_dir, best_run, study.chute, "line scan, best design"))
-        parts.append("</div>")
+        parts.append("</div></div>")
     parts.append("</body></html>")
     return "\n".join(parts)
 

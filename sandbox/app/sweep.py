@@ -114,12 +114,23 @@ def _check_same_config(run_dir: Path, point: SweepPoint) -> None:
         )
 
 
-def local_pool(workers: int) -> ProcessPoolExecutor:
+def local_pool(workers: int, *, warm: bool = False) -> ProcessPoolExecutor:
     """A process pool of ``workers`` for runs: spawned, each worker ignoring Ctrl-C (the
     parent stops it) and ending with its parent; for a caller that runs several sweeps
-    on one pool (``chute optimize``), stopped with :func:`sandbox.model.stop.stop_pool`."""
-    return ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
+    on one pool (``chute optimize``), stopped with :func:`sandbox.model.stop.stop_pool`.
+    With ``warm``, every worker starts and imports the simulation now, while the caller
+    goes on (a spawned worker takes a second or two to be ready for its first run)."""
+    pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
                                initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
+    if warm:
+        for _ in range(workers):
+            pool.submit(_ready)
+    return pool
+
+
+def _ready() -> None:
+    """A worker's first task: the modules a run needs, imported."""
+    from . import experiment  # noqa: F401
 
 
 def _init_worker(parent_pid: int) -> None:

@@ -41,6 +41,11 @@ def value(settings: dict[str, Any]) -> float:
     return float(sum(((settings[k] - OPTIMUM[k]) / SCALE[k]) ** 2 for k in OPTIMUM))
 
 
+def throughput(settings: dict[str, Any]) -> float:
+    """A second objective that pulls against the first: wider is more throughput."""
+    return float(0.1 * settings["chutes.straight.width_m"])
+
+
 class Analytic:
     """Each replicate: the quadratic plus a common shift of replicate r plus independent
     noise drawn from the design and r (so a rerun gives the same numbers)."""
@@ -63,6 +68,6 @@ class Analytic:
                 vals.append(value(d.settings) + common + rng.normal(0, NOISE))
             removal = [0.0 if d.settings["chutes.straight.width_m"] > 0.11 else 1.0] * len(vals)
             out.append(Evaluation(values={"yield_loss": vals, "removal_efficiency": removal,
-                                          "feed_rate_t_h": [0.01] * len(vals),
+                                          "feed_rate_t_h": [throughput(d.settings)] * len(vals),
                                           "collateral_index": [1.0] * len(vals)}))  # fmt: skip
         return out

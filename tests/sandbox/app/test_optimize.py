@@ -150,3 +150,51 @@ def test_list_elements_and_spline_walls_are_parameters() -> None:
     with pytest.raises(Exception, match="chute would close"):
         sf.from_dict({"base": base, "parameters": {
             "chutes.s.left_m[1]": {"low": 0.0, "high": 0.095}}})  # fmt: skip
+
+
+@pytest.mark.slow
+def test_the_taper_study_ends_at_the_widest_outlet(tmp_path: Path) -> None:
+    """Validation case 2, a physics answer known in advance: at one feed rate (the
+    inlet, and so the feed line, is the same for every design) a wider outlet spreads
+    the grains and loses fewer good ones, so the search over the outlet width must end
+    within a fifth of its range of the widest the bounds allow (the straight chute's
+    width is the limit). 10 trials, 2 replicates each, about two minutes on 2 cores."""
+    text = (ROOT / "examples" / "optimize_taper.toml").read_text()
+    text = text.replace("trials = 20", "trials = 10").replace("replicates = 3", "replicates = 2")
+    text = text.replace('"ejector.open_time_s" = { low = 0.0004, high = 0.004, log = true }\n', "")
+    study = tmp_path / "taper.toml"
+    study.write_text(text)
+    out = tmp_path / "out"
+    assert main(["optimize", str(study), "--out", str(out), "--quiet", "--no-validate"]) == 0
+    spec = sf.load(study)
+    with opt.quiet_optuna():
+        trials = opt.open_study(spec, out).get_trials()
+    best = opt.best_trials(spec, trials, 1)[0]
+    lo, hi = 0.03, 0.079
+    assert best.params["chutes.tapered.outlet_width_m"] >= hi - 0.2 * (hi - lo), best.params
+    assert (out / "best.toml").is_file() and (out / "optimize.html").is_file()
+
+
+def test_two_objectives_give_a_pareto_front_and_its_figure(tmp_path: Path) -> None:
+    """Yield loss against throughput: the front's members dominate no one of each other
+    and every trial off it is dominated by one of them."""
+    from sandbox.app import optimize_report
+
+    data = dict(copy.deepcopy(STUDY), trials=16, sampler="nsga2")
+    data.pop("objective", None)
+    data["objectives"] = [{"minimize": "yield_loss"}, {"maximize": "feed_rate_t_h"}]
+    study = sf.from_dict(data)
+    out = opt.run_study(study, tmp_path / "s", Analytic())
+    front = opt.best_trials(study, out.trials, 100)
+    ok = [t for t in out.trials if opt.feasible(t)]
+
+    def dominates(a, b) -> bool:  # type: ignore[no-untyped-def]
+        return a.values[0] <= b.values[0] and a.values[1] >= b.values[1] and a.values != b.values
+
+    assert front and not any(dominates(a, b) for a in front for b in front)
+    assert all(any(dominates(f, t) for f in front) for t in ok if t not in front)
+    assert optimize_report.pareto_figure(study, out.trials) is not None
+    with opt.quiet_optuna():
+        ostudy = opt.open_study(study, tmp_path / "s")
+    page = optimize_report.page(study, ostudy, out.trials, None, "words", tmp_path / "s")
+    assert "Pareto front" in page and page.count("data:image/png") >= 3
