@@ -40,13 +40,37 @@ def best_words(study: Any, trials: list[Any]) -> str:
     return f"{key} {scale * best[0].values[0]:.4g}{unit} (trial {best[0].number})"
 
 
-def cmd_optimize(args: argparse.Namespace, argv: Sequence[str]) -> int:
-    """``chute optimize``: search, check and report a design study."""
+def _answer(args: argparse.Namespace, study: Any, trials: list[Any], out: Path, executor: Any,
+            workers: int) -> tuple[str, dict[str, Any] | None, list[Any]]:  # fmt: skip
+    """After the search: ``trials.csv``, the check on fresh seeds (``validation.json``)
+    and ``best.toml``; the answer in words, the check, and the best trial."""
     from .. import config as cfgmod
-    from ..model.stop import stop_pool
     from ..store.folder import write_atomic, write_json
     from . import optimize as opt
     from . import optimize_check as chk
+    from . import study_file as sf
+
+    opt.write_trials(study, trials, out / "trials.csv")
+    check = None
+    if not args.no_validate:
+        fresh = opt.SweepEvaluator(1 if executor is None else workers, executor,
+                                   seed_offset=sf.VALIDATION_OFFSET)  # fmt: skip
+        check = _relative(chk.validate(study, trials, fresh, out / "validation"), out)
+        write_json(out / "validation.json", check)
+    words = chk.headline(study, check) if check else (
+        "Not validated on fresh seeds (--no-validate): the best in the search is trial "
+        + best_words(study, trials) + ".")  # fmt: skip
+    best = opt.best_trials(study, trials, 1)
+    if best:
+        cfg = chk.best_config(study, study.settings_of(best[0].params))
+        write_atomic(out / "best.toml", cfgmod.to_toml(cfg))
+    return words, check, best
+
+
+def cmd_optimize(args: argparse.Namespace, argv: Sequence[str]) -> int:
+    """``chute optimize``: search, check and report a design study."""
+    from ..model.stop import stop_pool
+    from . import optimize as opt
     from . import study_file as sf
     from . import sweep as sw
     from .optimize_report import write_page
@@ -84,20 +108,7 @@ def cmd_optimize(args: argparse.Namespace, argv: Sequence[str]) -> int:
             bar.close()
             bar = None
         trials = outcome.trials
-        opt.write_trials(study, trials, out / "trials.csv")
-        check = None
-        if not args.no_validate:
-            fresh = opt.SweepEvaluator(1 if executor is None else workers, executor,
-                                       seed_offset=sf.VALIDATION_OFFSET)  # fmt: skip
-            check = _relative(chk.validate(study, trials, fresh, out / "validation"), out)
-            write_json(out / "validation.json", check)
-        words = chk.headline(study, check) if check else (
-            "Not validated on fresh seeds (--no-validate): the best in the search is trial "
-            + best_words(study, trials) + ".")  # fmt: skip
-        best = opt.best_trials(study, trials, 1)
-        if best:
-            cfg = chk.best_config(study, study.settings_of(best[0].params))
-            write_atomic(out / "best.toml", cfgmod.to_toml(cfg))
+        words, check, best = _answer(args, study, trials, out, executor, workers)
         with opt.quiet_optuna():
             ostudy = opt.open_study(study, out)
         page = write_page(study, ostudy, trials, check, words, out)

@@ -158,7 +158,7 @@ def test_the_taper_study_ends_at_the_widest_outlet(tmp_path: Path) -> None:
     inlet, and so the feed line, is the same for every design) a wider outlet spreads
     the grains and loses fewer good ones, so the search over the outlet width must end
     within a fifth of its range of the widest the bounds allow (the straight chute's
-    width is the limit). 10 trials, 2 replicates each, about two minutes on 2 cores."""
+    width is the limit). 10 trials, 2 replicates each, under a minute on 2 cores."""
     text = (ROOT / "examples" / "optimize_taper.toml").read_text()
     text = text.replace("trials = 20", "trials = 10").replace("replicates = 3", "replicates = 2")
     text = text.replace('"ejector.open_time_s" = { low = 0.0004, high = 0.004, log = true }\n', "")

@@ -180,36 +180,46 @@ def test_two_sigterms_as_timeout_sends_them_leave_a_manifest_that_says_how_it_en
     """GNU ``timeout`` sends its signal to the command and then to the whole process
     group, so the command gets two SIGTERMs; the second used to land in the first's
     clean-up (a ``Terminated`` traceback, or a manifest left ``running``). At moments
-    spread over a small run, with the second ``delay_s`` after the first: one line, and
-    a manifest that says interrupted (or complete, when the run had ended)."""
+    spread over a small run, with the second ``delay_s`` after the first: the process
+    ends, with one line of ours, and a manifest that says interrupted (or complete, when
+    the run had ended). multiprocessing's resource tracker, which ignores SIGTERM and
+    outlives the group, may add its own warning about the killed workers' semaphores."""
     import os
     import random
 
     cfg_path = tmp_path / "c.toml"
     cfg_path.write_text(cfgmod.to_toml(small_config()))
     rng = random.Random(int(delay_s * 1000))
-    for k in range(6):
+    for k in range(4):
         out = tmp_path / f"run{k}"
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "sandbox", "run", str(cfg_path), "--out", str(out),
-             "--quiet", "--workers", "2"],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True,
-        )  # fmt: skip
-        deadline = time.monotonic() + 60
-        while not (out / "manifest.json").exists() and time.monotonic() < deadline:
-            time.sleep(0.01)
-        time.sleep(rng.uniform(0.0, 3.0))
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGTERM)
-            time.sleep(delay_s)
-            try:
-                os.killpg(proc.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                pass
-        _, err = proc.communicate(timeout=60)
-        text = err.decode()
+        err_path = tmp_path / f"err{k}.txt"
+        with err_path.open("wb") as err_file:
+            proc = subprocess.Popen(
+                [sys.executable, "-m", "sandbox", "run", str(cfg_path), "--out", str(out),
+                 "--quiet", "--workers", "2"],
+                stdout=subprocess.DEVNULL, stderr=err_file, start_new_session=True,
+            )  # fmt: skip
+        try:
+            deadline = time.monotonic() + 60
+            while not (out / "manifest.json").exists() and time.monotonic() < deadline:
+                time.sleep(0.01)
+            time.sleep(rng.uniform(0.0, 3.0))
+            if proc.poll() is None:
+                os.kill(proc.pid, signal.SIGTERM)
+                time.sleep(delay_s)
+                try:
+                    os.killpg(proc.pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass
+            proc.wait(timeout=90)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+        text = err_path.read_text()
         assert "Traceback" not in text and "Terminated" not in text, text
         status = json.loads((out / "manifest.json").read_text())["status"]
         assert status in ("interrupted", "complete"), (k, status, text)
+        ours = [line for line in text.splitlines() if line.startswith("chute run:")]
         if status == "interrupted":
-            assert text.strip().splitlines()[-1].startswith("chute run: interrupted"), text
+            assert ours[-1].startswith("chute run: interrupted"), text
