@@ -27,150 +27,30 @@ import contextlib
 import json
 import math
 import warnings
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from ..errors import ConfigError, ResultsError
+from ..errors import ResultsError
 from ..model.stop import sigterm_raises
 from ..store.folder import (
     LOCK_NAME,
     lock_folder,
-    read_json,
     regular_file_inside,
     unlock_folder,
     write_atomic,
 )
 from . import study_file as sf
-from .study_trials import STATS, best_trials, feasible, trial_rows, write_trials
-from .sweep_file import Sweep, replicate_seed
+from .study_runs import Design, Evaluation, Evaluator, SweepEvaluator, expanded
+from .study_trials import best_trials, feasible, trial_rows, write_trials
+from .sweep_file import replicate_seed
 
 STUDY_DB = "study.db"
 STUDY_TOML = "study.json"
 """The study as parsed, the folder's marker (a different study is refused)."""
-
-
-@dataclass(frozen=True)
-class Design:
-    """One trial to evaluate: its number and settings."""
-
-    number: int
-    settings: dict[str, Any]
-
-
-@dataclass
-class Evaluation:
-    """One design's replicates: each score's values (one per replicate), or why the
-    design could not be evaluated."""
-
-    values: dict[str, list[float]] = field(default_factory=dict)
-    error: str | None = None
-    folders: list[str] = field(default_factory=list)
-
-
-class Evaluator(Protocol):
-    """Runs a round of designs; the study's runs (:class:`SweepEvaluator`) or, in
-    tests, an analytic objective through the same driver."""
-
-    def __call__(self, study: sf.Study, designs: Sequence[Design], round_dir: Path
-                 ) -> list[Evaluation]: ...  # fmt: skip
-
-
-def expanded(study: sf.Study, settings: dict[str, Any]) -> dict[str, Any]:
-    """A design's settings as a sweep takes them: an element ``key[i]`` of a list
-    becomes the whole list (the base's, with the element set)."""
-    out: dict[str, Any] = {}
-    data = json.loads(json.dumps(study.base))
-    for key, value in settings.items():
-        if "[" in key:
-            whole = key.split("[", 1)[0]
-            sf.put(data, key, value)
-            out[whole] = sf.get(data, whole)
-        else:
-            out[key] = value
-    return out
-
-
-class SweepEvaluator:
-    """Each round a sweep folder: every design's replicates, on the same seeds for every
-    design, run through ``chute sweep``'s machinery (pool, Dask, resume)."""
-
-    def __init__(self, workers: int | None = None, executor: Executor | None = None,
-                 seed_offset: int = 0) -> None:  # fmt: skip
-        self.workers, self.executor, self.seed_offset = workers, executor, seed_offset
-
-    def __call__(self, study: sf.Study, designs: Sequence[Design], round_dir: Path
-                 ) -> list[Evaluation]:  # fmt: skip
-        from .sweep import point_dir, run_sweep
-
-        out: list[Evaluation] = [Evaluation() for _ in designs]
-        unique: dict[str, int] = {}
-        runnable: list[dict[str, Any]] = []
-        slot: list[int | None] = []
-        for d in designs:
-            try:
-                settings = expanded(study, d.settings)
-                study.config(d.settings, 0)  # a design the toolkit refuses is not run
-            except ConfigError as exc:
-                out[len(slot)].error = str(exc)
-                slot.append(None)
-                continue
-            text = json.dumps(settings, sort_keys=True)
-            if text not in unique:
-                unique[text] = len(runnable)
-                runnable.append(settings)
-            slot.append(unique[text])
-        if not runnable:
-            return out
-        base = dict(study.base, seed=seeded(study, self.seed_offset))
-        sweep = Sweep(round_dir.name, base, tuple(runnable), study.replicates,
-                      tuple(dict.fromkeys(k for s in runnable for k in s)),
-                      source={"points": runnable})  # fmt: skip
-        run_sweep(sweep, round_dir, workers=self.workers, executor=self.executor,
-                  progress=False)  # fmt: skip
-        points = sweep.points()
-        for i, k in enumerate(slot):
-            if k is None:
-                continue
-            reps = points[k * study.replicates : (k + 1) * study.replicates]
-            out[i] = _read_replicates(study, [point_dir(round_dir, p) for p in reps])
-        return out
-
-
-def seeded(study: sf.Study, offset: int) -> int:
-    """The base seed the replicates are spawned from: the base's own for the search,
-    a stream apart from it for validation (``offset`` > 0)."""
-    seed = int(study.base.get("seed", 1))
-    return seed if offset == 0 else replicate_seed(seed, offset)
-
-
-def _read_replicates(study: sf.Study, folders: Sequence[Path]) -> Evaluation:
-    ev = Evaluation(folders=[str(f) for f in folders])
-    for folder in folders:
-        path = regular_file_inside(folder, folder / "summary.json")
-        summary = read_json(path) if path is not None else None
-        chute = (summary or {}).get("chutes", {}).get(study.chute) if isinstance(summary, dict) \
-            else None  # fmt: skip
-        scores = chute.get("scores") if isinstance(chute, dict) else None
-        if not isinstance(scores, dict):
-            why = chute.get("score_error") if isinstance(chute, dict) else None
-            ev.error = f"{folder.name}: {why or 'the run did not complete'}"
-            return ev
-        for key in dict.fromkeys(
-            [
-                *STATS,
-                *(k for k, _ in study.objectives),
-                *(c.key for c in study.constraints if c.of == "score"),
-            ]
-        ):
-            v = scores.get(key)
-            ev.values.setdefault(key, []).append(float(v) if isinstance(v, int | float) else
-                                                 math.nan)  # fmt: skip
-    return ev
 
 
 # -- the sampler ------------------------------------------------------------------------
@@ -178,7 +58,20 @@ def _read_replicates(study: sf.Study, folders: Sequence[Path]) -> Evaluation:
 
 def sampler_for(study: sf.Study, number: int) -> Any:
     """The sampler that asks trial ``number``: seeded by the study's seed and the
-    number alone, so a resumed study asks what an unbroken one would."""
+    number alone, so a resumed study asks what an unbroken one would.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (its sampler, seed and size).
+    number : int
+        The trial's number.
+
+    Returns
+    -------
+    optuna.samplers.BaseSampler
+        A fresh sampler, seeded for that trial.
+    """
     import optuna
 
     seed = replicate_seed(study.seed, number) % 2**32  # numpy RandomState seeds
@@ -195,7 +88,18 @@ def sampler_for(study: sf.Study, number: int) -> Any:
 
 
 def distributions(study: sf.Study) -> dict[str, Any]:
-    """optuna's distribution of each parameter."""
+    """optuna's distribution of each parameter.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study.
+
+    Returns
+    -------
+    dict
+        Each parameter's optuna distribution, by key.
+    """
     import optuna.distributions as od
 
     out: dict[str, Any] = {}
@@ -230,7 +134,20 @@ def directions(study: sf.Study) -> list[Any]:
 
 
 def open_study(study: sf.Study, out_dir: Path) -> Any:
-    """The optuna study in ``out_dir/study.db`` (made, or loaded to continue)."""
+    """The optuna study in ``out_dir/study.db`` (made, or loaded to continue).
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (its name and directions).
+    out_dir : Path
+        The study folder.
+
+    Returns
+    -------
+    optuna.study.Study
+        The stored study.
+    """
     import optuna
 
     url = f"sqlite:///{(out_dir / STUDY_DB).resolve()}"
@@ -394,7 +311,30 @@ def run_study(
     *,
     on_round: Callable[[int, list[Any]], None] | None = None,
 ) -> Outcome:
-    """Ask, evaluate and tell until the study has its trials; resumable at any moment."""
+    """Ask, evaluate and tell until the study has its trials; resumable at any moment.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study.
+    out_dir : Path
+        The study folder: made, or continued when it holds this study.
+    evaluator : Evaluator
+        Runs a round of designs (:class:`SweepEvaluator` for the simulation).
+    on_round : callable, optional
+        Called with the round's number and every trial after each round is told.
+
+    Returns
+    -------
+    Outcome
+        The trials told in this call, those asked before it, and every trial.
+
+    Raises
+    ------
+    ResultsError
+        When the folder holds another study, is not empty, or is locked by another
+        command.
+    """
     import optuna
 
     out_dir = Path(out_dir)

@@ -24,7 +24,8 @@ from scipy import stats
 from .. import config as cfgmod
 from ..config import ExperimentConfig
 from . import study_file as sf
-from .optimize import STATS, Design, Evaluation, Evaluator, best_trials
+from .study_runs import Design, Evaluation, Evaluator
+from .study_trials import STATS, best_trials
 
 LEVEL = 0.95
 
@@ -33,6 +34,19 @@ def paired(design: Sequence[float], base: Sequence[float]) -> dict[str, float]:
     """The paired difference ``design - base`` over common seeds: mean, its 95%
     Student-t interval, and the relative change of the mean against the base's mean.
 
+    Parameters
+    ----------
+    design, base : sequence of float
+        One score of the design and of the base, seed by seed.
+
+    Returns
+    -------
+    dict
+        ``design_mean``, ``base_mean``, ``diff``, ``ci_low``, ``ci_high``, ``relative``
+        and ``seeds``.
+
+    Examples
+    --------
     >>> r = paired([1.0, 2.0, 3.0], [2.0, 3.0, 4.5])
     >>> r["diff"], round(r["relative"], 4)
     (-1.1666666666666667, -0.3684)
@@ -55,7 +69,20 @@ def paired(design: Sequence[float], base: Sequence[float]) -> dict[str, float]:
 
 def best_config(study: sf.Study, settings: dict[str, Any]) -> ExperimentConfig:
     """The base configuration with a design's settings and the base's own seed: what
-    ``best.toml`` holds, for ``chute run`` as it is."""
+    ``best.toml`` holds, for ``chute run`` as it is.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study.
+    settings : dict
+        The design's settings by parameter key.
+
+    Returns
+    -------
+    ExperimentConfig
+        The base configuration with them, at the base's own seed.
+    """
     plain = copy.deepcopy(study.base)
     for key, value in settings.items():
         sf.put(plain, key, value)
@@ -66,7 +93,25 @@ def validate(
     study: sf.Study, trials: Sequence[Any], evaluator: Evaluator, out_dir: Path
 ) -> dict[str, Any]:
     """Run the best designs and the base on fresh seeds (``evaluator`` given a study
-    whose replicates are the validation seeds) and compare them in pairs."""
+    whose replicates are the validation seeds) and compare them in pairs.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (``validate.designs`` and ``validate.seeds``).
+    trials : sequence of FrozenTrial
+        The study's trials.
+    evaluator : Evaluator
+        Runs the designs on the fresh seeds.
+    out_dir : Path
+        Where the runs go (a sweep folder).
+
+    Returns
+    -------
+    dict
+        Per design its paired comparisons, its search means and the winner's curse, and
+        the run folders; or why nothing was validated.
+    """
     best = best_trials(study, trials, study.validate_designs)
     if not best:
         return {"designs": [], "why": "no trial met every constraint: nothing to validate"}
@@ -99,7 +144,20 @@ def validate(
 
 
 def headline(study: sf.Study, check: dict[str, Any]) -> str:
-    """The answer in one sentence, as a sorter engineer asks it."""
+    """The answer in one sentence, as a sorter engineer asks it.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (its first objective is the one in words).
+    check : dict
+        What :func:`validate` returned.
+
+    Returns
+    -------
+    str
+        One sentence.
+    """
     rows = [r for r in check.get("designs", []) if "scores" in r]
     if not rows:
         return check.get("why", "no design was validated")

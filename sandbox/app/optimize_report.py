@@ -20,9 +20,9 @@ from matplotlib.figure import Figure
 
 from ..store.folder import regular_file_inside, write_atomic
 from . import study_file as sf
-from .optimize import best_trials, feasible
 from .optimize_check import best_config
 from .report import _CSS, _img, _png
+from .study_trials import best_trials, feasible
 
 
 def _objective_label(study: sf.Study, i: int = 0) -> tuple[str, float]:

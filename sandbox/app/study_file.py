@@ -141,7 +141,20 @@ class Study:
 
 
 def get(data: dict[str, Any], key: str) -> Any:
-    """The value of a dotted setting (``chutes.<name>.<key>[i]`` too) in plain data."""
+    """The value of a dotted setting (``chutes.<name>.<key>[i]`` too) in plain data.
+
+    Parameters
+    ----------
+    data : dict
+        A configuration as plain data.
+    key : str
+        A dotted setting, ``chutes.<name>.<key>`` or an element ``key[i]``.
+
+    Returns
+    -------
+    object
+        Its value, or None where the data has none.
+    """
     m = _INDEX.match(key)
     index = None if m is None else int(m.group(2))
     parts = (key if m is None else m.group(1)).split(".")
@@ -160,7 +173,22 @@ def get(data: dict[str, Any], key: str) -> Any:
 
 def put(data: dict[str, Any], key: str, value: Any) -> None:
     """Set one setting in plain data, in place: a sweep's dotted key, or one element
-    ``[i]`` of a list the base already has (a spline wall's control point)."""
+    ``[i]`` of a list the base already has (a spline wall's control point).
+
+    Parameters
+    ----------
+    data : dict
+        A configuration as plain data, changed in place.
+    key : str
+        A sweep's dotted setting, or ``key[i]``.
+    value : object
+        The value to set.
+
+    Raises
+    ------
+    ConfigError
+        For a key the data has no place for, or an element beyond its list.
+    """
     m = _INDEX.match(key)
     if m is None:
         _apply(data, key, value)
@@ -175,7 +203,27 @@ def put(data: dict[str, Any], key: str, value: Any) -> None:
 
 
 def resolve(base: dict[str, Any], settings: dict[str, Any], replicate: int) -> ExperimentConfig:
-    """One design's configuration, seeded as replicate ``replicate`` of the base's seed."""
+    """One design's configuration, seeded as replicate ``replicate`` of the base's seed.
+
+    Parameters
+    ----------
+    base : dict
+        The base configuration as plain data.
+    settings : dict
+        The design's settings by key.
+    replicate : int
+        The replicate whose seed it gets.
+
+    Returns
+    -------
+    ExperimentConfig
+        The checked configuration.
+
+    Raises
+    ------
+    ConfigError
+        When the design is not a configuration the toolkit accepts, naming its settings.
+    """
     return sweep_resolve(base, settings, replicate, apply=put, what="design")
 
 
@@ -296,7 +344,26 @@ def _constraints(data: Any, params: dict[str, Parameter]) -> tuple[Constraint, .
 
 
 def from_dict(data: Any, folder: Path | None = None) -> Study:
-    """Parse and check a study; every parameter's bounds are tried on the base."""
+    """Parse and check a study; every parameter's bounds are tried on the base.
+
+    Parameters
+    ----------
+    data : dict
+        The study file's table (as TOML reads it).
+    folder : Path, optional
+        Where a relative ``base`` path is taken from; the working folder when None.
+
+    Returns
+    -------
+    Study
+        The checked study.
+
+    Raises
+    ------
+    ConfigError
+        For the first thing not allowed, in one line naming the key, the value and what
+        is allowed; before any run.
+    """
     if not isinstance(data, dict):
         raise bad("study", data, "a table")
     unknown = sorted(set(data) - _TOP)
@@ -351,7 +418,23 @@ def from_dict(data: Any, folder: Path | None = None) -> Study:
 
 
 def load(path: str | Path) -> Study:
-    """Read a study file; a relative ``base`` path is taken from the study file's folder."""
+    """Read a study file; a relative ``base`` path is taken from the study file's folder.
+
+    Parameters
+    ----------
+    path : str or Path
+        The study file (TOML).
+
+    Returns
+    -------
+    Study
+        The checked study.
+
+    Raises
+    ------
+    ConfigError
+        As :func:`from_dict`, or when the file is missing or not TOML.
+    """
     path = Path(path)
     return from_dict(cfgmod.read_toml(path, "study file"), path.parent)
 

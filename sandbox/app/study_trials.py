@@ -17,12 +17,36 @@ STATS = ("yield_loss", "removal_efficiency", "feed_rate_t_h", "collateral_index"
 
 
 def violations_of(trial: Any) -> Sequence[float]:
-    """How far a told trial is outside each constraint (<= 0: met)."""
+    """How far a told trial is outside each constraint (<= 0: met).
+
+    Parameters
+    ----------
+    trial : FrozenTrial
+        A told trial.
+
+    Returns
+    -------
+    sequence of float
+        One value per constraint.
+    """
     return trial.user_attrs.get("violations", [0.0])
 
 
 def trial_rows(study: sf.Study, trials: Sequence[Any]) -> list[dict[str, Any]]:
-    """``trials.csv``'s rows: each trial's state, parameters, scores and feasibility."""
+    """``trials.csv``'s rows: each trial's state, parameters, scores and feasibility.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (its parameters and scores).
+    trials : sequence of FrozenTrial
+        The study's trials.
+
+    Returns
+    -------
+    list of dict
+        One row per trial, by trial number.
+    """
     rows = []
     for t in sorted(trials, key=lambda t: t.number):
         row: dict[str, Any] = {"trial": t.number, "round": t.user_attrs.get("round", ""),
@@ -46,13 +70,39 @@ def trial_rows(study: sf.Study, trials: Sequence[Any]) -> list[dict[str, Any]]:
 
 
 def feasible(trial: Any) -> bool:
-    """A told trial meets every constraint."""
+    """A told trial meets every constraint.
+
+    Parameters
+    ----------
+    trial : FrozenTrial
+        A trial of a study.
+
+    Returns
+    -------
+    bool
+        It is complete and meets every constraint.
+    """
     return trial.state.name == "COMPLETE" and all(v <= 0 for v in violations_of(trial))
 
 
 def best_trials(study: sf.Study, trials: Sequence[Any], k: int) -> list[Any]:
     """The ``k`` best feasible trials: by the objective; with several objectives, the
-    Pareto front's members, by the first objective."""
+    Pareto front's members, by the first objective.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study (its objectives' directions).
+    trials : sequence of FrozenTrial
+        The study's trials.
+    k : int
+        How many.
+
+    Returns
+    -------
+    list of FrozenTrial
+        The best feasible trials, best first; none when no trial is feasible.
+    """
     ok = [t for t in trials if feasible(t)]
     if not ok:
         return []
@@ -74,7 +124,17 @@ def best_trials(study: sf.Study, trials: Sequence[Any], k: int) -> list[Any]:
 
 
 def write_trials(study: sf.Study, trials: Sequence[Any], path: Path) -> None:
-    """``trials.csv``, written whole."""
+    """``trials.csv``, written whole.
+
+    Parameters
+    ----------
+    study : Study
+        The parsed study.
+    trials : sequence of FrozenTrial
+        The study's trials.
+    path : Path
+        The file to write (``trials.csv``), through a temporary file and a rename.
+    """
     rows = trial_rows(study, trials)
     buf = io.StringIO()
     if rows:

@@ -90,6 +90,11 @@ def _api_functions() -> list[tuple[str, object]]:
             obj = getattr(module, name)
             if inspect.isfunction(obj):
                 out.append((f"{pkg}.{name}", obj))
+    for name in ("study_file", "study_runs", "study_trials", "optimize", "optimize_check"):
+        module = importlib.import_module(f"sandbox.app.{name}")  # the optimize API
+        out += [(f"{module.__name__}.{n}", getattr(module, n)) for n in module.__all__
+                if inspect.isfunction(getattr(module, n))
+                and getattr(module, n).__module__ == module.__name__]  # fmt: skip
     from sandbox import RunResult  # the result's own methods, which users call
 
     out += [(f"sandbox.RunResult.{k}", v) for k, v in vars(RunResult).items()
@@ -112,9 +117,12 @@ def _documented_parameters(doc: str) -> list[str]:
 @pytest.mark.parametrize("name,obj", _api_functions(), ids=[n for n, _ in _api_functions()])
 def test_every_exported_function_says_its_parameters_and_returns(name: str, obj: object) -> None:
     """numpydoc form: a Parameters section naming exactly the signature's parameters, a
-    Returns section, and the doctests under Examples."""
+    Returns section (unless it returns None), and the doctests under Examples."""
     doc = inspect.getdoc(obj) or ""
+    returns_nothing = inspect.signature(obj).return_annotation in (None, "None")  # type: ignore[arg-type]
     for section in NUMPYDOC:
+        if section == "Returns" and returns_nothing:
+            continue
         assert re.search(rf"^{section}\n-+$", doc, re.M), (name, section)
     signature = [p for p in inspect.signature(obj).parameters if p != "self"]  # type: ignore[arg-type]
     assert _documented_parameters(doc) == signature, name
