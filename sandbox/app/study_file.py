@@ -51,7 +51,7 @@ from typing import Any
 from .. import config as cfgmod
 from ..config import ExperimentConfig
 from ..errors import ConfigError, bad, check_name
-from .sweep_file import _apply, _flatten, label
+from .sweep_file import _apply, _flatten, base_of, label
 from .sweep_file import resolve as sweep_resolve
 
 _TOP = {"name", "base", "chute", "trials", "batch", "replicates", "seed", "sampler",
@@ -380,13 +380,7 @@ def from_dict(data: Any, folder: Path | None = None) -> Study:
     sampler = data.get("sampler", "tpe")
     if sampler not in SAMPLERS:
         raise bad("sampler", sampler, "one of " + ", ".join(SAMPLERS))
-    base_spec = data.get("base", {})
-    if isinstance(base_spec, str):
-        base = cfgmod.to_dict(cfgmod.load((folder or Path.cwd()) / base_spec))
-    elif isinstance(base_spec, dict):
-        base = cfgmod.to_dict(cfgmod.from_dict(base_spec))
-    else:
-        raise bad("base", base_spec, "a path to a configuration file or a [base] table")
+    base = base_of(data, folder)
     names = [c["name"] for c in base["chutes"]]
     chute = data.get("chute", names[0] if len(names) == 1 else None)
     if not isinstance(chute, str) or chute not in names:

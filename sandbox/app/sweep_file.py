@@ -186,6 +186,17 @@ def resolve(
         raise ConfigError(f"{what} ({where}, replicate {replicate}): {exc}") from None
 
 
+def base_of(data: dict[str, Any], folder: Path | None) -> dict[str, Any]:
+    """The resolved base configuration of a sweep or study file, as plain data: ``base``
+    a path (relative to ``folder``), a ``[base]`` table, or absent (the built-in one)."""
+    spec = data.get("base", {})
+    if isinstance(spec, str):
+        return cfgmod.to_dict(cfgmod.load((folder or Path.cwd()) / spec))
+    if isinstance(spec, dict):
+        return cfgmod.to_dict(cfgmod.from_dict(spec))
+    raise bad("base", spec, "a path to a configuration file or a [base] table")
+
+
 def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:
     """Parse and check a sweep (every point's configuration is built and validated)."""
     if not isinstance(data, dict):
@@ -200,14 +211,7 @@ def from_dict(data: dict[str, Any], folder: Path | None = None) -> Sweep:
     reps = data.get("replicates", 1)
     if not isinstance(reps, int) or isinstance(reps, bool) or not 1 <= reps <= 10_000:
         raise bad("replicates", reps, "a whole number from 1 to 10000")
-    base_spec = data.get("base", {})
-    if isinstance(base_spec, str):
-        path = (folder or Path.cwd()) / base_spec
-        base = cfgmod.to_dict(cfgmod.load(path))
-    elif isinstance(base_spec, dict):
-        base = cfgmod.to_dict(cfgmod.from_dict(base_spec))
-    else:
-        raise bad("base", base_spec, "a path to a configuration file or a [base] table")
+    base = base_of(data, folder)
     if "axes" in data and "points" in data:
         raise ConfigError(
             "a sweep has [axes] (a cartesian product) or [[points]] (a list), not both"
