@@ -175,7 +175,8 @@ def _run_experiment(
     progress = None
     if show_progress:
         progress = ChuteProgress({c.name: planned_grains(config, c) for c in config.chutes})
-    status, error = "failed", None
+    status: str | None = None  # None: ended by an exception before it was classed
+    error = None
     try:
         sims = simulate_all(config, workers, progress, run.checkpoints)
         if progress:
@@ -207,6 +208,8 @@ def _run_experiment(
         # a second signal (``timeout`` sends one to the process and one to its group)
         # waits until the manifest says how the run ended
         with signals_held():
+            if status is None:  # a stop that came while the exception was being classed
+                status = "interrupted" if STOP.exc is not None else "failed"
             if progress:
                 progress.close()
             run.finish(status, error=error, wall_s=round(time.perf_counter() - start, 3))

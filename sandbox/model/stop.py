@@ -26,6 +26,7 @@ class StopRequest:
     and the run loop raises it at its next step."""
 
     exc: type[BaseException] | None = None
+    signals = 0  # how many have come since the first
 
 
 STOP = StopRequest()
@@ -67,18 +68,10 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
         return
 
     def handler(signum: int, frame: Any) -> None:
-        STOP.exc = exc
-        if _HELD.depth:
-            _HELD.pending = _HELD.pending or exc
-            return
-        raise exc
+        _asked(exc)
 
     def interrupt(signum: int, frame: Any) -> None:
-        STOP.exc = KeyboardInterrupt
-        if _HELD.depth:
-            _HELD.pending = _HELD.pending or KeyboardInterrupt
-            return
-        raise KeyboardInterrupt
+        _asked(KeyboardInterrupt)
 
     def quiet(unraisable: Any) -> None:
         # pymunk's cffi callbacks report an exception they drop ("Exception ignored from
@@ -99,7 +92,23 @@ def sigterm_raises(exc: type[BaseException]) -> Iterator[None]:
         signal.signal(signal.SIGTERM, old)
         if old_int is signal.default_int_handler:
             signal.signal(signal.SIGINT, old_int)
-        STOP.exc = None
+        STOP.exc, STOP.signals = None, 0
+
+
+def _asked(exc: type[BaseException]) -> None:
+    """A signal's stop: raised now, or when the block that holds signals ends. The
+    second signal is not raised: it is the other half of a pair (GNU ``timeout`` sends
+    SIGTERM to the process and then to its group; a quick double Ctrl-C), and would
+    land in the clean-up the first started, which is already stopping the run. A third
+    raises again, for one who insists."""
+    STOP.exc = STOP.exc or exc
+    STOP.signals += 1
+    if STOP.signals == 2 and _HELD.pending is None:
+        return  # the first has been raised
+    if _HELD.depth:
+        _HELD.pending = _HELD.pending or exc
+        return
+    raise exc
 
 
 def stop_pool(pool: ProcessPoolExecutor, *, wait: bool) -> None:

@@ -56,7 +56,7 @@ def test_scheduler_worker_and_sweep_on_the_loopback(tmp_path: Path) -> None:
     address = f"tcp://127.0.0.1:{port}"
     dask = _dask()
     scheduler = _start([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                        "--no-dashboard"])  # fmt: skip
+                        "--no-dashboard", "--dashboard-address", "127.0.0.1:0"])  # fmt: skip
     worker = _start([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
                      "--no-dashboard"])  # fmt: skip
     try:

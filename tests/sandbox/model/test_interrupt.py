@@ -90,6 +90,31 @@ def test_a_signal_landing_inside_a_pymunk_callback_still_stops_the_run(monkeypat
     assert sent
 
 
+def test_the_second_signal_of_a_pair_lands_in_the_first_clean_up_without_raising() -> None:
+    """GNU ``timeout`` sends SIGTERM to the process and at once to its group: the
+    second used to be raised wherever the first's exception had got to, once inside the
+    run's own ``except`` before it had said "interrupted" (a manifest left "failed", in
+    a loaded CI). The first signal raises, the second is absorbed, a third raises."""
+    import os
+    import threading
+
+    from sandbox.model.stop import STOP, Terminated, sigterm_raises
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers live in the main thread")
+    raised = []
+    with sigterm_raises(Terminated):
+        for k in range(3):
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)  # time for the handler, were it not run at once
+            except Terminated:
+                raised.append(k)
+            assert STOP.exc is Terminated
+    assert raised == [0, 2]
+    assert STOP.exc is None and STOP.signals == 0  # the next command starts afresh
+
+
 @pytest.mark.parametrize("signalled", [True, False])
 def test_a_stop_that_surfaces_as_another_error_is_an_interruption(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, signalled: bool
