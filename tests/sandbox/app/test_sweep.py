@@ -282,7 +282,10 @@ def test_dask_local_cluster_gives_the_process_pool_table(
 ) -> None:
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
         # the scheduler's HTTP routes bind 8787 even with no dashboard: a free port, so
         # that the Dask tests can run side by side
         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
