@@ -80,6 +80,22 @@ def rung(rate: float, values: Sequence[float], level: float = 0.95) -> Rung:
     interval, ``mean -+ t_{n-1} s / sqrt(n)``; with fewer than two values the interval
     is ``nan``.
 
+    Parameters
+    ----------
+    rate : float
+        The feed rate.
+    values : sequence of float
+        The score of each replicate there.
+    level : float
+        The interval's confidence level.
+
+    Returns
+    -------
+    Rung
+        The rate, the finite values, their mean and the interval's ends.
+
+    Examples
+    --------
     >>> r = rung(2.0, [0.01, 0.02, 0.03])
     >>> round(r.mean, 6), round(r.hi - r.mean, 6)  # t_{0.975, 2} = 4.302653
     (0.02, 0.024841)
@@ -104,6 +120,22 @@ def crossing(
     or above it, ``(None, "above")`` when no point reaches it. Points with a ``nan``
     value are skipped.
 
+    Parameters
+    ----------
+    rates : sequence of float
+        The feed rates, increasing.
+    ys : sequence of float
+        The score at each rate.
+    target : float
+        The score to reach.
+
+    Returns
+    -------
+    tuple of (float or None, str)
+        The rate and ``""``, or None and ``"below"`` or ``"above"``.
+
+    Examples
+    --------
     >>> crossing([1, 2, 3], [0.5, 1.5, 2.5], 1.0)
     (1.5, '')
     >>> crossing([1, 2], [0.5, 0.7], 1.0)
@@ -162,6 +194,21 @@ class Capacity:
 def capacity(rungs: Sequence[Rung], target: float) -> Capacity:
     """The capacity of a ladder at ``target`` (see the module doc).
 
+    Parameters
+    ----------
+    rungs : sequence of Rung
+        The ladder, by increasing feed rate.
+    target : float
+        The score the capacity is the rate of.
+
+    Returns
+    -------
+    Capacity
+        The rate, its confidence interval, and which side the ladder misses it on
+        when it does.
+
+    Examples
+    --------
     >>> rs = [rung(r, [0.004 * r - 1e-3, 0.004 * r, 0.004 * r + 1e-3]) for r in (1, 2, 3, 4)]
     >>> c = capacity(rs, 0.01)
     >>> round(c.rate, 9), round(c.lo, 6), round(c.hi, 6)
@@ -202,7 +249,18 @@ class Curve:
 def ranked(found: Sequence[Curve]) -> list[Curve]:
     """Highest capacity first; a capacity above the ladder (censored ``"above"``: it was
     not reached at the highest rate tried) ranks before any inside it, one below the
-    ladder after; ties keep their order."""
+    ladder after; ties keep their order.
+
+    Parameters
+    ----------
+    found : sequence of Curve
+        Per chute, its ladder and capacity.
+
+    Returns
+    -------
+    list of Curve
+        ``found`` in rank order.
+    """
 
     def key(c: Curve) -> tuple[int, float]:
         cap = c.capacity
@@ -216,7 +274,18 @@ def ranked(found: Sequence[Curve]) -> list[Curve]:
 def leaders(found: Sequence[Curve]) -> list[Curve]:
     """The chutes that share the first place of :func:`ranked`: every chute whose
     capacity is above the ladder, where any is (they cannot be told apart), else the
-    highest capacity inside it; none where every capacity is below the ladder."""
+    highest capacity inside it; none where every capacity is below the ladder.
+
+    Parameters
+    ----------
+    found : sequence of Curve
+        Per chute, its ladder and capacity.
+
+    Returns
+    -------
+    list of Curve
+        The leaders, in their order in ``found``.
+    """
     order = ranked(found)
     if not order or order[0].capacity.censored == "below":
         return []

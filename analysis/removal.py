@@ -48,6 +48,22 @@ def disk_rect_area(
     ``x0, x1, y0, y1`` (``rects`` (n, 4)): the sum over the disk's four quadrants of a
     quarter disk inside a rectangle, each by inclusion-exclusion of its corners.
 
+    Parameters
+    ----------
+    centres : numpy.ndarray
+        The disks' centres, shape (n, 2).
+    r : float
+        Their radius.
+    rects : numpy.ndarray
+        Rectangles, shape (n, 4): ``x0, x1, y0, y1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), each disk's area inside its rectangle.
+
+    Examples
+    --------
     >>> import math
     >>> a = disk_rect_area(np.array([[0.0, 0.0]]), 1.0, np.array([[-2.0, 2.0, 0.0, 2.0]]))
     >>> bool(abs(a[0] - math.pi / 2) < 1e-12)
@@ -71,7 +87,20 @@ def disk_rect_area(
 
 def outline_polygons(g: PlacedOutlines, arc_points: int = ARC_POINTS) -> NDArray[np.float64]:
     """Each rounded rectangle as a convex polygon inscribed in it, counter-clockwise,
-    shape (n, 4 * arc_points, 2): its core's corners, each with its quarter circle."""
+    shape (n, 4 * arc_points, 2): its core's corners, each with its quarter circle.
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines at their positions and angles.
+    arc_points : int
+        Points on each corner's quarter circle.
+
+    Returns
+    -------
+    numpy.ndarray
+        The polygons, shape (n, 4 * arc_points, 2).
+    """
     corner = cores(g)  # (n, 4, 2), counter-clockwise from (-a, -b)
     phi = np.linspace(0.0, 0.5 * np.pi, arc_points)
     starts = np.pi + 0.5 * np.pi * np.arange(4)  # (-,-): 180-270 deg, then on
@@ -83,7 +112,18 @@ def outline_polygons(g: PlacedOutlines, arc_points: int = ARC_POINTS) -> NDArray
 
 
 def polygon_area(poly: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Shoelace areas of polygons (n, v, 2), counter-clockwise (repeated points add 0)."""
+    """Shoelace areas of polygons (n, v, 2), counter-clockwise (repeated points add 0).
+
+    Parameters
+    ----------
+    poly : numpy.ndarray
+        Polygons, shape (n, v, 2).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), their areas.
+    """
     x, y = poly[..., 0], poly[..., 1]
     return 0.5 * np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1)
 
@@ -116,6 +156,20 @@ def _clip(poly: NDArray[np.float64], axis: int, bound: NDArray[np.float64], keep
 def clipped_area(poly: NDArray[np.float64], rects: NDArray[np.float64]) -> NDArray[np.float64]:
     """Area of each convex polygon (n, v, 2) inside its rectangle ``x0, x1, y0, y1``.
 
+    Parameters
+    ----------
+    poly : numpy.ndarray
+        Convex polygons, shape (n, v, 2), counter-clockwise.
+    rects : numpy.ndarray
+        Rectangles, shape (n, 4): ``x0, x1, y0, y1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), the area of each polygon inside its rectangle.
+
+    Examples
+    --------
     >>> square = np.array([[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]])
     >>> float(clipped_area(square, np.array([[1.0, 3.0, -1.0, 0.5]]))[0])
     0.5
@@ -135,7 +189,24 @@ def covered_fraction(
 ) -> NDArray[np.float64]:
     """The share of grain ``i``'s outline area inside footprint ``rects[i]`` (disks of
     ``radius_m`` at ``points``, or the rounded rectangles ``outlines``); a grain of no
-    area counts as covered when its centre is inside."""
+    area counts as covered when its centre is inside.
+
+    Parameters
+    ----------
+    rects : numpy.ndarray
+        The footprints, shape (n, 4): ``x0, x1, y0, y1`` in metres.
+    points : numpy.ndarray
+        The grains' centres, shape (n, 2).
+    radius_m : float
+        The disks' radius (used without ``outlines``).
+    outlines : PlacedOutlines or None
+        Rice outlines at the grains' positions and angles; None for disks.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), each fraction in [0, 1].
+    """
     if outlines is None:
         if radius_m <= 0:
             inside = (

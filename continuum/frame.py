@@ -13,7 +13,18 @@ Frame = Callable[[float], tuple[float, float, float, float]]
 
 
 def fixed_frame(width_m: float) -> Frame:
-    """Walls at 0 and ``width_m`` that never move."""
+    """Walls at 0 and ``width_m`` that never move.
+
+    Parameters
+    ----------
+    width_m : float
+        The chute's width.
+
+    Returns
+    -------
+    Frame
+    X
+    """
     return lambda t: (0.0, width_m, 0.0, 0.0)
 
 

@@ -38,13 +38,32 @@ PROBES = 4097
 
 
 def enabled() -> bool:
-    """numba is installed and not switched off by :data:`SWITCH`."""
+    """numba is installed and not switched off by :data:`SWITCH`.
+
+    Returns
+    -------
+    bool
+        Whether the compiled paths are used.
+    """
     return numba is not None and os.environ.get(SWITCH, "") in ("", "0")
 
 
 def compile_loop(fn: Callable[..., Any], cache: bool = True) -> Callable[..., Any]:
     """``fn`` compiled by numba at its first call (cached on disk where numba finds a
-    place to, with ``cache``); ``fn`` itself without numba."""
+    place to, with ``cache``); ``fn`` itself without numba.
+
+    Parameters
+    ----------
+    fn : callable
+        A function numba can compile in nopython mode.
+    cache : bool
+        Cache the compiled code on disk.
+
+    Returns
+    -------
+    callable
+        The compiled function, or ``fn``.
+    """
     if numba is None:  # pragma: no cover - without numba the loops are not used
         return fn
     if not cache:

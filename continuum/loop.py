@@ -44,19 +44,63 @@ at most at ``target``."""
 
 
 def kinetic_reached(t: float, target: float) -> bool:
-    """The kinetic models' rule: within 1e-12 s of the output time."""
+    """The kinetic models' rule: within 1e-12 s of the output time.
+
+    Parameters
+    ----------
+    t : float
+        The time reached.
+    target : float
+        The output time.
+
+    Returns
+    -------
+    bool
+        Whether ``t`` is ``target``.
+    """
     return not (target - t > 1e-12)
 
 
 def wave_reached(t: float, target: float) -> bool:
     """The wave march's rule: within 1e-14 of the output time, relative (absolute
-    below 1 s)."""
+    below 1 s).
+
+    Parameters
+    ----------
+    t : float
+        The time reached.
+    target : float
+        The output time.
+
+    Returns
+    -------
+    bool
+        Whether ``t`` is ``target``.
+    """
     return not (t < target - 1e-14 * max(1.0, abs(target)))
 
 
 def output_times(times: Sequence[float] | NDArray[np.float64], t0: float) -> list[float]:
     """``times`` as floats, checked before any work: increasing and none before ``t0``
-    (to 1e-12 s), as every march of the kinetic equation wants them."""
+    (to 1e-12 s), as every march of the kinetic equation wants them.
+
+    Parameters
+    ----------
+    times : sequence of float
+        The output times asked for.
+    t0 : float
+        The start.
+
+    Returns
+    -------
+    list of float
+        The times.
+
+    Raises
+    ------
+    ContinuumError
+        A time before the one before it, or before ``t0``.
+    """
     out, last = [float(x) for x in times], float(t0)
     for x in out:
         if x < last - 1e-12:
@@ -74,7 +118,28 @@ def advance(
     reached: Callable[[float, float], bool] = kinetic_reached,
 ) -> list[tuple[float, K]]:
     """``keep(state)`` at each of ``times`` (increasing, none before ``t0``), stepping
-    ``state`` from ``t0`` by ``step`` until ``reached(t, target)`` for each."""
+    ``state`` from ``t0`` by ``step`` until ``reached(t, target)`` for each.
+
+    Parameters
+    ----------
+    state : object
+        The model's state at ``t0``.
+    t0 : float
+        The start.
+    times : sequence of float
+        The output times.
+    step : callable
+        ``(state, t, target) -> (state, t)``, one step towards ``target``.
+    keep : callable
+        What to keep of the state at an output time.
+    reached : callable
+        ``(t, target) -> bool``: whether ``t`` is the output time.
+
+    Returns
+    -------
+    list of (float, object)
+        Each output time and what was kept there.
+    """
     t = float(t0)
     out: list[tuple[float, K]] = []
     for target in times:

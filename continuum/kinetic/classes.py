@@ -118,6 +118,20 @@ def collision_table(classes: VelocityClasses, e: float) -> CollisionTable:
     nearest, ``n_lo <= n* < n_lo + 2``, with weights ``w n_lo^2 + (1 - w) n_hi^2 =
     n*^2``, so that its energy is the continuum one.
 
+    Parameters
+    ----------
+    classes : VelocityClasses
+        The velocity classes.
+    e : float
+        The grains' restitution, in [0, 1].
+
+    Returns
+    -------
+    CollisionTable
+        The pairs ``j, k`` that collide and, per pair, the gain of each class.
+
+    Examples
+    --------
     >>> t = collision_table(VelocityClasses(4, 1.0), 0.0)
     >>> t.gain[:, (t.j == 0) & (t.k == 2)].ravel().tolist()  # sticks at the centre
     [-1.0, 2.0, -1.0, 0.0]
@@ -155,6 +169,20 @@ def wall_table(classes: VelocityClasses, e_w: float) -> Array:
     side so that each grain's number and energy are kept (columns: classes moving into
     either wall; rows: classes moving away from it). Both walls in one table.
 
+    Parameters
+    ----------
+    classes : VelocityClasses
+        The velocity classes.
+    e_w : float
+        The walls' restitution.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``R[i, j]``, shape (classes, classes).
+
+    Examples
+    --------
     >>> wall_table(VelocityClasses(4, 1.0), 1.0)[:, 0].tolist()  # -1.5 comes back at 1.5
     [0.0, 0.0, 0.0, 1.0]
     """
@@ -171,6 +199,24 @@ def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side:
     in that class, one faster than the fastest in that one (:func:`wall_split`, as a
     matrix).
 
+    Parameters
+    ----------
+    classes : VelocityClasses
+        The velocity classes.
+    e_w : float
+        The wall's restitution.
+    v_wall : float
+        The wall's speed across the chute.
+    side : str
+        ``"left"`` or ``"right"``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``R[i, j]``, shape (classes, classes).
+
+    Examples
+    --------
     >>> moving_wall_table(VelocityClasses(4, 1.0), 1.0, 0.5, "left")[:, 1].tolist()
     [0.0, 0.0, 0.0, 1.0]
     """
@@ -240,6 +286,22 @@ def remap(f: Array, old: VelocityClasses, new: VelocityClasses) -> Array:
     mass) by ``w (1 - w) du^2 / 2`` for a share ``w``, at most ``du^2 / 8`` with ``du``
     the new classes' step. ``new`` must span ``old``.
 
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Shape (cells, old classes).
+    old : VelocityClasses
+        The classes of ``f``.
+    new : VelocityClasses
+        The classes to carry ``f`` onto; they span ``old``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (cells, new classes).
+
+    Examples
+    --------
     >>> remap(np.array([[1.0, 1.0]]), VelocityClasses(2, 1.0), VelocityClasses(3, 1.0)).tolist()
     [[0.5, 1.0, 0.5]]
     """

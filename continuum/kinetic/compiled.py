@@ -38,7 +38,13 @@ _CACHE_ERRORS = (pickle.UnpicklingError, EOFError)
 
 def enabled() -> bool:
     """The policy of :mod:`continuum.jit`: numba installed, not switched off, and its
-    cache of these loops readable (a damaged one turns them off for the process)."""
+    cache of these loops readable (a damaged one turns them off for the process).
+
+    Returns
+    -------
+    bool
+        Whether the compiled loops are used.
+    """
     return jit.enabled() and not _DAMAGED
 
 
@@ -79,7 +85,28 @@ def heun_step(
     """:meth:`FrameKinetic.transport_at` compiled: ``r`` after one Heun step ``dt``
     between the walls of frame ``at_t`` (its first stage) and ``at_end`` (its second);
     each frame ``(l, w, l', w')``. None if a wall outruns every class (the numpy path
-    then says so)."""
+    then says so).
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Shape (cells, classes), the density in the chute's frame.
+    u : numpy.ndarray
+        The classes' speeds.
+    xi_faces : numpy.ndarray
+        The cells' faces in the frame's coordinate, in [0, 1].
+    at_t, at_end : tuple of float
+        The frame at the step's start and end: left wall, width and their speeds.
+    dt : float
+        The step.
+    e_w : float
+        The walls' restitution.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        ``r`` after the step.
+    """
     _, w0, dl0, dw0 = at_t
     _, w1, dl1, dw1 = at_end
     got = _call(_heun, r, u, xi_faces, w0, dl0, dw0, w1, dl1, dw1, dt, e_w)
@@ -91,7 +118,24 @@ def heun_step(
 
 def collision_rate(f: Array, j: Ints, k: Ints, g: Array, gain: Any) -> Array | None:
     """:meth:`KineticModel.collision_rate` compiled; ``gain`` the CSR matrix. None where
-    numba's cache is damaged (the numpy path then runs)."""
+    numba's cache is damaged (the numpy path then runs).
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Shape (cells, classes).
+    j, k : numpy.ndarray
+        The colliding pairs' classes.
+    g : numpy.ndarray
+        Each pair's relative speed.
+    gain : scipy.sparse.csr_matrix
+        Per pair, the gain of each class.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The rate of change of ``f`` by collisions, shape (cells, classes).
+    """
     got = _call(_collision_rate, f, j, k, g, gain.indptr, gain.indices, gain.data)
     return None if got is None else np.asarray(got, dtype=float)
 

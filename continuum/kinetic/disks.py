@@ -43,7 +43,20 @@ __all__ = ["Wall", "disk_step", "wall_kick", "wall_slope", "window_pairs"]
 
 def window_pairs(xs: Array, reach: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Every pair ``a < b`` of the ascending ``xs`` with ``xs[b] <= xs[a] + reach``: their
-    indices, by ``a`` then ``b``."""
+    indices, by ``a`` then ``b``.
+
+    Parameters
+    ----------
+    xs : numpy.ndarray
+        Positions, ascending.
+    reach : float
+        The greatest distance of a pair.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The indices ``a`` and ``b`` of each pair.
+    """
     n = xs.size
     ahead = np.searchsorted(xs, xs + reach, side="right") - np.arange(n) - 1
     total = int(ahead.sum())
@@ -55,7 +68,20 @@ def window_pairs(xs: Array, reach: float) -> tuple[NDArray[np.int64], NDArray[np
 
 
 def wall_slope(wall: Wall, y: Array) -> Array:
-    """``dx/dy`` of a wall at depths ``y``, by a central difference 10 um each side."""
+    """``dx/dy`` of a wall at depths ``y``, by a central difference 10 um each side.
+
+    Parameters
+    ----------
+    wall : Wall
+        A wall's across position as a function of depth.
+    y : numpy.ndarray
+        The depths.
+
+    Returns
+    -------
+    numpy.ndarray
+        The slope at each depth.
+    """
     h = 1e-5
     return (np.asarray(wall(y + h), dtype=float) - np.asarray(wall(y - h), dtype=float)) / (2 * h)
 
@@ -74,7 +100,29 @@ def disk_step(
     a pair's energy, so a disk struck once is at most ``sqrt 2`` times as fast as the
     fastest); a pair beyond it, or one past ``max_events`` collisions in the step (by
     default 100 a disk: a guard against inelastic collapse, an infinity of ever closer
-    collisions), is found at the next step, overlapping and approaching."""
+    collisions), is found at the next step, overlapping and approaching.
+
+    Parameters
+    ----------
+    x, y : numpy.ndarray
+        The disks' positions across and along the chute, changed in place.
+    u, v : numpy.ndarray
+        Their velocities, changed in place.
+    dt : float
+        The step.
+    d : float
+        The disks' diameter.
+    e : float
+        The restitution between disks.
+    walls : tuple of (Wall, Wall) or None
+        The left and right walls as functions of depth; None for none.
+    e_w : float
+        The walls' restitution.
+    g_along : float
+        The acceleration along the chute.
+    max_events : int or None
+        The most collisions in the step; None for 100 a disk.
+    """
     gas = _Gas(x, y, u, v, dt, d, walls, float(g_along))
     gas.predict_pairs(np.arange(gas.i.size))
     gas.predict_walls(np.arange(x.size))
@@ -196,7 +244,22 @@ def wall_kick(normal: Array | float, s: Array | float, e_w: float) -> Array | fl
     moving into it with ``normal = u - s v`` (its speed across the wall times
     ``sqrt(1 + s^2)``) leaves with ``u - du`` and ``v + s du``, ``du`` returned here; its
     speed along the wall is kept and its speed across it reversed and scaled by
-    ``e_w``."""
+    ``e_w``.
+
+    Parameters
+    ----------
+    normal : numpy.ndarray or float
+        ``u - s v`` of each grain moving into the wall.
+    s : numpy.ndarray or float
+        The wall's slope ``dx/dy`` there.
+    e_w : float
+        The wall's restitution.
+
+    Returns
+    -------
+    numpy.ndarray or float
+        ``du``.
+    """
     return (1.0 + e_w) * normal / (1.0 + s * s)
 
 

@@ -148,7 +148,24 @@ def run_staged(
     :func:`continuum.kinetic.remap` (grains and momentum kept). Walls that start to
     push (a tapered or bent chute) send grains back faster than the classes of the
     initial data reach; a wider grid from then on keeps the early one fine. Each output
-    is on the classes of the stage it falls in."""
+    is on the classes of the stage it falls in.
+
+    Parameters
+    ----------
+    stages : sequence of (float, FrameKinetic)
+        Each model and the time it takes over.
+    f0 : numpy.ndarray
+        ``R`` at ``t0``, on the first model's classes.
+    times : sequence of float
+        The output times, increasing, none before ``t0``.
+    t0 : float
+        The start.
+
+    Returns
+    -------
+    dict
+        Output time to ``R``.
+    """
     if not stages or abs(stages[0][0] - t0) > 1e-12:
         raise bad("stages", len(stages), f"stages whose first starts at t0 = {t0}")
     starts = [float(s) for s, _ in stages]
@@ -170,7 +187,26 @@ def run_staged(
 
 def lab_density(r: Array, xi_centres: Array, frame: Frame, t: float, x: Array) -> Array:
     """The lab-frame density ``f = R / w`` (summed over classes) at points ``x``, by
-    linear interpolation in ``xi``; 0 outside the walls."""
+    linear interpolation in ``xi``; 0 outside the walls.
+
+    Parameters
+    ----------
+    r : numpy.ndarray
+        Shape (cells, classes), the density in the chute's frame.
+    xi_centres : numpy.ndarray
+        The cells' centres in the frame's coordinate.
+    frame : Frame
+        The walls.
+    t : float
+        The time.
+    x : numpy.ndarray
+        The points across the chute.
+
+    Returns
+    -------
+    numpy.ndarray
+        The density at each point.
+    """
     left, width, _, _ = frame(t)
     xi = (np.asarray(x, dtype=float) - left) / width
     rho = r.sum(axis=1) / width

@@ -251,7 +251,22 @@ def crossings(
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Every pair ``a < b`` of particles sorted by ``x_old`` (ascending) whose order the
     step reversed, ``x_new[a] > x_new[b]``, given that no two were more than ``reach``
-    apart if they did (twice the largest move): their indices, by ``a`` then ``b``."""
+    apart if they did (twice the largest move): their indices, by ``a`` then ``b``.
+
+    Parameters
+    ----------
+    x_old : numpy.ndarray
+        Positions before the step, ascending.
+    x_new : numpy.ndarray
+        The same particles' positions after it.
+    reach : float
+        The greatest distance apart of a pair that can have crossed.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The indices ``a`` and ``b`` of each pair that crossed.
+    """
     first, second = window_pairs(x_old, reach)
     crossed = x_new[first] > x_new[second]
     return first[crossed], second[crossed]

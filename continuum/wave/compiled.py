@@ -56,7 +56,18 @@ def _same_values(q: Any, curve: Any, top: float) -> bool:
 
 
 def path(diagram: Any) -> str:
-    """Which path the fluxes of ``diagram`` take: "numba" or "numpy"."""
+    """Which path the fluxes of ``diagram`` take: "numba" or "numpy".
+
+    Parameters
+    ----------
+    diagram : FundamentalDiagram
+        The flux law.
+
+    Returns
+    -------
+    str
+        ``"numba"`` or ``"numpy"``.
+    """
     if not jit.enabled():
         return "numpy"
     return "numba" if compiled(diagram.curve, diagram.rho_max) is not None else "numpy"
@@ -74,7 +85,30 @@ def fluxes(
 ) -> Array | None:
     """Face fluxes (n+1) of the numpy path's ``_face_states`` + ``godunov`` for one
     branch ``sign``; ``left``/``right`` the ghost densities, ``hancock_k`` =
-    ``dt / (2 dx)`` for MUSCL-Hancock (0: no half step). None: use the numpy path."""
+    ``dt / (2 dx)`` for MUSCL-Hancock (0: no half step). None: use the numpy path.
+
+    Parameters
+    ----------
+    diagram : FundamentalDiagram
+        The flux law.
+    rho : numpy.ndarray
+        The cells' densities.
+    left, right : float
+        The ghost densities.
+    order : int
+        1 (Godunov) or 2 (MUSCL).
+    mc : bool
+        The monotonised-central limiter instead of minmod.
+    hancock_k : float
+        ``dt / (2 dx)``, or 0.
+    sign : int
+        The branch, +1 or -1.
+
+    Returns
+    -------
+    numpy.ndarray or None
+        The face fluxes, or None.
+    """
     if not jit.enabled():
         return None
     kernel = compiled(diagram.curve, diagram.rho_max)

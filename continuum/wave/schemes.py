@@ -52,7 +52,25 @@ SCHEMES = ("godunov", "thesis", "polar")
 
 
 def make_scheme(name: str, **options: object) -> Scheme:
-    """A scheme by name with its options (as in a config file)."""
+    """A scheme by name with its options (as in a config file).
+
+    Parameters
+    ----------
+    name : str
+        The scheme's name.
+    **options
+        Its options.
+
+    Returns
+    -------
+    Scheme
+        The scheme.
+
+    Raises
+    ------
+    ContinuumError
+        An unknown name or option, or an option's value refused.
+    """
     table = {"godunov": GodunovScheme, "thesis": ThesisScheme, "polar": PolarScheme}
     if name not in table:
         raise bad("scheme.name", name, f"one of {', '.join(SCHEMES)}")

@@ -57,6 +57,25 @@ def render_run(
 
     ``scores`` (as in ``summary.json``) saves scoring the records again when the
     caller has just computed them.
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A complete run folder.
+    dpi : int
+        Resolution of the PNGs.
+    scores : dict or None
+        Per chute, the scores as in ``summary.json``; None scores the records again.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The images written, in the order they were drawn.
+
+    Raises
+    ------
+    ResultsError
+        A run folder that is not whole (a file missing, changed or a link).
     """
     run_dir = Path(run_dir)
     config, _ = load_run(run_dir)
@@ -107,7 +126,33 @@ def animate_run(
     run_dir: Path, out: Path, *, fps: int = 20, dpi: int | None = None, every: int = 1
 ) -> Path:
     """Write an animation of every chute of a saved run to ``out`` (.gif or .mp4), from
-    its ``trajectories.npz``; the options are checked before anything is read."""
+    its ``trajectories.npz``; the options are checked before anything is read.
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A saved run folder with ``trajectories.npz``.
+    out : pathlib.Path
+        The file to write; its suffix (``.gif`` or ``.mp4``) chooses the format.
+    fps : int
+        Frames per second of the animation.
+    dpi : int or None
+        Resolution of the frames; None for matplotlib's default.
+    every : int
+        Draw every ``every``-th recorded trajectory frame.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out``, written.
+
+    Raises
+    ------
+    ConfigError
+        An option out of range, before anything is read.
+    ResultsError
+        A run folder that is not whole, or one with no trajectories.
+    """
     animation.check_options(Path(out), fps, every)
     config, _ = load_run(Path(run_dir))
     traj = folder.read_trajectories(Path(run_dir) / "trajectories.npz")
@@ -143,6 +188,37 @@ def run_experiment(
     ``checkpoint_every_s`` of wall time (removed when the run completes);
     ``resume=True`` continues a run folder that did not complete from there,
     with the folder's own ``config.toml`` (``config`` must equal it).
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment.
+    out_dir : pathlib.Path
+        The run folder to write (or, with ``resume``, to continue).
+    argv : sequence of str
+        The command line, recorded in the manifest.
+    workers : int or None
+        Processes for the chutes; None for one per chute up to the machine's cores.
+    show_progress : bool
+        Show a progress bar per chute on the terminal.
+    log : callable or None
+        Where the lines of the run go; None prints them on standard error.
+    checkpoint_every_s : float
+        Wall time between a chute's checkpoints.
+    resume : bool
+        Continue ``out_dir`` from its checkpoints.
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
+
+    Raises
+    ------
+    ResultsError
+        ``out_dir`` not empty (or, with ``resume``, not a run of ``config``).
+    KeyboardInterrupt
+        Ctrl-C or SIGTERM; the manifest then says ``interrupted``.
     """
     # A SIGTERM ends the run as "interrupted" in its manifest, never half-way silently.
     with sigterm_raises(Terminated):
@@ -156,7 +232,26 @@ def run_experiment(
 
 
 def resume_run(run_dir: Path, **kwargs: Any) -> dict[str, Any]:
-    """Continue a run folder that did not complete (``chute run --resume DIR``)."""
+    """Continue a run folder that did not complete (``chute run --resume DIR``).
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A run folder whose manifest says ``running``, ``interrupted`` or ``failed``.
+    **kwargs
+        Passed to :func:`run_experiment` (``workers``, ``show_progress``, ``log``,
+        ``checkpoint_every_s``).
+
+    Returns
+    -------
+    dict
+        The summary written to ``summary.json``.
+
+    Raises
+    ------
+    ResultsError
+        A complete run folder, or one that cannot be read.
+    """
     config, manifest = load_run(Path(run_dir), complete=False)
     if manifest.get("status") == "complete":
         raise ResultsError(f"{run_dir} is complete: there is nothing to resume")
@@ -229,7 +324,37 @@ def write_run_folder(
     """A complete run folder from records already in memory (the layout of
     ``chute run``, through the same :class:`~sandbox.store.run_folder.RunFolder`):
     ``config.toml``, ``manifest.json``, the records, ``summary.json``, and with
-    ``images`` the PNGs. ``out_dir`` must not exist or be empty."""
+    ``images`` the PNGs. ``out_dir`` must not exist or be empty.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment the records are of.
+    out_dir : pathlib.Path
+        The folder to write.
+    exits : mapping
+        Per chute, its exit records as columns.
+    snapshots : mapping
+        Per chute, its snapshots: time to an array of rows ``x, y, angle``.
+    trajectories : mapping
+        Per chute, its trajectory records as columns.
+    summary : dict
+        The content of ``summary.json``.
+    images : bool
+        Also draw the run's PNGs.
+    command : sequence of str
+        The command line, recorded in the manifest.
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir``, complete.
+
+    Raises
+    ------
+    ResultsError
+        ``out_dir`` exists and is not empty.
+    """
     with RunFolder.create(out_dir, config, command) as run:
         run.write_records(config, exits, snapshots, trajectories)
         run.write_summary(summary)
@@ -257,7 +382,24 @@ def summarise(
     counts, invariants and scores (null, with ``score_error`` saying why, for a chute
     that cannot be scored), and the snapshot times asked for that the run did not
     reach; and, when the chutes' feed rates differ by more than
-    :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``."""
+    :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``.
+
+    Parameters
+    ----------
+    sims : list of ChuteResult
+        Every chute's result, in the configuration's order.
+    scores : dict
+        Per scored chute, its scores (:meth:`analysis.FeedScore.as_dict`).
+    reasons : dict
+        Per chute that could not be scored, why.
+    config : ExperimentConfig
+        The experiment the results are of.
+
+    Returns
+    -------
+    dict
+        The content of ``summary.json``.
+    """
     fed = {r.chute: throughput(config, r.chute) for r in sims}
     rule = config.feed.throughput_rule
     summary: dict[str, Any] = {

@@ -33,7 +33,20 @@ def _objective_label(study: sf.Study, i: int = 0) -> tuple[str, float]:
 
 
 def history_figure(study: sf.Study, trials: list[Any]) -> Figure:
-    """The first objective of every trial, with its standard error, and the best so far."""
+    """The first objective of every trial, with its standard error, and the best so far.
+
+    Parameters
+    ----------
+    study : Study
+        The study (its objectives and their directions).
+    trials : list of optuna.trial.FrozenTrial
+        Every trial of the study, in order.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The objective against the trial number.
+    """
     fig = Figure(figsize=(7.5, 3.6))
     ax = fig.add_subplot()
     label, scale = _objective_label(study)
@@ -93,7 +106,20 @@ def importance_figure(ostudy: Any, study: sf.Study) -> Figure | None:
 
 
 def slice_figure(study: sf.Study, trials: list[Any]) -> Figure:
-    """The first objective against each parameter, one panel each."""
+    """The first objective against each parameter, one panel each.
+
+    Parameters
+    ----------
+    study : Study
+        The study (its parameters and objectives).
+    trials : list of optuna.trial.FrozenTrial
+        Every trial of the study, in order.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        A panel per parameter.
+    """
     n = len(study.parameters)
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -146,7 +172,20 @@ def pareto_figure(study: sf.Study, trials: list[Any]) -> Figure | None:
 
 
 def geometry_figure(study: sf.Study, settings: dict[str, Any]) -> Figure:
-    """The base design's chute and the best design's, side by side at true aspect."""
+    """The base design's chute and the best design's, side by side at true aspect.
+
+    Parameters
+    ----------
+    study : Study
+        The study whose base configuration is drawn.
+    settings : dict
+        The best design's parameter values (study keys to values).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two panels: the base chute and the best design's.
+    """
     fig = Figure(figsize=(7.0, 4.6))
     chutes = []
     for title, s in (("base design", {}), ("best design", settings)):
@@ -193,7 +232,28 @@ def _g(v: Any, scale: float = 1.0) -> str:
 
 def page(study: sf.Study, ostudy: Any, trials: list[Any], check: dict[str, Any] | None,
          words: str, out_dir: Path) -> str:  # fmt: skip
-    """The whole page."""
+    """The whole page.
+
+    Parameters
+    ----------
+    study : Study
+        The study file.
+    ostudy : optuna.study.Study
+        The stored study (for the parameter importances).
+    trials : list of optuna.trial.FrozenTrial
+        Every trial of the study, in order.
+    check : dict or None
+        The validation of the best designs (``validation.json``), or None without one.
+    words : str
+        The answer in words, the page's headline.
+    out_dir : pathlib.Path
+        The study folder, for the images the page links.
+
+    Returns
+    -------
+    str
+        The HTML of ``optimize.html``.
+    """
     esc = html.escape
     key = study.objectives[0][0]
     scale = 100.0 if key in sf.FRACTIONS else 1.0
@@ -266,7 +326,28 @@ def page(study: sf.Study, ostudy: Any, trials: list[Any], check: dict[str, Any] 
 
 def write_page(study: sf.Study, ostudy: Any, trials: list[Any], check: dict[str, Any] | None,
                words: str, out_dir: Path) -> Path:  # fmt: skip
-    """Write ``optimize.html`` into the study folder."""
+    """Write ``optimize.html`` into the study folder.
+
+    Parameters
+    ----------
+    study : Study
+        The study file.
+    ostudy : optuna.study.Study
+        The stored study (for the parameter importances).
+    trials : list of optuna.trial.FrozenTrial
+        Every trial of the study, in order.
+    check : dict or None
+        The validation of the best designs (``validation.json``), or None without one.
+    words : str
+        The answer in words, the page's headline.
+    out_dir : pathlib.Path
+        The study folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``optimize.html``, written atomically.
+    """
     out = Path(out_dir) / "optimize.html"
     write_atomic(out, page(study, ostudy, trials, check, words, Path(out_dir)))
     return out

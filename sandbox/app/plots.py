@@ -162,7 +162,18 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
 
 
 def ladders(result: RunResult) -> dict[str, list[LadderRung]]:
-    """Per chute, the count statistics against box size on its scored frames."""
+    """Per chute, the count statistics against box size on its scored frames.
+
+    Parameters
+    ----------
+    result : RunResult
+        A run's result.
+
+    Returns
+    -------
+    dict
+        Per scored chute, its rungs from the smallest box to the largest.
+    """
     exits = {n: {c: a[c] for c in column_names(a)} for n, a in result.exits.items()}
     return scoring.run_ladders(result.config, exits, result.scores)
 

@@ -119,7 +119,20 @@ def local_pool(workers: int, *, warm: bool = False) -> ProcessPoolExecutor:
     parent stops it) and ending with its parent; for a caller that runs several sweeps
     on one pool (``chute optimize``), stopped with :func:`sandbox.model.stop.stop_pool`.
     With ``warm``, every worker starts and imports the simulation now, while the caller
-    goes on (a spawned worker takes a second or two to be ready for its first run)."""
+    goes on (a spawned worker takes a second or two to be ready for its first run).
+
+    Parameters
+    ----------
+    workers : int
+        How many worker processes.
+    warm : bool
+        Start every worker now.
+
+    Returns
+    -------
+    concurrent.futures.ProcessPoolExecutor
+        The pool; the caller shuts it down.
+    """
     pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
                                initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
     if warm:
@@ -143,7 +156,24 @@ def run_point(
 ) -> dict[str, Any]:
     """Run one sweep point into ``run_dir`` (a worker task), or continue it from its
     checkpoints with ``resume``: never raises for a run's own failure, which is
-    returned as ``status`` and ``error``."""
+    returned as ``status`` and ``error``.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The point's configuration.
+    run_dir : str
+        Its run folder.
+    verbose : bool
+        Show the run's own lines and progress.
+    resume : bool
+        Continue the folder from its checkpoints.
+
+    Returns
+    -------
+    dict
+        ``status``, ``error`` (empty unless it failed) and ``wall_s``.
+    """
     from .experiment import run_experiment
 
     start = time.perf_counter()
@@ -221,7 +251,18 @@ def _table_rows(
 
 
 def table_columns(sweep: Sweep) -> list[str]:
-    """Columns of ``table.csv``."""
+    """Columns of ``table.csv``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The resolved sweep file.
+
+    Returns
+    -------
+    list of str
+        The point's index, the axes, the seed, the status and the scores per chute.
+    """
     return [
         "run",
         "point",
@@ -244,7 +285,24 @@ def write_table(
     done: dict[int, list[dict[str, Any]]] | None = None,
 ) -> Path:
     """Write ``table.csv`` (atomically) from the run folders as they are now (``done``:
-    the rows of complete runs read by an earlier call)."""
+    the rows of complete runs read by an earlier call).
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The resolved sweep file.
+    out_dir : pathlib.Path
+        The sweep folder.
+    outcome : dict
+        Per point index, its status, error and wall time so far.
+    done : dict or None
+        Per point index, rows already read from its complete run folder.
+
+    Returns
+    -------
+    pathlib.Path
+        ``table.csv``.
+    """
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=table_columns(sweep), lineterminator="\n")
     w.writeheader()
@@ -277,7 +335,21 @@ def point_dir(out_dir: Path, point: SweepPoint) -> Path:
 
 def prepare(sweep: Sweep, out_dir: Path) -> None:
     """Create the sweep folder, or check that an existing one holds the same sweep; take
-    its lock, so that one sweep at a time writes it."""
+    its lock, so that one sweep at a time writes it.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The resolved sweep file.
+    out_dir : pathlib.Path
+        The sweep folder.
+
+    Raises
+    ------
+    ResultsError
+        ``out_dir`` holds another sweep, is not a sweep folder, or is locked by another
+        writer.
+    """
     out_dir = Path(out_dir)
     text = sweep_toml(sweep)
     marker = out_dir / "sweep.toml"
@@ -313,6 +385,36 @@ def run_sweep(
     ``executor`` (e.g. a Dask ``Client.get_executor()``) runs the points if
     given; otherwise a process pool of ``workers`` (default: the machine's
     cores), or the points one by one in this process when ``workers == 1``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The resolved sweep file.
+    out_dir : pathlib.Path
+        The sweep folder (made, or continued).
+    workers : int or None
+        Processes for the points; None for the machine's cores.
+    executor : concurrent.futures.Executor or None
+        Runs the points instead of a pool of this machine's.
+    progress : bool
+        Show a progress bar.
+    verbose : bool
+        Show every run's own lines.
+    stream : file or None
+        Where the progress bar is drawn; None for standard error.
+
+    Returns
+    -------
+    SweepOutcome
+        How many points there were, were skipped (complete before), completed, failed
+        or were interrupted; the path of ``table.csv``; the wall time.
+
+    Raises
+    ------
+    ResultsError
+        ``out_dir`` holds another sweep or is locked by another writer.
+    KeyboardInterrupt
+        Ctrl-C or SIGTERM; run the same command again to continue.
     """
     # A SIGTERM stops the sweep as an interrupt does: workers are stopped, and each
     # run they were doing is marked interrupted (and continued on the next call).
@@ -432,7 +534,23 @@ def _run_parallel(
 
 def check_scheduler(address: str) -> tuple[str, int]:
     """The host and port of a Dask scheduler address, ``tcp://HOST:PORT`` (the one
-    scheme supported); anything else is refused with what is allowed."""
+    scheme supported); anything else is refused with what is allowed.
+
+    Parameters
+    ----------
+    address : str
+        The address as given to ``--scheduler``.
+
+    Returns
+    -------
+    tuple of (str, int)
+        The host and the port.
+
+    Raises
+    ------
+    ConfigError
+        Another scheme, no port, or a port out of range.
+    """
     allowed = "tcp://HOST:PORT (Dask's tcp scheme; tls://, ucx:// and inproc:// are not supported)"
     host, _, port = (
         address[len("tcp://") :].rpartition(":") if address.startswith("tcp://") else ("", "", "")
@@ -446,7 +564,26 @@ def dask_executor(address: str, timeout_s: float = 30.0) -> tuple[Executor, Any]
     """A ``concurrent.futures`` executor on the Dask scheduler at ``address``, and the
     client to close afterwards. Needs the optional ``dask`` extra. A scheduler that
     refuses the connection, or accepts it and never answers, is an error within
-    ``timeout_s`` (and a few seconds)."""
+    ``timeout_s`` (and a few seconds).
+
+    Parameters
+    ----------
+    address : str
+        The scheduler's address, ``tcp://HOST:PORT``.
+    timeout_s : float
+        How long to wait for the scheduler.
+
+    Returns
+    -------
+    tuple
+        The executor and the ``distributed.Client`` behind it.
+
+    Raises
+    ------
+    ConfigError
+        A malformed address, ``dask`` not installed, or no scheduler that answers
+        within ``timeout_s``.
+    """
     host, port = check_scheduler(address)
     try:
         from distributed import Client
@@ -478,7 +615,18 @@ def dask_executor(address: str, timeout_s: float = 30.0) -> tuple[Executor, Any]
 
 
 def read_table(path: Path) -> list[dict[str, str]]:
-    """Rows of a sweep's ``table.csv`` as text."""
+    """Rows of a sweep's ``table.csv`` as text.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        A ``table.csv``.
+
+    Returns
+    -------
+    list of dict
+        One dict per row, column name to the text in the cell.
+    """
     try:
         with Path(path).open(newline="") as fh:
             return list(csv.DictReader(fh))
@@ -487,7 +635,18 @@ def read_table(path: Path) -> list[dict[str, str]]:
 
 
 def summarise(rows: Iterable[dict[str, str]]) -> str:
-    """One line per status count, for the terminal."""
+    """One line per status count, for the terminal.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        The rows of ``table.csv``.
+
+    Returns
+    -------
+    str
+        Lines such as ``complete: 12``.
+    """
     rows = list(rows)
     runs = {r["run"]: r["status"] for r in rows}
     parts = [f"{sum(s == k for s in runs.values())} {k}" for k in sorted(set(runs.values()))]

@@ -18,7 +18,21 @@ def _fmt(v: float, width: int = 9, prec: int = 4) -> str:
 
 
 def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None = None) -> str:
-    """A readable table of the scores, least collateral ejection first."""
+    """A readable table of the scores, least collateral ejection first.
+
+    Parameters
+    ----------
+    scores : dict
+        Per chute, its scores as in ``summary.json`` (None for a chute not scored).
+    ranking : sequence of str or None
+        The chutes' order; None ranks them as the run does
+        (:func:`sandbox.app.scoring.ranking`).
+
+    Returns
+    -------
+    str
+        The table, with a legend of what each column means.
+    """
     from .scoring import ranking as rank_chutes
 
     names = list(ranking) if ranking is not None else rank_chutes(scores)
@@ -76,7 +90,18 @@ def score_table(scores: dict[str, dict[str, Any]], ranking: Sequence[str] | None
 
 def compare_table(out: dict[str, Any]) -> str:
     """The terminal's view of ``compare.json``: per chute, L1/grains at a few times for
-    each model and reference."""
+    each model and reference.
+
+    Parameters
+    ----------
+    out : dict
+        The content of ``compare.json``.
+
+    Returns
+    -------
+    str
+        The table, one line a row.
+    """
     cols = ["particles", "classes", "thesis", "constant", "others", "free"]
     from ..compare.rules import COLLISION_RULES
 

@@ -18,7 +18,20 @@ __all__ = ["capacity_axes", "capacity_figure", "headline"]
 def headline(found: Sequence[Curve], unit: str) -> str:
     """The chart title's winner, as the ranking has it: the highest capacity, or every
     chute whose capacity is above the rates tried (they cannot be told apart there);
-    "" where every capacity is below the ladder."""
+    "" where every capacity is below the ladder.
+
+    Parameters
+    ----------
+    found : sequence of Curve
+        Per chute, its ladder of rungs and its capacity.
+    unit : str
+        The throughput's unit.
+
+    Returns
+    -------
+    str
+        The winner in words, or ``""``.
+    """
     first = leaders(found)
     if not first:
         return ""
@@ -34,7 +47,26 @@ def capacity_axes(
 ) -> Any:
     """One score against throughput on ``ax``: a line per chute through the rung means,
     the 95% CI as a band (never below 0: neither score can be); with ``target`` (yield
-    loss only), the target line and each capacity with its interval on it."""
+    loss only), the target line and each capacity with its interval on it.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    found : sequence of Curve
+        Per chute, its ladder of rungs and its capacity (:mod:`analysis.capacity`).
+    metric : str
+        Which score: a key of :data:`analysis.capacity.CURVE_METRICS`.
+    target : float or None
+        The yield-loss target; None draws no target line.
+    unit : str
+        The throughput's unit on the x axis (``"t/h"`` or ``"t/h per m"``).
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     title, scale = next((t, s) for k, t, s in CURVE_METRICS if k == metric)
     colours = [f"C{i}" for i in range(len(found))]
     for colour, c in zip(colours, found, strict=True):
@@ -82,7 +114,22 @@ def capacity_axes(
 
 
 def capacity_figure(found: Sequence[Curve], target: float, unit: str) -> Figure:
-    """The capacity chart of ``chute capacity`` and of the report."""
+    """The capacity chart of ``chute capacity`` and of the report.
+
+    Parameters
+    ----------
+    found : sequence of Curve
+        Per chute, its ladder of rungs and its capacity (:mod:`analysis.capacity`).
+    target : float
+        The yield-loss target.
+    unit : str
+        The throughput's unit on the x axis.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The chart, its title naming the winner.
+    """
     fig = Figure(figsize=(10.0, 4.0))
     axes = fig.subplots(1, 2)
     capacity_axes(axes[0], found, "yield_loss", target, unit)

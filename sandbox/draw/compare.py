@@ -15,7 +15,20 @@ __all__ = ["models_figure"]
 def models_figure(name: str, result: ModelsComparison) -> Figure:
     """The first batch simulated and predicted (x-tau images, per unit xi), the L1
     distance of each model and reference against tau, and the correlation of the
-    models' fluctuations with the simulation's."""
+    models' fluctuations with the simulation's.
+
+    Parameters
+    ----------
+    name : str
+        The chute's name, for the title.
+    result : ModelsComparison
+        The chute's comparison (:func:`sandbox.compare.models.compare_models`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The images, the L1 panel and the correlation panel.
+    """
     d = result.as_dict()
     taus = np.asarray(d["times"])
     sim, pred, part = result.kinetic.example

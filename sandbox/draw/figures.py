@@ -78,7 +78,26 @@ def snapshot_figure(
 ) -> tuple[Figure, float] | None:
     """All chutes at the snapshot time when the grains spread furthest, and that time
     (None without snapshots). With ``kinds`` (the grain types), each grain is drawn at
-    its own size, and a mixture's types each in a colour of their own."""
+    its own size, and a mixture's types each in a colour of their own.
+
+    Parameters
+    ----------
+    chutes : sequence of Chute
+        The chutes, one panel each.
+    snaps : dict
+        Per chute, its snapshots: time to an array of rows ``x, y, angle``.
+    diameter_m : float
+        The grains' diameter (rice: their width).
+    length_m : float or None
+        Rice's length; None draws disks.
+    kinds : sequence of GrainKind or None
+        The grain types, to draw each at its own size and colour.
+
+    Returns
+    -------
+    tuple of (matplotlib.figure.Figure, float) or None
+        The figure and the snapshot time it shows; None without snapshots.
+    """
     times = sorted({t for s in snaps.values() for t in s})
     if not times:
         return None
@@ -158,7 +177,26 @@ def snapshot_axes(
 ) -> Any:
     """One chute with its grains: ``positions`` of shape (n, 3), x, y, angle (a row of
     ``snapshots.npz``). Rice (``length_m``) is drawn as ellipses at each grain's angle.
-    Returns ``ax``."""
+    Returns ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    chute : Chute
+        The chute, whose walls are drawn.
+    positions : numpy.ndarray
+        The grains, shape (n, 3): x, y in metres and the angle in radians.
+    diameter_m : float
+        The grains' diameter (rice: their width).
+    length_m : float or None
+        Rice's length; None draws disks.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     walls = chute.walls()
     _chute_frame(ax, chute, max(w[:, 0].max() for w in walls) - min(w[:, 0].min() for w in walls))
     ax.set_ylim(chute.length_m + 0.03, -0.03)
@@ -176,7 +214,24 @@ def score_axes(
     """A bar per chute of one score (``scores`` as in ``summary.json``), with ``error``
     (default: ``<key>_se`` where the scores have it) as error bars, on the scale and
     with the label of ``scores.png`` where it draws that score (the yield loss in
-    percent). Returns ``ax``."""
+    percent). Returns ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    scores : dict
+        Per chute, its scores as in ``summary.json``.
+    key : str
+        Which score.
+    error : str or None
+        Which key holds the error bars; None for ``<key>_se``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     names = list(scores)
     missing = [n for n in names if key not in (scores[n] or {})]
     if missing:
@@ -215,7 +270,18 @@ def _standard_error(score: dict[str, Any], key: str) -> float:
 def scores_figure(scores: dict[str, dict[str, Any]]) -> Figure:
     """The scores an engineer acts on, a bar per chute: the yield lost to collateral
     ejection, the collateral index, and two clustering measures that a random feed
-    reads as 0 and 1 (error bars: standard errors where the scores have them)."""
+    reads as 0 and 1 (error bars: standard errors where the scores have them).
+
+    Parameters
+    ----------
+    scores : dict
+        Per chute, its scores as in ``summary.json``.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure of ``scores.png``.
+    """
     names = list(scores)
     pos = np.arange(len(names))
     fig, axes = plt.subplots(1, len(SCORE_PANELS), figsize=(3.4 * len(SCORE_PANELS), 3.8))
@@ -253,7 +319,24 @@ def ladder_axes(
 ) -> Any:
     """One count statistic against box size, a line per chute (error bars: standard
     errors over frames), with a legend of the chutes unless ``legend`` is False;
-    ``ladders`` as :func:`sandbox.app.scoring.run_ladders` gives them. Returns ``ax``."""
+    ``ladders`` as :func:`sandbox.app.scoring.run_ladders` gives them. Returns ``ax``.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Where to draw.
+    ladders : dict
+        Per chute, its rungs.
+    statistic : str
+        Which statistic of a rung: a key of :data:`LADDER_PANELS`.
+    legend : bool
+        Draw a legend of the chutes.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        ``ax``.
+    """
     if statistic not in LADDER_PANELS:
         raise ValueError(f"statistic = {statistic!r} is not allowed: one of {list(LADDER_PANELS)}")
     what, random_value = LADDER_PANELS[statistic]
@@ -297,7 +380,18 @@ def ladder_axes(
 
 def dispersion_figure(ladders: dict[str, list[Any]]) -> Figure:
     """Index of dispersion, Morisita's index (plain and standardised) and the chi-square
-    p-value against box size, per chute (error bars: standard errors over frames)."""
+    p-value against box size, per chute (error bars: standard errors over frames).
+
+    Parameters
+    ----------
+    ladders : dict
+        Per chute, its rungs (:func:`sandbox.app.scoring.run_ladders`).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Four panels, one per statistic.
+    """
     fig, axes = plt.subplots(2, 2, figsize=(9.5, 7.0))
     for i, (ax, statistic) in enumerate(zip(axes.flat, LADDER_PANELS, strict=True)):
         ladder_axes(ax, ladders, statistic, legend=i == 0)

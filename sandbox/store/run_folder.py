@@ -52,7 +52,14 @@ Columns = Mapping[str, np.ndarray] | np.ndarray
 
 
 def versions() -> dict[str, str]:
-    """Versions of Python, this toolkit and its dependencies."""
+    """Versions of Python, this toolkit and its dependencies.
+
+    Returns
+    -------
+    dict
+        Package name to version (``python`` for the interpreter; ``not installed``
+        for one that is not).
+    """
     out = {"python": platform.python_version()}
     for pkg in ("chute-flow", "pymunk", "numpy", "scipy", "matplotlib", "tomli_w"):
         try:
@@ -71,7 +78,24 @@ def new_manifest(
     config: ExperimentConfig, status: str, command: Sequence[str], *, workers: int | None = None
 ) -> dict[str, Any]:
     """A run folder's ``manifest.json`` as it starts: format, status, command, seed,
-    versions and start time (the end, wall time and data files are added later)."""
+    versions and start time (the end, wall time and data files are added later).
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The run's configuration.
+    status : str
+        Its status, one of :data:`STATUS`.
+    command : sequence of str
+        The command line.
+    workers : int or None
+        The worker processes asked for.
+
+    Returns
+    -------
+    dict
+        The manifest.
+    """
     return {
         "format_version": folder.FORMAT_VERSION,
         "status": status,
@@ -88,7 +112,18 @@ def new_manifest(
 def folder_status(run_dir: Path) -> str:
     """What a run folder's manifest says of it: one of :data:`STATUS`, ``missing`` (no
     readable manifest, or no status in it) or ``unknown`` (a status this toolkit does
-    not write, never echoed: the folder may come from someone else)."""
+    not write, never echoed: the folder may come from someone else).
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A folder, which need not exist.
+
+    Returns
+    -------
+    str
+        The status.
+    """
     try:
         manifest = folder.read_json(Path(run_dir) / "manifest.json")
     except ResultsError:
@@ -101,7 +136,25 @@ def folder_status(run_dir: Path) -> str:
 
 def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
     """The run folder's ``config.toml`` is ``config`` (a :class:`ResultsError` if it
-    cannot be read)."""
+    cannot be read).
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A run folder.
+    config : ExperimentConfig
+        The configuration to compare with.
+
+    Returns
+    -------
+    bool
+        Whether the folder's configuration equals ``config``.
+
+    Raises
+    ------
+    ResultsError
+        The folder's ``config.toml`` is missing, a link or not a configuration.
+    """
     path = folder.regular_file_inside(Path(run_dir), Path(run_dir) / "config.toml")
     if path is None:
         raise ResultsError(f"{run_dir}: it has no config.toml")
@@ -116,7 +169,23 @@ def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
 
 def verify(run_dir: Path) -> tuple[ExperimentConfig, dict[str, Any]]:
     """The configuration and manifest of a saved run, checked: the manifest's version,
-    and every data file it records (whole and unchanged)."""
+    and every data file it records (whole and unchanged).
+
+    Parameters
+    ----------
+    run_dir : pathlib.Path
+        A run folder.
+
+    Returns
+    -------
+    tuple of (ExperimentConfig, dict)
+        The configuration and the manifest.
+
+    Raises
+    ------
+    ResultsError
+        A manifest of another version, a file missing, changed, torn or a link.
+    """
     return folder.load_run(Path(run_dir))
 
 

@@ -80,21 +80,21 @@ NUMPYDOC = ("Parameters", "Returns")
 
 
 def _api_functions() -> list[tuple[str, object]]:
-    """Every function the three packages export at their top (their ``__all__``)."""
-    import importlib
-
+    """The public API's functions: every function in the ``__all__`` of the three
+    packages and of each of their modules (docs/reference/api.md states the rule: a
+    module without ``__all__`` is internal)."""
     out = []
     for pkg in ("sandbox", "analysis", "continuum"):
         module = importlib.import_module(pkg)
-        for name in module.__all__:
-            obj = getattr(module, name)
-            if inspect.isfunction(obj):
-                out.append((f"{pkg}.{name}", obj))
-    for name in ("study_file", "study_runs", "study_trials", "optimize", "optimize_check"):
-        module = importlib.import_module(f"sandbox.app.{name}")  # the optimize API
-        out += [(f"{module.__name__}.{n}", getattr(module, n)) for n in module.__all__
-                if inspect.isfunction(getattr(module, n))
-                and getattr(module, n).__module__ == module.__name__]  # fmt: skip
+        out += [(f"{pkg}.{n}", getattr(module, n)) for n in module.__all__
+                if inspect.isfunction(getattr(module, n))]  # fmt: skip
+        for info in pkgutil.walk_packages(module.__path__, pkg + "."):
+            if info.name.endswith("__main__"):
+                continue
+            mod = importlib.import_module(info.name)
+            out += [(f"{mod.__name__}.{n}", getattr(mod, n)) for n in getattr(mod, "__all__", ())
+                    if inspect.isfunction(getattr(mod, n))
+                    and getattr(mod, n).__module__ == mod.__name__]  # fmt: skip
     from sandbox import RunResult  # the result's own methods, which users call
 
     out += [(f"sandbox.RunResult.{k}", v) for k, v in vars(RunResult).items()
@@ -120,11 +120,11 @@ def test_every_exported_function_says_its_parameters_and_returns(name: str, obj:
     Returns section (unless it returns None), and the doctests under Examples."""
     doc = inspect.getdoc(obj) or ""
     returns_nothing = inspect.signature(obj).return_annotation in (None, "None")  # type: ignore[arg-type]
+    signature = [p for p in inspect.signature(obj).parameters if p != "self"]  # type: ignore[arg-type]
     for section in NUMPYDOC:
-        if section == "Returns" and returns_nothing:
+        if (section == "Returns" and returns_nothing) or (section == "Parameters" and not signature):
             continue
         assert re.search(rf"^{section}\n-+$", doc, re.M), (name, section)
-    signature = [p for p in inspect.signature(obj).parameters if p != "self"]  # type: ignore[arg-type]
     assert _documented_parameters(doc) == signature, name
     if ">>>" in doc:
         assert doc.index(">>>") > doc.index("Examples\n--------"), name
