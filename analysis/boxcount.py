@@ -141,3 +141,14 @@ def discriminant(a: Signal, b: Signal) -> float:
     if noise == 0:
         return 0.0 if a.m == b.m else float(np.copysign(np.inf, a.m - b.m))
     return (a.m - b.m) / noise
+
+
+__all__ = [
+    "BoxTiling",
+    "Signal",
+    "box_counts",
+    "box_sd",
+    "discriminant",
+    "signal",
+    "tiling_for",
+]

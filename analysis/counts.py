@@ -46,6 +46,18 @@ def count_stats(counts: ArrayLike) -> CountStats:
     Equal counts are as regular as counts can be: no variance, and Morisita's
     index N (N x (x - 1)) / (n (n - 1)) = 4 * 8 / 56 below 1.
 
+    Parameters
+    ----------
+    counts : array_like
+        Grains per box, one grid (any shape; it is flattened).
+
+    Returns
+    -------
+    CountStats
+        The boxes and grains, the counts' mean and variance, the index of dispersion,
+        the chi-square statistic and its p-value, and Morisita's index plain and
+        standardised.
+
     >>> s = count_stats([2, 2, 2, 2])
     >>> s.dispersion, round(s.morisita, 4), s.morisita_std < -0.5
     (0.0, 0.5714, True)
@@ -79,3 +91,9 @@ def _morisita_std(im: float, N: int, n: int) -> float:
     if 1 > im > mu:
         return float(-0.5 * (im - 1) / (mu - 1))
     return float(-0.5 + 0.5 * (im - mu) / mu) if mu != 0 else -0.5
+
+
+__all__ = [
+    "CountStats",
+    "count_stats",
+]

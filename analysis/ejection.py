@@ -90,7 +90,20 @@ def batch_means_se(values: NDArray[np.float64], y: NDArray[np.float64]) -> float
     """Standard error of ``values.mean()`` from ``SE_BLOCKS`` blocks of defects
     consecutive along the feed (equal counts): neighbours' hits are correlated (a pair
     that touches is counted from both ends), so the naive ``sd / sqrt(n)`` reads about
-    1.5 times too small even on a Poisson feed; block means are nearly independent."""
+    1.5 times too small even on a Poisson feed; block means are nearly independent.
+
+    Parameters
+    ----------
+    values : numpy.ndarray
+        One value per defect.
+    y : numpy.ndarray
+        The defects' positions along the feed, which order the blocks.
+
+    Returns
+    -------
+    float
+        The standard error of the mean of ``values``.
+    """
     n = len(values)
     if n < 2 * SE_BLOCKS:
         return float(values.std(ddof=1) / math.sqrt(n)) if n > 1 else math.nan
@@ -128,7 +141,26 @@ def footprints(
     scan_speed_m_s: float,
     rng: np.random.Generator,
 ) -> NDArray[np.float64]:
-    """Jet rectangles ``x0, x1, y0, y1`` (shape (n, 4)), one per grain taken as defect."""
+    """Jet rectangles ``x0, x1, y0, y1`` (shape (n, 4)), one per grain taken as defect.
+
+    Parameters
+    ----------
+    points : numpy.ndarray
+        The defects' centres, shape (n, 2).
+    window : Window
+        The line-scan frame (the valves span it across).
+    ejector : EjectorArray
+        The valves.
+    scan_speed_m_s : float
+        The grains' speed through the scan line.
+    rng : numpy.random.Generator
+        The timing jitter's draws.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, 4), the footprints.
+    """
     p = ejector.valve_pitch_m
     k = ejector.valves_per_defect
     n_valves = max(k, int(math.ceil(window.width / p - 1e-9)))
@@ -161,7 +193,22 @@ def _quarter_disk_in_rect(
 
 def dilated_area(rects: NDArray[np.float64], r: float, window: Window) -> NDArray[np.float64]:
     """Exact area of each rectangle grown by a disk of radius ``r``, inside ``window``:
-    the region where a grain centre puts its outline into the footprint."""
+    the region where a grain centre puts its outline into the footprint.
+
+    Parameters
+    ----------
+    rects : numpy.ndarray
+        Rectangles, shape (n, 4): ``x0, x1, y0, y1``.
+    r : float
+        The disk's radius.
+    window : Window
+        The frame the area is counted in.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), each grown rectangle's area inside ``window``.
+    """
     x0 = np.maximum(rects[:, 0], window.x0)
     x1 = np.minimum(rects[:, 1], window.x1)
     y0 = np.maximum(rects[:, 2], window.y0)
@@ -202,6 +249,32 @@ def collateral(
     Examples
     --------
     Two touching grains end to end along the feed: each blows out the other.
+
+    Parameters
+    ----------
+    points : array_like
+        Grain centres, shape (n, 2), metres.
+    window : Window
+        The line-scan frame.
+    radius_m : float
+        The disks' radius (unused with ``outlines``).
+    ejector : EjectorArray
+        The valves: pitch, opening time, timing jitter, removal threshold.
+    scan_speed_m_s : float
+        The grains' speed through the scan line, which turns times into lengths.
+    rng : numpy.random.Generator, int or None
+        The timing jitter's random draws, or their seed.
+    outlines : PlacedOutlines or None
+        Rice outlines at the points; None for disks.
+    null_trials : int
+        Random feeds drawn for the null of rice.
+
+    Returns
+    -------
+    Collateral
+        The defects, good grains hit per defect with its standard error, the share of
+        defects with no collateral, the yield loss, a random feed's hits and the ratio
+        to them, the footprint, and the removal efficiency.
 
     >>> w = Window(0, 0.01, 0, 0.1)
     >>> e = EjectorArray(valve_pitch_m=0.01, open_time_s=1e-3, jitter_s=0.0)
@@ -305,3 +378,13 @@ def _outline_hits(
     )
     hit = polygon_distance(cores(g)[j], quads) <= g.radius[j]
     return i[hit], j[hit]
+
+
+__all__ = [
+    "Collateral",
+    "EjectorArray",
+    "batch_means_se",
+    "collateral",
+    "dilated_area",
+    "footprints",
+]

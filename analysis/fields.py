@@ -32,6 +32,7 @@ from scipy.optimize import isotonic_regression
 
 Array = NDArray[np.float64]
 KERNELS = ("gaussian", "lucy")
+"""The smoothing kernels :func:`coarse_grain` takes (module docstring)."""
 
 
 class Field(NamedTuple):
@@ -69,8 +70,22 @@ def coarse_grain(
     window : (left, right)
         The chute between its walls; grains outside are an error.
     cells : int
+        Equal cells between the walls.
     width : float
         Kernel width in metres (see the module docstring).
+    kernel : str
+        One of :data:`KERNELS`.
+
+    Returns
+    -------
+    Field
+        The cells' centres, the density (grains per metre) and the flux (grains per
+        second) in each, and the cells' width.
+
+    Raises
+    ------
+    ValueError
+        Shapes that differ, a value out of range, or a grain outside the window.
 
     Examples
     --------
@@ -112,7 +127,24 @@ def kernel_weights(xs: Array, edges: Array, width: float, kernel: str = "gaussia
     """The share of each grain (rows) in each cell between ``edges`` (columns): its
     kernel's mass there, with the images beyond the two walls folded back, so that
     each row sums to 1 (``coarse_grain`` without the checks; for densities split by
-    another variable, such as the velocity classes of a kinetic model)."""
+    another variable, such as the velocity classes of a kinetic model).
+
+    Parameters
+    ----------
+    xs : numpy.ndarray
+        The grains' positions.
+    edges : numpy.ndarray
+        The cells' edges, the walls first and last.
+    width : float
+        The kernel's width.
+    kernel : str
+        One of :data:`KERNELS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (grains, cells), each row summing to 1.
+    """
     left, right = float(edges[0]), float(edges[-1])
 
     def mass(e: Array) -> Array:  # kernel mass of each grain in each cell [e_j, e_j+1]
@@ -130,7 +162,24 @@ def kernel_profile(xs: Array, edges: Array, width: float, kernel: str = "gaussia
     """``kernel_weights(xs, edges, width, kernel).sum(axis=0)`` for many grains, on equal
     cells: each grain's kernel (and its images beyond the walls) evaluated only on the
     cells within its reach, 8 widths for the Gaussian (its mass beyond is below 1e-15)
-    and 1 for Lucy's (none beyond)."""
+    and 1 for Lucy's (none beyond).
+
+    Parameters
+    ----------
+    xs : numpy.ndarray
+        The grains' positions.
+    edges : numpy.ndarray
+        The cells' edges, equally spaced, the walls first and last.
+    width : float
+        The kernel's width.
+    kernel : str
+        One of :data:`KERNELS`.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (cells,), the grains' summed shares of each cell.
+    """
     xs = np.asarray(xs, dtype=float)
     n = edges.size - 1
     left, right = float(edges[0]), float(edges[-1])
@@ -173,7 +222,7 @@ class MeasuredDiagram(NamedTuple):
 
     ``q_right`` / ``q_left`` are the mean flux in each density bin over samples
     moving right (q > 0) / left (q < 0); ``q_fit`` is the one-maximum curve
-    fitted to the binned mean of |q| (isotonic up to the peak, down after),
+    fitted to the binned mean of abs(q) (isotonic up to the peak, down after),
     with ``q_fit = 0`` at 0 and at ``rho_max``: a table for
     ``continuum.wave.diagrams.from_table``.
     """
@@ -190,7 +239,7 @@ class MeasuredDiagram(NamedTuple):
 def measured_diagram(
     density: ArrayLike, flux: ArrayLike, rho_max: float, bins: int = 24, min_share: float = 0.002
 ) -> MeasuredDiagram:
-    """Bin samples of (density, flux) and fit a closed, one-maximum diagram to |flux|.
+    """Bin samples of (density, flux) and fit a closed, one-maximum diagram to abs(flux).
 
     Bins holding less than ``min_share`` of the samples (at least 10) are left
     out of the fit: a handful of samples next to rho_max would otherwise set a
@@ -198,6 +247,26 @@ def measured_diagram(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    density : array_like
+        Density samples.
+    flux : array_like
+        The flux at each.
+    rho_max : float
+        The greatest density (the diagram is 0 there).
+    bins : int
+        Bins of density between 0 and ``rho_max``.
+    min_share : float
+        The least share of the samples a bin needs to enter the fit.
+
+    Returns
+    -------
+    MeasuredDiagram
+        The bins, the mean flux in each of the samples moving either way, and the
+        fitted diagram.
+
     >>> r = np.linspace(0.01, 0.99, 500)
     >>> m = measured_diagram(r, r * (1 - r), rho_max=1.0, bins=10)
     >>> round(float(m.q_fit.max()), 2), float(m.q_fit[0]), float(m.q_fit[-1])
@@ -250,6 +319,19 @@ def velocity_roots(x: ArrayLike, u: ArrayLike) -> Features:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    x : array_like
+        Grid points across the chute, increasing.
+    u : array_like
+        The horizontal velocity there.
+
+    Returns
+    -------
+    Features
+        The positions of the predicted clusters and voids.
+
     >>> x = np.linspace(0, 1, 101)
     >>> f = velocity_roots(x, np.cos(2 * np.pi * x))
     >>> np.round(f.clusters, 3).tolist(), np.round(f.voids, 3).tolist()
@@ -267,7 +349,22 @@ def velocity_roots(x: ArrayLike, u: ArrayLike) -> Features:
 
 
 def density_extrema(x: ArrayLike, density: ArrayLike, prominence: float) -> Features:
-    """Observed clusters (density maxima) and voids (minima) of at least ``prominence``."""
+    """Observed clusters (density maxima) and voids (minima) of at least ``prominence``.
+
+    Parameters
+    ----------
+    x : array_like
+        The cells' centres.
+    density : array_like
+        The density there.
+    prominence : float
+        The least prominence of a maximum or minimum that counts.
+
+    Returns
+    -------
+    Features
+        The positions of the clusters and of the voids.
+    """
     xs = np.asarray(x, dtype=float)
     r = np.asarray(density, dtype=float)
     hi, _ = signal.find_peaks(r, prominence=prominence)
@@ -276,7 +373,22 @@ def density_extrema(x: ArrayLike, density: ArrayLike, prominence: float) -> Feat
 
 
 def match_fraction(predicted: Array, observed: Array, tolerance: float) -> float:
-    """Fraction of predicted positions with an observed one within ``tolerance`` (nan if none)."""
+    """Fraction of predicted positions with an observed one within ``tolerance`` (nan if none).
+
+    Parameters
+    ----------
+    predicted : numpy.ndarray
+        Predicted positions.
+    observed : numpy.ndarray
+        Observed positions.
+    tolerance : float
+        How far apart a match may be.
+
+    Returns
+    -------
+    float
+        The fraction, or nan without predictions.
+    """
     if predicted.size == 0:
         return float("nan")
     if observed.size == 0:
@@ -288,7 +400,18 @@ def match_fraction(predicted: Array, observed: Array, tolerance: float) -> float
 def correlation(a: Array, b: Array) -> Array:
     """Pearson's correlation of each frame's two profiles (rows): how well the
     fluctuations about the mean agree, which L1 (which rewards smoothing) does not say;
-    nan for a flat profile."""
+    nan for a flat profile.
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        Profiles, shape (frames, cells).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (frames,), the correlation of each frame's two rows.
+    """
     da = a - a.mean(axis=-1, keepdims=True)
     db = b - b.mean(axis=-1, keepdims=True)
     den = np.sqrt((da * da).sum(axis=-1) * (db * db).sum(axis=-1))
@@ -297,5 +420,37 @@ def correlation(a: Array, b: Array) -> Array:
 
 
 def l1(a: Array, b: Array, dx: float, mass: float) -> Array:
-    """L1 distance per frame, normalised by the mass."""
+    """L1 distance per frame, normalised by the mass.
+
+    Parameters
+    ----------
+    a, b : numpy.ndarray
+        Profiles, shape (frames, cells).
+    dx : float
+        The cells' width.
+    mass : float
+        The grains the profiles hold.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (frames,), ``sum |a - b| dx / mass``.
+    """
     return np.sum(np.abs(a - b), axis=-1) * dx / mass
+
+
+__all__ = [
+    "KERNELS",
+    "Features",
+    "Field",
+    "MeasuredDiagram",
+    "coarse_grain",
+    "correlation",
+    "density_extrema",
+    "kernel_profile",
+    "kernel_weights",
+    "l1",
+    "match_fraction",
+    "measured_diagram",
+    "velocity_roots",
+]

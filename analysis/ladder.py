@@ -37,6 +37,18 @@ def dispersion_ladder(fr: Frames, box_sizes: ArrayLike) -> list[LadderRung]:
 
     ID and Morisita are 1 for a random feed at every box size; a rise with box size shows
     clusters of about that size. Box sizes larger than a frame are skipped.
+
+    Parameters
+    ----------
+    fr : Frames
+        The line-scan frames of one chute.
+    box_sizes : array_like
+        Box sizes in metres.
+
+    Returns
+    -------
+    list of LadderRung
+        One rung per box size that fits a frame.
     """
     out = []
     for b in np.asarray(box_sizes, dtype=np.float64).ravel():
@@ -56,3 +68,9 @@ def dispersion_ladder(fr: Frames, box_sizes: ArrayLike) -> list[LadderRung]:
         p = float(stats.chi2.sf(sum(s.chi2 for s in st), sum(s.boxes - 1 for s in st)))
         out.append(LadderRung(float(b), d_mean, d_se, m_mean, m_se, ms_mean, ms_se, p))
     return out
+
+
+__all__ = [
+    "LadderRung",
+    "dispersion_ladder",
+]

@@ -54,7 +54,24 @@ Outlines = Outline | tuple[Outline, ...]
 def outlines_of(
     outline: Outlines, points: NDArray[np.float64], angle: ArrayLike, type_index: ArrayLike | None
 ) -> PlacedOutlines:
-    """The grains at ``points``: one outline, or each grain its type's."""
+    """The grains at ``points``: one outline, or each grain its type's.
+
+    Parameters
+    ----------
+    outline : Outline or tuple of Outline
+        One outline for every grain, or one per grain type.
+    points : numpy.ndarray
+        The grains' centres, shape (n, 2).
+    angle : array_like
+        Their angles, radians.
+    type_index : array_like or None
+        Each grain's type, indexing ``outline`` (a tuple); None with one outline.
+
+    Returns
+    -------
+    PlacedOutlines
+        The outlines at the grains.
+    """
     if isinstance(outline, Outline):
         return outline.placed_outlines(points, angle)
     if type_index is None:
@@ -160,6 +177,18 @@ def frames_from_exits(
 def mean_se(values: list[float]) -> tuple[float, float]:
     """The mean of per-frame values and its standard error (nan with one value).
 
+    Parameters
+    ----------
+    values : list of float
+        One value per frame.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The mean and its standard error.
+
+    Examples
+    --------
     >>> mean_se([1.0, 2.0, 3.0])
     (2.0, 0.5773502691896258)
     """
@@ -167,3 +196,12 @@ def mean_se(values: list[float]) -> tuple[float, float]:
         return float("nan"), float("nan")
     se = float(np.std(values, ddof=1) / np.sqrt(len(values))) if len(values) > 1 else math.nan
     return float(np.mean(values)), se
+
+
+__all__ = [
+    "Frames",
+    "Outline",
+    "frames_from_exits",
+    "mean_se",
+    "outlines_of",
+]

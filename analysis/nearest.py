@@ -90,6 +90,20 @@ def donnelly(points: ArrayLike, window: Window) -> CorrectedNearestNeighbour:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    points : array_like
+        Points, shape (n, 2).
+    window : Window
+        The rectangle they lie in.
+
+    Returns
+    -------
+    CorrectedNearestNeighbour
+        The mean nearest-neighbour distance, its edge-corrected expectation and standard
+        error for a random pattern, c and its z-score.
+
     >>> rng = np.random.default_rng(0)
     >>> w = Window(0, 1, 0, 1)
     >>> r = donnelly(rng.uniform(0, 1, (10000, 2)), w)
@@ -141,6 +155,21 @@ def guard_corrected(points: ArrayLike, window: Window, guard: float | None = Non
 
     Examples
     --------
+
+    Parameters
+    ----------
+    points : array_like
+        Points, shape (n, 2).
+    window : Window
+        The rectangle they lie in.
+    guard : float or None
+        The guard's width; None for the default.
+
+    Returns
+    -------
+    EdgeCorrected
+        c and its standard error, from the reference points (``used`` of them).
+
     >>> g = (np.arange(20) + 0.5) / 20
     >>> pts = np.column_stack([np.repeat(g, 20), np.tile(g, 20)])
     >>> round(guard_corrected(pts, Window(0, 1, 0, 1)).c, 12)
@@ -175,6 +204,19 @@ def kaplan_meier(points: ArrayLike, window: Window) -> EdgeCorrected:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    points : array_like
+        Points, shape (n, 2).
+    window : Window
+        The rectangle they lie in.
+
+    Returns
+    -------
+    EdgeCorrected
+        c and its standard error, from the Kaplan-Meier mean distance.
+
     >>> g = (np.arange(20) + 0.5) / 20
     >>> pts = np.column_stack([np.repeat(g, 20), np.tile(g, 20)])
     >>> round(kaplan_meier(pts, Window(0, 1, 0, 1)).c, 12)
@@ -199,3 +241,14 @@ def kaplan_meier(points: ArrayLike, window: Window) -> EdgeCorrected:
     r = float(np.sum(levels * np.diff(knots)))
     c = 2.0 * np.sqrt(lam) * r - 1.0
     return EdgeCorrected(p.shape[0], m, r, float(c), _CE_SD / np.sqrt(m))
+
+
+__all__ = [
+    "CorrectedNearestNeighbour",
+    "EdgeCorrected",
+    "NearestNeighbour",
+    "donnelly",
+    "guard_corrected",
+    "kaplan_meier",
+    "nearest_neighbour",
+]

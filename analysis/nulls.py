@@ -38,6 +38,28 @@ def hard_core_pattern(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    n : int
+        How many disks.
+    window : Window
+        Where to place them.
+    diameter : float
+        Their diameter.
+    rng : numpy.random.Generator, int or None
+        The draws, or their seed.
+
+    Returns
+    -------
+    numpy.ndarray
+        The centres, shape (n, 2).
+
+    Raises
+    ------
+    ValueError
+        ``n`` or ``diameter`` out of range, or the disks could not all be placed.
+
     >>> p = hard_core_pattern(200, Window(0, 0.1, 0, 0.1), 0.002, rng=1)
     >>> from scipy.spatial.distance import pdist
     >>> bool(pdist(p).min() >= 0.002)
@@ -107,6 +129,26 @@ def hard_core_grains(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    template : PlacedOutlines
+        The grains to place (their positions are ignored).
+    window : Window
+        Where to place them.
+    rng : numpy.random.Generator, int or None
+        The draws, or their seed.
+
+    Returns
+    -------
+    PlacedOutlines
+        The grains at their new places.
+
+    Raises
+    ------
+    ValueError
+        The grains cover too much of the window, or could not all be placed.
+
     >>> from analysis.shapes import placed_outlines, surface_gaps
     >>> t = placed_outlines(np.zeros(150), 0, 0.3, length=0.006, width=0.0025, radius=5e-4)
     >>> g = hard_core_grains(t, Window(0, 0.1, 0, 0.1), rng=1)
@@ -181,7 +223,28 @@ def hard_core_nulls(
     """Several statistics of ``points`` against the same random non-overlapping
     placements of as many (see :func:`hard_core_null`), keyed as ``statistics``.
     A statistic that is nan on any placement has a nan null (not a mean of the
-    placements where it happens to be defined, which would be a different null)."""
+    placements where it happens to be defined, which would be a different null).
+
+    Parameters
+    ----------
+    points : array_like
+        The observed centres, shape (n, 2).
+    window : Window
+        The rectangle they lie in.
+    diameter : float or PlacedOutlines
+        The disks' diameter, or the grains.
+    statistics : dict
+        Name to ``(points, window) -> float``.
+    trials : int
+        Random placements.
+    rng : numpy.random.Generator, int or None
+        The draws, or their seed.
+
+    Returns
+    -------
+    dict
+        Name to :class:`NullSummary`.
+    """
     p, w = as_points(points, window)
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 2:
         raise ValueError(f"trials = {trials!r} is not allowed: a whole number >= 2")
@@ -223,6 +286,28 @@ def hard_core_null(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    points : array_like
+        The observed centres, shape (n, 2).
+    window : Window
+        The rectangle they lie in.
+    diameter : float or PlacedOutlines
+        The disks' diameter, or the grains.
+    statistic : callable
+        ``(points, window) -> float``.
+    trials : int
+        Random placements.
+    rng : numpy.random.Generator, int or None
+        The draws, or their seed.
+
+    Returns
+    -------
+    NullSummary
+        The observed value, the placements' mean and standard deviation, the z-score and
+        the number of placements.
+
     >>> from analysis.nearest import kaplan_meier
     >>> w = Window(0, 0.05, 0, 0.05)
     >>> obs = hard_core_pattern(300, w, 0.002, rng=5)
@@ -231,3 +316,12 @@ def hard_core_null(
     True
     """
     return hard_core_nulls(points, window, diameter, {"s": statistic}, trials, rng)["s"]
+
+
+__all__ = [
+    "NullSummary",
+    "hard_core_grains",
+    "hard_core_null",
+    "hard_core_nulls",
+    "hard_core_pattern",
+]

@@ -35,7 +35,23 @@ class Window(NamedTuple):
 
 
 def check_window(window: Window) -> Window:
-    """Return ``window`` as floats, refusing NaN, infinite or empty rectangles."""
+    """Return ``window`` as floats, refusing NaN, infinite or empty rectangles.
+
+    Parameters
+    ----------
+    window : Window
+        A rectangle ``x0, x1, y0, y1``.
+
+    Returns
+    -------
+    Window
+        The same, as floats.
+
+    Raises
+    ------
+    ValueError
+        A bound not finite, or ``x1 <= x0`` or ``y1 <= y0``.
+    """
     w = Window(*(float(v) for v in window))
     if not all(np.isfinite(w)) or w.width <= 0 or w.height <= 0:
         raise ValueError(f"window {tuple(window)} must be finite with x1 > x0 and y1 > y0")
@@ -84,3 +100,10 @@ def as_points(
             f"{int(outside.sum())} points lie outside the window {tuple(w)}, e.g. {tuple(first)}"
         )
     return p, w
+
+
+__all__ = [
+    "Window",
+    "as_points",
+    "check_window",
+]

@@ -58,6 +58,32 @@ def rasterise(
     --------
     One 1 mm disk, 0.1 mm pixels: about pi r^2 / pixel^2 = 78.5 pixels.
 
+    Parameters
+    ----------
+    x : array_like
+        Where each grain crosses the scan line, across the chute (metres).
+    t : array_like
+        When it does (seconds).
+    radius_m : float
+        The disks' radius.
+    width_m : float
+        The scan line's length.
+    pixel_m : float
+        The pixel's size, across and along.
+    speed_m_s : float
+        The grains' speed through the scan line.
+    t0_s, t1_s : float or None
+        The image's first and last time; None for the records' own.
+    rice : tuple of float or None
+        Rice's length, width and corner radius; None draws disks.
+    angle : array_like or None
+        Each grain's angle in the image (with ``rice``).
+
+    Returns
+    -------
+    Raster
+        The binary image, its pixel size, line rate, start time and the speed.
+
     >>> r = rasterise([0.005], [0.01], 0.0005, 0.01, 1e-4, 4.0, 0.0, 0.02)
     >>> 70 < int(r.image.sum()) < 87
     True
@@ -180,6 +206,17 @@ def blobs(raster: Raster) -> Blobs:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    raster : Raster
+        A line-scan image.
+
+    Returns
+    -------
+    Blobs
+        Their number, centroids (metres) and areas (square metres).
+
     >>> r = rasterise([0.002, 0.008], [0.01, 0.01], 0.0005, 0.01, 1e-4, 4.0, 0.0, 0.02)
     >>> blobs(r).n
     2
@@ -195,3 +232,11 @@ def blobs(raster: Raster) -> Blobs:
     )
     area = np.asarray(ndimage.sum_labels(raster.image, lab, idx), dtype=float) * raster.pixel_m**2
     return Blobs(int(n), (cx + 0.5) * raster.pixel_m, (cy + 0.5) * raster.pixel_m, area)
+
+
+__all__ = [
+    "Blobs",
+    "Raster",
+    "blobs",
+    "rasterise",
+]

@@ -194,7 +194,7 @@ def score_frames(
     Parameters
     ----------
     fr : Frames
-        The line-scan frames (:func:`frames_from_exits`).
+        The line-scan frames (:func:`~analysis.frames_from_exits`).
     box_m : float
         The box size (m).
     radius_m : float
@@ -490,3 +490,10 @@ def score_exits(
     return score_frames(
         fr, box_m, radius_m, ejector or EjectorArray(), outline=outline, touch_gap_m=touch_gap_m
     )
+
+
+__all__ = [
+    "FeedScore",
+    "score_exits",
+    "score_frames",
+]

@@ -49,7 +49,27 @@ def placed_outlines(
     width: ArrayLike,
     radius: ArrayLike,
 ) -> PlacedOutlines:
-    """Checked :class:`PlacedOutlines`; disks: ``length = width = 2 radius``."""
+    """Checked :class:`PlacedOutlines`; disks: ``length = width = 2 radius``.
+
+    Parameters
+    ----------
+    x, y : array_like
+        The centres.
+    angle : array_like
+        The angles of the long axis, radians.
+    length, width, radius : array_like
+        The outlines' length, width and corner radius (one for all, or one each).
+
+    Returns
+    -------
+    PlacedOutlines
+        The outlines.
+
+    Raises
+    ------
+    ValueError
+        Values not finite, or not ``0 <= 2 radius <= width <= length``.
+    """
     xa = np.asarray(x, dtype=np.float64).ravel()
     n = xa.size
     out = [xa] + [
@@ -67,7 +87,18 @@ def placed_outlines(
 
 
 def cores(g: PlacedOutlines) -> NDArray[np.float64]:
-    """Core rectangles, shape (n, 4, 2): corners counter-clockwise."""
+    """Core rectangles, shape (n, 4, 2): corners counter-clockwise.
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n, 4, 2), the corners.
+    """
     a = 0.5 * g.length - g.radius
     b = 0.5 * g.width - g.radius
     c, s = np.cos(g.angle), np.sin(g.angle)
@@ -126,7 +157,18 @@ def _overlap(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_
 
 
 def polygon_distance(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Distances between convex quadrilaterals ``p[k]`` and ``q[k]`` (0 where they meet)."""
+    """Distances between convex quadrilaterals ``p[k]`` and ``q[k]`` (0 where they meet).
+
+    Parameters
+    ----------
+    p, q : numpy.ndarray
+        Convex quadrilaterals, shape (n, 4, 2).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), their distances.
+    """
     pa, pb = p, np.roll(p, -1, axis=1)
     qa, qb = q, np.roll(q, -1, axis=1)
     d1 = _point_segment(p[:, :, None, :], qa[:, None, :, :], qb[:, None, :, :]).min(axis=(1, 2))
@@ -137,7 +179,20 @@ def polygon_distance(p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[
 
 def surface_gaps(g: PlacedOutlines, i: ArrayLike, j: ArrayLike) -> NDArray[np.float64]:
     """Outline-to-outline gaps of pairs ``(i[k], j[k])``: the cores' distance minus both
-    radii (negative where the outlines overlap)."""
+    radii (negative where the outlines overlap).
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines.
+    i, j : array_like
+        The pairs' indices.
+
+    Returns
+    -------
+    numpy.ndarray
+        The gap of each pair.
+    """
     ia, ja = np.asarray(i, dtype=np.int64), np.asarray(j, dtype=np.int64)
     c = cores(g)
     return polygon_distance(c[ia], c[ja]) - g.radius[ia] - g.radius[ja]
@@ -153,7 +208,20 @@ def nearest_by_surface(
     g: PlacedOutlines, max_gap: float
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Each grain's nearest neighbour by surface gap among those within ``max_gap``
-    (index -1 and gap inf where there is none)."""
+    (index -1 and gap inf where there is none).
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines.
+    max_gap : float
+        The greatest gap searched.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        Each grain's nearest neighbour's index and the gap to it.
+    """
     n = g.x.size
     best = np.full(n, np.inf)
     who = np.full(n, -1, dtype=np.int64)
@@ -173,7 +241,20 @@ def nearest_by_surface(
 
 def touching_clusters(g: PlacedOutlines, gap_m: float) -> NDArray[np.int64]:
     """Cluster label of each grain: connected components of the pairs whose outlines are
-    less than ``gap_m`` apart (a grain alone is its own cluster)."""
+    less than ``gap_m`` apart (a grain alone is its own cluster).
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines.
+    gap_m : float
+        The greatest gap at which two grains touch.
+
+    Returns
+    -------
+    numpy.ndarray
+        Each grain's label.
+    """
     if not gap_m >= 0:
         raise ValueError(f"gap threshold {gap_m!r} must be >= 0")
     n = g.x.size
@@ -186,7 +267,18 @@ def touching_clusters(g: PlacedOutlines, gap_m: float) -> NDArray[np.int64]:
 
 
 def cluster_size_counts(labels: ArrayLike) -> NDArray[np.int64]:
-    """``counts[s]``: how many clusters have exactly ``s`` grains (``counts[0] = 0``)."""
+    """``counts[s]``: how many clusters have exactly ``s`` grains (``counts[0] = 0``).
+
+    Parameters
+    ----------
+    labels : array_like
+        Each grain's cluster label.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``counts``, indexed by cluster size.
+    """
     sizes = np.bincount(np.asarray(labels, dtype=np.int64))
     return np.bincount(sizes[sizes > 0])
 
@@ -195,8 +287,34 @@ def outline_hits(
     g: PlacedOutlines, x0: float, x1: float, y0: float, y1: float
 ) -> NDArray[np.bool_]:
     """PlacedOutlines whose outline meets the rectangle [x0, x1] x [y0, y1] (an air jet's
-    footprint): the core's distance to it at most the grain's radius."""
+    footprint): the core's distance to it at most the grain's radius.
+
+    Parameters
+    ----------
+    g : PlacedOutlines
+        The outlines.
+    x0, x1, y0, y1 : float
+        The rectangle.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape (n,), whether each outline meets it.
+    """
     rect = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
     c = cores(g)
     d = polygon_distance(c, np.broadcast_to(rect, c.shape))
     return d <= g.radius
+
+
+__all__ = [
+    "PlacedOutlines",
+    "cluster_size_counts",
+    "cores",
+    "nearest_by_surface",
+    "outline_hits",
+    "placed_outlines",
+    "polygon_distance",
+    "surface_gaps",
+    "touching_clusters",
+]

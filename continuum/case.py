@@ -192,7 +192,25 @@ def _initial(
 
 
 def from_dict(data: dict[str, Any], base: Path = Path(".")) -> Case:
-    """Build a :class:`Case` from a parsed TOML document (paths relative to ``base``)."""
+    """Build a :class:`Case` from a parsed TOML document (paths relative to ``base``).
+
+    Parameters
+    ----------
+    data : dict
+        The parsed case file.
+    base : pathlib.Path
+        The folder that relative paths (a diagram table) are read from.
+
+    Returns
+    -------
+    Case
+        The checked case.
+
+    Raises
+    ------
+    ContinuumError
+        An unknown key, a value out of range, or conditions that do not fit together.
+    """
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise bad(unknown[0], data[unknown[0]], f"a known key: {', '.join(TOP_KEYS)}")
@@ -262,7 +280,23 @@ def from_dict(data: dict[str, Any], base: Path = Path(".")) -> Case:
 
 
 def load(path: Path) -> Case:
-    """Read and validate a case file."""
+    """Read and validate a case file.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The case file (TOML).
+
+    Returns
+    -------
+    Case
+        The checked case.
+
+    Raises
+    ------
+    ContinuumError
+        A file that cannot be read, is not UTF-8 TOML, or holds a case refused.
+    """
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -283,7 +317,18 @@ before the march, naming the keys that set it."""
 def planned_cell_steps(case: Case) -> float:
     """The cell-steps the march will take, from the first step's length (the scheme's
     CFL step at the initial state, or ``dt_max``): cells times the time to the last
-    output over that step."""
+    output over that step.
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+
+    Returns
+    -------
+    float
+        The estimated cell-steps.
+    """
     dt = case.scheme.max_dt(case.problem, case.state) if case.scheme.explicit else math.inf
     if case.dt_max is not None:
         dt = min(dt, case.dt_max)
@@ -295,7 +340,25 @@ def planned_cell_steps(case: Case) -> float:
 
 def run(case: Case, progress: Any = None) -> MarchResult:
     """March the case to its output times, refusing first a march beyond
-    :data:`MAX_CELL_STEPS`."""
+    :data:`MAX_CELL_STEPS`.
+
+    Parameters
+    ----------
+    case : Case
+        The case.
+    progress : callable or None
+        Told ``(t, t_end)`` as the march goes; None for none.
+
+    Returns
+    -------
+    MarchResult
+        The profiles at the output times.
+
+    Raises
+    ------
+    ContinuumError
+        A march beyond :data:`MAX_CELL_STEPS`, or one that breaks its own checks.
+    """
     work = planned_cell_steps(case)
     if work > MAX_CELL_STEPS:
         raise bad(
@@ -305,3 +368,13 @@ def run(case: Case, progress: Any = None) -> MarchResult:
             "earlier last output",
         )  # fmt: skip
     return march(case.problem, case.scheme, case.state, case.times, case.dt_max, progress)
+
+
+__all__ = [
+    "MAX_CELL_STEPS",
+    "Case",
+    "from_dict",
+    "load",
+    "planned_cell_steps",
+    "run",
+]

@@ -27,5 +27,29 @@ class StateError(ArithmeticError):
 
 
 def bad(key: str, value: Any, allowed: str) -> ContinuumError:
-    """Build the standard message: ``key = value: allowed``."""
+    """Build the standard message: ``key = value: allowed``.
+
+    Parameters
+    ----------
+    key : str
+        The case file's key.
+    value : object
+        The value read.
+    allowed : str
+        What is allowed, in words.
+
+    Returns
+    -------
+    ContinuumError
+        The error, to raise.
+    """
     return ContinuumError(f"{key} = {value!r} is not allowed: {allowed}")
+
+
+__all__ = [
+    "CFLError",
+    "ContinuumError",
+    "DiagramError",
+    "StateError",
+    "bad",
+]

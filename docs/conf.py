@@ -4,6 +4,7 @@ docs docs/_build/html``). Offline: no inventory is fetched, nothing is downloade
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -11,6 +12,8 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE / "_ext"))
 sys.path.insert(0, str(HERE.parent))
 os.environ.setdefault("MPLBACKEND", "Agg")
+
+import chute_docs  # noqa: E402
 
 from sandbox import __version__  # noqa: E402
 
@@ -62,6 +65,10 @@ nitpick_ignore_regex = [
     (r"py:.*", r"(int|float|str|bool|dict|list|tuple|bytes|None|type|object|complex)"),
     (r"py:.*", r"(optional|default|callable|array_like|array|ndarray|iterable)"),
     (r"py:class", r".*\.(Array|Ints|Frame|Curve|Columns|Step|S|K|_B|Outline|Window)"),
+    (r"py:class", r"collections\.abc\..*"),  # the value of a documented type alias
+    # the toolkit's internal modules (no ``__all__``) are not in the reference: a
+    # docstring may name them, and the name is not a link
+    (r"py:.*", r"(" + "|".join(re.escape(m) for m in chute_docs.internal_modules()) + r")(\..*)?"),
 ]
 
 sphinx_gallery_conf = {

@@ -19,7 +19,22 @@ class ResultsError(ValueError):
 
 
 def bad(key: str, value: Any, allowed: str) -> ConfigError:
-    """Build the standard message: ``key = value: allowed``."""
+    """Build the standard message: ``key = value: allowed``.
+
+    Parameters
+    ----------
+    key : str
+        The configuration key.
+    value : object
+        The value read.
+    allowed : str
+        What is allowed, in words.
+
+    Returns
+    -------
+    ConfigError
+        The error, to raise.
+    """
     return ConfigError(f"{key} = {value!r} is not allowed: {allowed}")
 
 
@@ -33,6 +48,22 @@ def check_name(key: str, value: Any, max_len: int = NAME_MAX) -> None:
     """Refuse a name that is not one safe path component (``../x``, ``/tmp/x``, a name
     longer than a file name may be).
 
+    Parameters
+    ----------
+    key : str
+        The key the name was read from.
+    value : object
+        The name.
+    max_len : int
+        Its greatest length.
+
+    Raises
+    ------
+    ConfigError
+        Not one safe path component of at most ``max_len`` characters.
+
+    Examples
+    --------
     >>> check_name("name", "../../x")
     Traceback (most recent call last):
     ...
@@ -46,3 +77,11 @@ letters, digits, '.', '-' and '_', starting with a letter or digit, at most 64 c
             "one path component of letters, digits, '.', '-' and '_', starting with a "
             f"letter or digit, at most {max_len} characters",
         )
+
+
+__all__ = [
+    "ConfigError",
+    "ResultsError",
+    "bad",
+    "check_name",
+]

@@ -469,8 +469,30 @@ CHUTE_KINDS: dict[str, type[Chute]] = {
 
 
 def thesis_chutes() -> tuple[Chute, ...]:
-    """The four chutes of thesis Figs. 3.14-3.16 with their default dimensions."""
+    """The four chutes of thesis Figs. 3.14-3.16 with their default dimensions.
+
+    Returns
+    -------
+    tuple of Chute
+        The straight, widening, tapered and bent chutes.
+    """
     return tuple(cls(name=kind) for kind, cls in CHUTE_KINDS.items() if kind in THESIS_KINDS)
 
 
 THESIS_KINDS = ("straight", "widening", "tapered", "bent")
+
+
+__all__ = [
+    "MAX_SIZE_M",
+    "SORTER_MAX_M",
+    "BentChute",
+    "ChannelledChute",
+    "Chute",
+    "PolylineChute",
+    "SplineChute",
+    "StraightChute",
+    "SymmetricChange",
+    "TaperedChute",
+    "WideningChute",
+    "thesis_chutes",
+]

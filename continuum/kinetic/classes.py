@@ -196,7 +196,7 @@ def moving_wall_table(classes: VelocityClasses, e_w: float, v_wall: float, side:
     ``v_wall``: a grain at ``u`` comes back at ``V - e_w (u - V)``, split between the two
     classes either side so that its number and its energy in the wall's frame are kept.
     A rebound slower (in the wall's frame) than the slowest class moving away comes back
-    in that class, one faster than the fastest in that one (:func:`wall_split`, as a
+    in that class, one faster than the fastest in that one (``wall_split``, as a
     matrix).
 
     Parameters

@@ -82,10 +82,10 @@ def heun_step(
     dt: float,
     e_w: float,
 ) -> Array | None:
-    """:meth:`FrameKinetic.transport_at` compiled: ``r`` after one Heun step ``dt``
-    between the walls of frame ``at_t`` (its first stage) and ``at_end`` (its second);
-    each frame ``(l, w, l', w')``. None if a wall outruns every class (the numpy path
-    then says so).
+    """:meth:`continuum.kinetic.frame.FrameKinetic.transport_at` compiled: ``r`` after
+    one Heun step ``dt`` between the walls of frame ``at_t`` (its first stage) and
+    ``at_end`` (its second); each frame ``(l, w, l', w')``. None if a wall outruns
+    every class (the numpy path then says so).
 
     Parameters
     ----------
@@ -117,8 +117,8 @@ def heun_step(
 
 
 def collision_rate(f: Array, j: Ints, k: Ints, g: Array, gain: Any) -> Array | None:
-    """:meth:`KineticModel.collision_rate` compiled; ``gain`` the CSR matrix. None where
-    numba's cache is damaged (the numpy path then runs).
+    """:meth:`continuum.kinetic.classes.KineticModel.collision_rate` compiled; ``gain``
+    the CSR matrix. None where numba's cache is damaged (the numpy path then runs).
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ per velocity class), the kinetic equation ``f_t + u f_x = P Q[f, f]`` becomes
 
 conservative in ``xi``. The wall at ``xi = 0`` moves at ``V = l'``, the one at
 ``xi = 1`` at ``V = l' + w'``; a grain hitting one comes back at ``V - e_w (u - V)``
-(:func:`continuum.kinetic.moving_wall_table`).
+(:func:`continuum.kinetic.classes.moving_wall_table`).
 """
 
 from __future__ import annotations
@@ -119,8 +119,8 @@ class FrameKinetic(KineticModel):
 
     def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
         """``R`` at each of ``times`` from ``R0 = f0`` at ``t0`` (Strang splitting as in
-        :meth:`KineticModel.run`, the transport in sub-steps at the Courant number of
-        the moment; collisions at ``P / w``)."""
+        :meth:`continuum.kinetic.classes.KineticModel.run`, the transport in sub-steps
+        at the Courant number of the moment; collisions at ``P / w``)."""
 
         def strang(r: Array, t: float, target: float) -> tuple[Array, float]:
             big = min(max(self.collision_dt, self.step_size_at(t)), target - t)
@@ -145,7 +145,7 @@ def run_staged(
     """``R`` at each of ``times`` from ``R0 = f0`` at ``t0``, each model of ``stages``
     ``(start, model)`` in force from its start on (the first's start is ``t0``, starts
     increasing): where one takes over, ``R`` is carried onto its velocity classes by
-    :func:`continuum.kinetic.remap` (grains and momentum kept). Walls that start to
+    :func:`continuum.kinetic.classes.remap` (grains and momentum kept). Walls that start to
     push (a tapered or bent chute) send grains back faster than the classes of the
     initial data reach; a wider grid from then on keeps the early one fine. Each output
     is on the classes of the stage it falls in.

@@ -93,7 +93,7 @@ class FundamentalDiagram:
             np.abs(self.dq(self._inflexion_array)) if self.inflexions else np.zeros(0)
         )
         ends = np.abs(self.dq(np.array([0.0, self._check_top])))
-        #: True if |Q'| is unbounded at a cusp (e.g. the circle): speeds are then
+        #: True if abs(Q') is unbounded at a cusp (e.g. the circle): speeds are then
         #: evaluated a little inside the cusps, see :meth:`max_speed`.
         self.infinite_cusp_slope = bool(not np.all(np.isfinite(ends)) or ends.max() > 1e8)
 
@@ -151,11 +151,11 @@ class FundamentalDiagram:
         return f if branch == 1 else -f
 
     def max_speed(self, a: ArrayLike, b: ArrayLike) -> Array:
-        """Largest |Q'| over each interval between ``a`` and ``b`` (elementwise).
+        """Largest abs(Q') over each interval between ``a`` and ``b`` (elementwise).
 
         The extremes of Q' lie at the ends or at inflexions, so both are
         checked (a bound from the end states alone is wrong for a non-convex Q).
-        Where |Q'| is unbounded at a cusp it is evaluated ``1e-4 rho_max``
+        Where abs(Q') is unbounded at a cusp it is evaluated ``1e-4 rho_max``
         inside it; the solvers' positivity limiter covers the rest.
         """
         lo = np.minimum(a, b).astype(float)
@@ -253,6 +253,17 @@ def thesis_coefficients(rho_t: float = 6.0) -> Array:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    rho_t : float
+        Where the diagram has its maximum.
+
+    Returns
+    -------
+    numpy.ndarray
+        The five coefficients.
+
     >>> np.round(thesis_coefficients(6.0), 6)
     array([  0.115432,  -2.679424,  17.80679 , -24.037037,   9.794239])
     """
@@ -274,10 +285,26 @@ def thesis_piecewise(rho_t: float = 6.0) -> FundamentalDiagram:
 
     ``rho^4`` on [0, 1], a quartic on [1, 10], ``(15 - rho)^2`` on [10, 15].
     Not every rho_T gives a valid diagram: for rho_T between about 1.5 and 5
-    the quartic has two maxima (CONTINUUM_NOTES.md); those are refused.
+    the quartic has two maxima (docs/theory/continuum.md §5); those are refused.
 
     Examples
     --------
+
+    Parameters
+    ----------
+    rho_t : float
+        Where the diagram has its maximum.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The closed, two-branch diagram.
+
+    Raises
+    ------
+    DiagramError
+        A ``rho_t`` whose quartic has two maxima or a negative flux.
+
     >>> d = thesis_piecewise(6.0)
     >>> round(d.q_max, 2), [round(p, 2) for p in d.inflexions]
     (77.46, [2.98, 8.63])
@@ -311,6 +338,19 @@ def gamma(gamma_: float = 1.0, check_max: float = 40.0) -> FundamentalDiagram:
 
     Examples
     --------
+
+    Parameters
+    ----------
+    gamma_ : float
+        The factor ``gamma``.
+    check_max : float
+        Where the checks of the diagram stop.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The open, one-branch diagram.
+
     >>> d = gamma()
     >>> round(d.rho_t, 9), d.closed
     (1.5, False)
@@ -339,6 +379,16 @@ def circle(rho_max: float = 2.0) -> FundamentalDiagram:
 
     ``Q = sqrt(a^2 - (rho - a)^2)`` with ``a = rho_max / 2``; concave, with
     ``Q ~ rho^(1/2)`` at both cusps as the viscous model needs (ch. 7.1).
+
+    Parameters
+    ----------
+    rho_max : float
+        The jamming density.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The closed, two-branch diagram.
     """
     a = 0.5 * float(rho_max)
 
@@ -373,6 +423,30 @@ def from_formula(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    q : callable
+        ``Q(rho)`` on arrays.
+    rho_max : float
+        The jamming density (``Q = 0`` there), or the end of the range.
+    dq, d2q : callable or None
+        ``Q'`` and ``Q''``; None for numerical ones.
+    name : str
+        The diagram's name.
+    check_max : float or None
+        For a diagram with no jamming density: where the checks stop.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The diagram.
+
+    Raises
+    ------
+    DiagramError
+        A formula that is not finite, negative, or has more than one maximum.
+
     >>> d = from_formula(lambda r: r * (4.0 - r), 4.0)
     >>> round(d.rho_t, 9), round(float(d.dq(np.array([1.0]))[0]), 6)
     (2.0, 2.0)
@@ -406,6 +480,26 @@ def from_table(rho: ArrayLike, q: ArrayLike, name: str = "table") -> Fundamental
 
     Examples
     --------
+
+    Parameters
+    ----------
+    rho : array_like
+        Densities, from 0, strictly increasing.
+    q : array_like
+        The flux at each, 0 at both ends for a closed diagram.
+    name : str
+        The diagram's name.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The diagram.
+
+    Raises
+    ------
+    DiagramError
+        A table out of order, negative, or with more than one maximum.
+
     >>> d = from_table([0, 1, 2, 3, 4], [0, 3, 4, 3, 0])
     >>> round(d.rho_t, 6), round(d.q_max, 6), d.closed
     (2.0, 4.0, True)
@@ -433,7 +527,23 @@ def from_table(rho: ArrayLike, q: ArrayLike, name: str = "table") -> Fundamental
 
 
 def read_table(path: Path) -> FundamentalDiagram:
-    """Read a diagram table from a CSV file with a header ``rho,q``."""
+    """Read a diagram table from a CSV file with a header ``rho,q``.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The CSV file.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The diagram through its rows.
+
+    Raises
+    ------
+    DiagramError
+        A file that cannot be read, or a table refused.
+    """
     try:
         data = np.genfromtxt(path, delimiter=",", names=True, dtype=float)
     except (OSError, ValueError) as err:
@@ -450,7 +560,28 @@ DIAGRAM_KINDS = ("thesis", "gamma", "circle")
 
 
 def named(kind: str, rho_max: float | None = None, rho_t: float = 6.0) -> FundamentalDiagram:
-    """A built-in diagram by name, or a CSV table for any other value (a file path)."""
+    """A built-in diagram by name, or a CSV table for any other value (a file path).
+
+    Parameters
+    ----------
+    kind : str
+        ``"thesis"``, ``"circle"``, ``"gamma"``, or the path of a CSV table.
+    rho_max : float or None
+        The jamming density of the circle (the thesis's is 15); None for the default.
+    rho_t : float
+        The maximum of the thesis's diagram.
+
+    Returns
+    -------
+    FundamentalDiagram
+        The diagram.
+
+    Raises
+    ------
+    DiagramError
+        An unknown name that is no CSV file either, or a ``rho_max`` the thesis's
+        diagram does not have.
+    """
     if kind == "thesis":
         if rho_max not in (None, 15.0):
             raise DiagramError(
@@ -468,3 +599,16 @@ def named(kind: str, rho_max: float | None = None, rho_t: float = 6.0) -> Fundam
         f"diagram = {kind!r} is not allowed: one of {', '.join(DIAGRAM_KINDS)} "
         "or an existing CSV file with columns rho,q"
     )
+
+
+__all__ = [
+    "FundamentalDiagram",
+    "circle",
+    "from_formula",
+    "from_table",
+    "gamma",
+    "named",
+    "read_table",
+    "thesis_coefficients",
+    "thesis_piecewise",
+]

@@ -38,7 +38,7 @@ class GodunovScheme:
         Courant number for the explicit part, in (0, 1].
     positivity : bool
         Scale face fluxes so no cell empties below 0 or fills above rho_max in
-        a step (only ever active where |Q'| is unbounded, as for the circle).
+        a step (only ever active where abs(Q') is unbounded, as for the circle).
     jit : bool
         Compute the fluxes of one branch in a loop compiled by numba
         (:mod:`continuum.wave.compiled`) where the policy of :mod:`continuum.jit`
@@ -218,7 +218,7 @@ class GodunovScheme:
 
         Godunov's flux is monotone under the wave-speed CFL condition, so for a
         Lipschitz Q this never acts: grains may cross a cell faster than the
-        waves do. Where |Q'| is unbounded (the circle's cusps) a cell may
+        waves do. Where abs(Q') is unbounded (the circle's cusps) a cell may
         overshoot; its outflow (or inflow) is then cut to what keeps it in
         range, given its other fluxes. A last pass that ignores the other
         fluxes guarantees the bounds. Faces are scaled once for both cells, so

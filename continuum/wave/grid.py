@@ -116,3 +116,12 @@ class State:
 
     def copy(self) -> State:
         return State(self.rho.copy(), self.branch.copy(), self.t, dict(self.extra))
+
+
+__all__ = [
+    "Dirichlet",
+    "Flux",
+    "Grid",
+    "State",
+    "Wall",
+]

@@ -61,7 +61,28 @@ class MarchResult:
 
 
 def initial_state(problem: Problem, rho: ArrayLike, branch: ArrayLike | int = 1) -> State:
-    """Check and package an initial condition: densities in range, labels +-1."""
+    """Check and package an initial condition: densities in range, labels +-1.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+    rho : array_like
+        The density of each cell.
+    branch : array_like or int
+        Each cell's branch, +1 or -1, or one for all.
+
+    Returns
+    -------
+    State
+        The state at ``t = 0``.
+
+    Raises
+    ------
+    ContinuumError
+        A shape that does not fit the grid, a density out of range, or a label that is
+        not +-1.
+    """
     n = problem.grid.cells
     r = np.broadcast_to(np.asarray(rho, dtype=float), (n,)).copy()
     problem.diagram.check_density(r, "initial rho")
@@ -75,6 +96,23 @@ def check_state(problem: Problem, st: State) -> tuple[State, bool]:
     """Raise on NaN or densities out of range beyond round-off; clip round-off.
 
     Returns the state and whether clipping changed it.
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem (its diagram's density range).
+    st : State
+        The state to check.
+
+    Returns
+    -------
+    tuple of (State, bool)
+        The state and whether clipping changed it.
+
+    Raises
+    ------
+    StateError
+        A density that is not finite, or out of range beyond round-off.
     """
     rho = st.rho
     top = problem.diagram.rho_max
@@ -111,6 +149,33 @@ def march(
     Examples
     --------
     A closed box conserves mass to round-off:
+
+    Parameters
+    ----------
+    problem : Problem
+        The problem.
+    scheme : Scheme
+        The scheme.
+    state : State
+        The initial state.
+    times : sequence of float
+        The output times.
+    dt_max : float or None
+        The longest step; None for the scheme's CFL step alone.
+    progress : callable or None
+        Told ``(t, t_end)`` as the march goes.
+
+    Returns
+    -------
+    MarchResult
+        The profiles at the output times, and the mass balance.
+
+    Raises
+    ------
+    ContinuumError
+        Times out of order or a ``dt_max`` refused.
+    StateError
+        A state that breaks its checks on the way.
 
     >>> from continuum.wave.diagrams import thesis_piecewise
     >>> from continuum.wave.grid import Grid, Wall
@@ -203,3 +268,11 @@ class _Stepper:
         if self.progress is not None:
             self.progress(st.t, self.t_end)
         return st, st.t
+
+
+__all__ = [
+    "MarchResult",
+    "check_state",
+    "initial_state",
+    "march",
+]

@@ -361,6 +361,23 @@ def solve(
     A clash of two jammed-ish states on the thesis diagram goes through rho_max
     as one fan (Q'(15) = 0 on both branches):
 
+    Parameters
+    ----------
+    diagram : FundamentalDiagram
+        The flux law.
+    left, right : RiemannState or tuple of (float, int)
+        The two states, each a density and a branch.
+
+    Returns
+    -------
+    RiemannSolution
+        The waves and the pieces between them.
+
+    Raises
+    ------
+    ContinuumError
+        A density out of the diagram's range, or a branch that is not +-1.
+
     >>> from continuum.wave.diagrams import thesis_piecewise
     >>> sol = solve(thesis_piecewise(6.0), (12.0, +1), (13.0, -1))
     >>> [w.kind for w in sol.waves], sol.waves[0].through
@@ -443,7 +460,23 @@ def _waves(d: FundamentalDiagram, pieces: list[_Piece], through: str | None) -> 
 
 
 def parse_state(text: str) -> RiemannState:
-    """Parse ``"2.5+"`` / ``"13-"`` / ``"4"`` (upper branch by default)."""
+    """Parse ``"2.5+"`` / ``"13-"`` / ``"4"`` (upper branch by default).
+
+    Parameters
+    ----------
+    text : str
+        A density, with ``+`` or ``-`` for its branch.
+
+    Returns
+    -------
+    RiemannState
+        The density and branch.
+
+    Raises
+    ------
+    ContinuumError
+        Text that is not a density with an optional branch.
+    """
     t = text.strip()
     branch = 1
     if t.endswith(("+", "-")):
@@ -457,3 +490,12 @@ def parse_state(text: str) -> RiemannState:
             "e.g. 2.5+ (moving right) or 13- (moving left)"
         ) from None
     return RiemannState(rho, branch)
+
+
+__all__ = [
+    "RiemannSolution",
+    "RiemannState",
+    "Wave",
+    "parse_state",
+    "solve",
+]

@@ -39,6 +39,23 @@ def linear_steady(
 
     Examples
     --------
+
+    Parameters
+    ----------
+    c0 : float
+        The wave speed.
+    nu : float
+        The viscosity.
+    x_l, x_r : float
+        The boundaries.
+    rho_l, rho_r : float
+        The densities there.
+
+    Returns
+    -------
+    callable
+        ``rho(x)``.
+
     >>> f = linear_steady(-1.0, 1.0, 0.0, 1.0, 2.0, 3.0)
     >>> [round(float(v), 12) for v in f([0.0, 1.0])]
     [2.0, 3.0]
@@ -75,6 +92,31 @@ def one_way_steady(
 
     Returns ``(J, x, rho)``: the total flux ``q - nu rho_x`` and the profile
     sampled at ``samples`` densities from rho_l to rho_r (x increasing).
+
+    Parameters
+    ----------
+    diagram : FundamentalDiagram
+        The flux law.
+    branch : int
+        +1 or -1.
+    rho_l, rho_r : float
+        The boundary densities.
+    nu : float
+        The viscosity.
+    x_l, x_r : float
+        The boundaries.
+    samples : int
+        Densities sampled.
+
+    Returns
+    -------
+    tuple
+        ``J``, the positions and the densities.
+
+    Raises
+    ------
+    ContinuumError
+        A ``nu`` not above 0, or a boundary density out of the diagram's range.
     """
     d = diagram
     if not (nu > 0):
@@ -150,9 +192,32 @@ def two_way_steady(
     ``rho = a(1 + cos((x - x_wall)/nu))``: jammed at both walls, empty in the
     middle; grains move left (lower branch) in the left half, right in the
     right half, and the total flux ``q - nu rho_x`` is zero everywhere.
+
+    Parameters
+    ----------
+    rho_max : float
+        The circle diagram's jamming density.
+    nu : float
+        The viscosity.
+    x_wall : float
+        The left wall.
+    x : array_like
+        Where to evaluate the profile.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The density and the branch at each point.
     """
     a = 0.5 * rho_max
     u = (np.asarray(x, dtype=float) - x_wall) / nu
     rho = a * (1.0 + np.cos(u))
     branch = np.where(np.sin(u) > 0, -1, 1).astype(np.int8)
     return rho, branch
+
+
+__all__ = [
+    "linear_steady",
+    "one_way_steady",
+    "two_way_steady",
+]

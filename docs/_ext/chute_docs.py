@@ -67,6 +67,66 @@ def cli_page() -> str:
     return "\n".join(out)
 
 
+def _modules() -> dict[str, bool]:
+    """Every module of the three packages, and whether it has an ``__all__``."""
+    import importlib
+    import pkgutil
+
+    out = {}
+    for pkg in ("sandbox", "analysis", "continuum"):
+        root = importlib.import_module(pkg)
+        for info in pkgutil.walk_packages(root.__path__, pkg + "."):
+            if not info.name.endswith("__main__"):
+                out[info.name] = bool(getattr(importlib.import_module(info.name), "__all__", None))
+    return out
+
+
+def public_modules() -> list[str]:
+    """Every module of the three packages with an ``__all__``: with the packages' top
+    level, the public API (a module without one is internal)."""
+    return sorted(m for m, public in _modules().items() if public)
+
+
+def internal_modules() -> list[str]:
+    """The modules without an ``__all__``: the toolkit's own."""
+    return sorted(m for m, public in _modules().items() if not public)
+
+
+def _on_api_page(module: str) -> list[str]:
+    """The names ``module`` re-exports that the API page documents already (a class
+    documented twice is a duplicate for Sphinx)."""
+    import importlib
+
+    import continuum
+    import sandbox
+
+    mod = importlib.import_module(module)
+    top = [getattr(sandbox, n) for n in sandbox.__all__] + [
+        getattr(continuum, n) for n in continuum.__all__
+    ]
+    return [n for n in mod.__all__ if inspect.isclass(v := getattr(mod, n))
+            and v.__module__ != module and any(v is t for t in top)]  # fmt: skip
+
+
+def modules_page() -> str:
+    """``reference/modules.md``: every public module, its docstring and its names."""
+    out = ["# API by module\n",
+           "The public API is the top level of `sandbox`, `analysis` and `continuum` "
+           "({doc}`api`) and the names in the `__all__` of each module below; a module "
+           "without `__all__` is the toolkit's own and may change without notice. "
+           "This page is generated from the modules.\n"]  # fmt: skip
+    for pkg in ("sandbox", "analysis", "continuum"):
+        mods = [m for m in public_modules() if m.split(".")[0] == pkg]
+        out += [f"## {pkg}\n"]
+        for m in mods:
+            out += [f"### `{m}`\n", "```{eval-rst}", f".. automodule:: {m}", "   :members:"]
+            again = _on_api_page(m)
+            if again:
+                out.append(f"   :exclude-members: {', '.join(again)}")
+            out.append("```\n")
+    return "\n".join(out)
+
+
 def _md(text: str) -> str:
     """Text for a Markdown table cell: ``<``, ``>`` and ``|`` escaped."""
     return text.replace("<", "&lt;").replace(">", "&gt;").replace("|", "\\|")
@@ -249,7 +309,7 @@ def write_pages(docs: Path = DOCS) -> list[Path]:
     """Write every generated page (only where its text changed, so that a build does
     not see them all as new)."""
     pages = {docs / "reference" / "cli.md": cli_page(), docs / "reference" / "config.md":
-             config_page()}  # fmt: skip
+             config_page(), docs / "reference" / "modules.md": modules_page()}  # fmt: skip
     for name, text in results_pages(docs / "results").items():
         pages[docs / "results" / "pages" / f"{name}.md"] = text
     written = []

@@ -1,7 +1,7 @@
 """A geometry experiment end to end: simulate every chute, record, score, draw.
 
 :func:`run_experiment` writes a run folder (see :mod:`sandbox.store.folder`);
-:func:`score_run` and :func:`render_run` work from a saved folder alone, so
+:func:`sandbox.app.scoring.score_run` and :func:`render_run` work from a saved folder alone, so
 ``chute score`` and ``chute render`` never re-simulate.
 """
 
@@ -382,7 +382,7 @@ def summarise(
     counts, invariants and scores (null, with ``score_error`` saying why, for a chute
     that cannot be scored), and the snapshot times asked for that the run did not
     reach; and, when the chutes' feed rates differ by more than
-    :data:`THROUGHPUT_TOLERANCE`, a ``throughput_warning``.
+    ``sandbox.app.scoring.THROUGHPUT_TOLERANCE``, a ``throughput_warning``.
 
     Parameters
     ----------

@@ -133,7 +133,7 @@ def draw_scores(result: RunResult, key: str = "yield_loss", ax: Any = None) -> A
     Parameters
     ----------
     result : RunResult
-        A run, from :func:`simulate` or :func:`load_result`.
+        A run, from :func:`~sandbox.simulate` or :func:`~sandbox.load_result`.
     key : str
         The score, a key of ``result.scores[chute]`` (yield loss by default).
     ax : matplotlib Axes, optional
@@ -185,7 +185,7 @@ def draw_dispersion(result: RunResult, statistic: str = "dispersion", ax: Any = 
     Parameters
     ----------
     result : RunResult
-        A run, from :func:`simulate` or :func:`load_result`.
+        A run, from :func:`~sandbox.simulate` or :func:`~sandbox.load_result`.
     statistic : str
         One of ``dispersion``, ``morisita``, ``morisita_std`` or ``chi2_p``.
     ax : matplotlib Axes, optional

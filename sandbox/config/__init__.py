@@ -9,7 +9,7 @@ is allowed, before any work is done.
 - :mod:`sandbox.config.sections`: ``[physics]``, ``[grains]``, ``[feed]``,
   ``[score]``;
 - :mod:`sandbox.config.feedline`: the feed line of a chute and the feed checks;
-- :mod:`sandbox.config.experiment`: :class:`ExperimentConfig`, the whole;
+- :mod:`sandbox.config.experiment`: :class:`~sandbox.ExperimentConfig`, the whole;
 - :mod:`sandbox.config.toml`: :func:`load`, :func:`from_dict`, :func:`to_toml`.
 """
 

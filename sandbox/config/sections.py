@@ -79,7 +79,7 @@ class PhysicsConfig:
     """Sliding friction with the chute's base: a deceleration mu g cos(incline) against
     each grain's velocity (0: off)."""
     air_terminal_speed_m_s: float = 0.0
-    """Quadratic air drag dv/dt = -lambda |v| v with lambda = g sin(incline) / v_t^2, so
+    """Quadratic air drag dv/dt = -lambda abs(v) v with lambda = g sin(incline) / v_t^2, so
     that a grain sliding freely tends to v_t (thesis 2.32-2.35: ~4.5 m/s); 0: off."""
 
     def __post_init__(self) -> None:

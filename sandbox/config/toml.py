@@ -74,7 +74,7 @@ def _grain_type(table: Any, i: int) -> GrainConfig:
 
 
 def from_dict(data: dict[str, Any]) -> ExperimentConfig:
-    """Build and validate an :class:`ExperimentConfig` from parsed TOML."""
+    """Build and validate an :class:`~sandbox.ExperimentConfig` from parsed TOML."""
     top = {f.name for f in fields(ExperimentConfig)}
     kwargs: dict[str, Any] = {}
     for key, value in data.items():

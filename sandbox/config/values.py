@@ -1,4 +1,4 @@
-"""Checks of single configuration values, each raising a :class:`ConfigError` that
+"""Checks of single configuration values, each raising a :class:`~sandbox.ConfigError` that
 names the key, the value and what is allowed."""
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ def check_number(
     lo_open: bool = False,
     unit: str = "",
 ) -> None:
-    """A :class:`ConfigError` naming ``key`` where ``value`` is not a finite number
+    """A :class:`~sandbox.ConfigError` naming ``key`` where ``value`` is not a finite number
     within the bounds (the rule of :func:`analysis.values.number_rule`).
 
     Parameters
@@ -48,7 +48,7 @@ def check_number(
 
 
 def check_int(key: str, value: Any, *, lo: int, hi: int | None = None) -> None:
-    """A :class:`ConfigError` naming ``key`` where ``value`` is not a whole number in
+    """A :class:`~sandbox.ConfigError` naming ``key`` where ``value`` is not a whole number in
     ``[lo, hi]`` (:func:`analysis.values.whole_rule`).
 
     Parameters
@@ -73,7 +73,7 @@ def check_int(key: str, value: Any, *, lo: int, hi: int | None = None) -> None:
 
 
 def check_choice(key: str, value: Any, choices: tuple[str, ...]) -> None:
-    """A :class:`ConfigError` naming ``key`` where ``value`` is not one of ``choices``.
+    """A :class:`~sandbox.ConfigError` naming ``key`` where ``value`` is not one of ``choices``.
 
     Parameters
     ----------

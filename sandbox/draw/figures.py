@@ -31,6 +31,7 @@ from .grains import disks, fit_title, type_colours
 from .linescan import linescan_axes, linescan_figure
 
 __all__ = [
+    "LADDER_PANELS",
     "dispersion_figure",
     "ladder_axes",
     "linescan_axes",

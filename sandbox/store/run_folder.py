@@ -11,13 +11,14 @@ The protocol:
    :meth:`RunFolder.resume` takes the lock of a folder that did not complete, checks
    that the configuration is its own and its pymunk the same, and marks it
    ``running`` again with the time it was resumed.
-2. :meth:`write_records` and :meth:`write_summary` write the data files (each through a
-   temporary file and a rename); :attr:`checkpoints` holds each chute's checkpoints.
-3. :meth:`record_files` records the data files (size, rows, SHA-256) once they are
-   all written, :meth:`drop_checkpoints` removes the checkpoints, and :meth:`finish`
-   writes the manifest with its status (``complete``, ``failed`` with the error, or
-   ``interrupted``), end time and wall time; :meth:`release` (or leaving a ``with``
-   block) lets the lock go.
+2. :meth:`RunFolder.write_records` and :meth:`RunFolder.write_summary` write the data
+   files (each through a temporary file and a rename); ``RunFolder.checkpoints`` holds
+   each chute's checkpoints.
+3. :meth:`RunFolder.record_files` records the data files (size, rows, SHA-256) once
+   they are all written, :meth:`RunFolder.drop_checkpoints` removes the checkpoints,
+   and :meth:`RunFolder.finish` writes the manifest with its status (``complete``,
+   ``failed`` with the error, or ``interrupted``), end time and wall time;
+   :meth:`RunFolder.release` (or leaving a ``with`` block) lets the lock go.
 4. :func:`verify` reads a folder back: the manifest's version and every data file it
    records, whole and unchanged.
 """
@@ -135,7 +136,7 @@ def folder_status(run_dir: Path) -> str:
 
 
 def holds_config(run_dir: Path, config: ExperimentConfig) -> bool:
-    """The run folder's ``config.toml`` is ``config`` (a :class:`ResultsError` if it
+    """The run folder's ``config.toml`` is ``config`` (a :class:`~sandbox.ResultsError` if it
     cannot be read).
 
     Parameters

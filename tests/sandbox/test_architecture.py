@@ -120,9 +120,15 @@ def _docstring_lines(node: ast.AST) -> int:
 
 @pytest.mark.parametrize("module", sorted(MODULES))
 def test_modules_stay_short(module: str) -> None:
+    """At most MODULE_LINES lines besides the docstrings (numpydoc sections are not the
+    size that asks for a split)."""
     text = MODULES[module].read_text()
-    lines = len(text.splitlines())
-    doc = ast.get_docstring(ast.parse(text)) or ""
+    tree = ast.parse(text)
+    documented = (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)
+    lines = len(text.splitlines()) - sum(
+        _docstring_lines(n) for n in ast.walk(tree) if isinstance(n, documented)
+    )
+    doc = ast.get_docstring(tree) or ""
     assert lines <= MODULE_LINES or "longer than" in doc.lower(), (
         f"{module} has {lines} lines; split it, or say in its docstring why it is longer than "
         f"{MODULE_LINES}"

@@ -122,7 +122,9 @@ def test_every_exported_function_says_its_parameters_and_returns(name: str, obj:
     returns_nothing = inspect.signature(obj).return_annotation in (None, "None")  # type: ignore[arg-type]
     signature = [p for p in inspect.signature(obj).parameters if p != "self"]  # type: ignore[arg-type]
     for section in NUMPYDOC:
-        if (section == "Returns" and returns_nothing) or (section == "Parameters" and not signature):
+        if (section == "Returns" and returns_nothing) or (
+            section == "Parameters" and not signature
+        ):
             continue
         assert re.search(rf"^{section}\n-+$", doc, re.M), (name, section)
     assert _documented_parameters(doc) == signature, name

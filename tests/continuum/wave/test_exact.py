@@ -27,7 +27,7 @@ def test_thesis_constants_match_value_and_slope_at_the_joints() -> None:
         assert dlo == pytest.approx(slope, abs=1e-4) and dhi == pytest.approx(slope, abs=1e-4)
     assert d.rho_t == pytest.approx(6.0, abs=1e-9)
     assert float(d.dq(np.array([6.0]))[0]) == pytest.approx(0.0, abs=1e-9)
-    # one maximum, an inflexion toward each end (thesis ch. 5): values from CONTINUUM_NOTES
+    # one maximum, an inflexion toward each end (thesis ch. 5, docs/theory/continuum.md §5)
     assert d.q_max == pytest.approx(77.4609, abs=1e-3)
     assert len(d.inflexions) == 2
     assert d.inflexions[0] == pytest.approx(2.98, abs=0.01)
