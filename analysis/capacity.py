@@ -66,6 +66,13 @@ class Rung:
         return len(self.values)
 
     def as_dict(self) -> dict[str, Any]:
+        """The rung as ``capacity.json`` holds it.
+
+        Returns
+        -------
+        dict
+            ``rate``, ``mean``, ``ci``, ``replicates`` and ``values``.
+        """
         return {
             "rate": self.rate,
             "mean": self.mean,
@@ -168,7 +175,18 @@ class Capacity:
     has_ci: bool = True
 
     def text(self, unit: str = "") -> str:
-        """The capacity in words, e.g. ``"7.5 t/h (95% CI 6.9 to 8.1)"``."""
+        """The capacity in words, e.g. ``"7.5 t/h (95% CI 6.9 to 8.1)"``.
+
+        Parameters
+        ----------
+        unit : str
+            The rate's unit.
+
+        Returns
+        -------
+        str
+            The capacity, or where the ladder misses it.
+        """
         u = f" {unit}" if unit else ""
         if self.rate is None:
             if self.censored == "below":
@@ -181,6 +199,13 @@ class Capacity:
         return f"{self.rate:.4g}{u} (95% CI {lo} to {hi})"
 
     def as_dict(self) -> dict[str, Any]:
+        """The capacity as ``capacity.json`` holds it.
+
+        Returns
+        -------
+        dict
+            ``target``, ``capacity``, ``ci``, ``censored``, ``has_ci`` and ``ladder``.
+        """
         return {
             "target": self.target,
             "capacity": self.rate,
@@ -237,6 +262,18 @@ class Curve:
     capacity: Capacity
 
     def as_dict(self, unit: str) -> dict[str, Any]:
+        """The curve as ``capacity.json`` holds it.
+
+        Parameters
+        ----------
+        unit : str
+            The rates' unit.
+
+        Returns
+        -------
+        dict
+            ``chute``, ``unit``, ``rungs`` and ``capacity``.
+        """
         return {
             "chute": self.chute,
             "unit": unit,

@@ -31,10 +31,35 @@ class Outline(NamedTuple):
 
     @classmethod
     def disk(cls, radius_m: float) -> Outline:
+        """A disk's outline: a rounded rectangle all corner.
+
+        Parameters
+        ----------
+        radius_m : float
+            The disk's radius.
+
+        Returns
+        -------
+        Outline
+            Length and width ``2 radius_m``, corner radius ``radius_m``.
+        """
         return cls(2.0 * radius_m, 2.0 * radius_m, radius_m)
 
     def placed_outlines(self, points: NDArray[np.float64], angle: ArrayLike) -> PlacedOutlines:
-        """These outlines centred on ``points`` at ``angle`` (radians from the x axis)."""
+        """These outlines centred on ``points`` at ``angle`` (radians from the x axis).
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            Centres, shape (n, 2).
+        angle : array_like
+            The angles.
+
+        Returns
+        -------
+        PlacedOutlines
+            The outlines.
+        """
         return placed_outlines(
             points[:, 0],
             points[:, 1],

@@ -118,7 +118,13 @@ class FeedScore(NamedTuple):
         return Signal(self.dispersion, self.dispersion_noise, self.frames)
 
     def as_dict(self) -> dict[str, Any]:
-        """Plain JSON-ready data (the keys of ``chute score --json``)."""
+        """Plain JSON-ready data (the keys of ``chute score --json``).
+
+        Returns
+        -------
+        dict
+            Score name to value.
+        """
         out = self._asdict()
         out["grid"] = list(self.grid)
         out["box_size_m"] = list(self.box_size_m)

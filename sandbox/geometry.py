@@ -115,15 +115,38 @@ class Chute:
         return f"chutes.{self.name or self.kind}"
 
     def walls(self) -> tuple[Polyline, Polyline]:
-        """Left and right wall polylines, each of shape (k, 2), ``y`` increasing."""
+        """Left and right wall polylines, each of shape (k, 2), ``y`` increasing.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The left wall and the right wall.
+        """
         raise NotImplementedError
 
     def ridges(self) -> tuple[Polyline, ...]:
-        """Thin internal walls (polylines, ``y`` increasing) dividing the chute; none here."""
+        """Thin internal walls (polylines, ``y`` increasing) dividing the chute; none here.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The ridges, each of shape (k, 2).
+        """
         return ()
 
     def lanes(self, y: float) -> list[tuple[float, float]]:
-        """The open intervals of x at depth ``y``: between the walls, split by ridges."""
+        """The open intervals of x at depth ``y``: between the walls, split by ridges.
+
+        Parameters
+        ----------
+        y : float
+            The depth below the inlet (metres).
+
+        Returns
+        -------
+        list of (float, float)
+            The lanes' left and right ends, left to right.
+        """
         cuts = [float(np.interp(y, r[:, 1], r[:, 0])) for r in self.ridges() if r[0, 1] <= y]
         edges = [float(self.left_x(y)), *sorted(cuts), float(self.right_x(y))]
         return list(zip(edges[:-1], edges[1:], strict=True))
@@ -134,12 +157,34 @@ class Chute:
         return float(self.length_m)
 
     def left_x(self, y: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """x of the left wall at depth ``y`` (metres)."""
+        """x of the left wall at depth ``y`` (metres).
+
+        Parameters
+        ----------
+        y : numpy.ndarray or float
+            Depths below the inlet (metres).
+
+        Returns
+        -------
+        numpy.ndarray
+            The wall's x at each depth.
+        """
         left, _ = self.walls()
         return np.asarray(np.interp(y, left[:, 1], left[:, 0]))
 
     def right_x(self, y: NDArray[np.float64] | float) -> NDArray[np.float64]:
-        """x of the right wall at depth ``y`` (metres)."""
+        """x of the right wall at depth ``y`` (metres).
+
+        Parameters
+        ----------
+        y : numpy.ndarray or float
+            Depths below the inlet (metres).
+
+        Returns
+        -------
+        numpy.ndarray
+            The wall's x at each depth.
+        """
         _, right = self.walls()
         return np.asarray(np.interp(y, right[:, 1], right[:, 0]))
 
@@ -164,7 +209,13 @@ class Chute:
         return hi - lo
 
     def min_width_m(self) -> float:
-        """The narrowest gap between the walls, over all wall vertices."""
+        """The narrowest gap between the walls, over all wall vertices.
+
+        Returns
+        -------
+        float
+            The gap (metres).
+        """
         left, right = self.walls()
         ys = np.union1d(left[:, 1], right[:, 1])
         return float(np.min(self.right_x(ys) - self.left_x(ys)))
@@ -215,7 +266,13 @@ class SymmetricChange(Chute):
 
     def walls(self) -> tuple[Polyline, Polyline]:
         """Walls symmetric about ``width_m / 2``, inset by half the difference of the
-        widths at the narrow end, sloping straight between the two depths."""
+        widths at the narrow end, sloping straight between the two depths.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The left wall and the right wall.
+        """
         narrow, start, end = (getattr(self, k) for k in self.change_keys)
         inset = 0.5 * (self.width_m - narrow)
         top, bottom = (inset, 0.0) if self.narrow_top else (0.0, inset)

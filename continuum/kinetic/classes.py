@@ -92,7 +92,20 @@ class VelocityClasses:
 
     @classmethod
     def spanning(cls, count: int, u_max: float) -> VelocityClasses:
-        """``count`` classes whose outermost are at ``-+u_max``."""
+        """``count`` classes whose outermost are at ``-+u_max``.
+
+        Parameters
+        ----------
+        count : int
+            How many classes.
+        u_max : float
+            The outermost classes' speed.
+
+        Returns
+        -------
+        VelocityClasses
+            The classes.
+        """
         if not (math.isfinite(u_max) and u_max > 0):
             raise bad("u_max", u_max, "a finite speed > 0 (m/s)")
         return cls(count, 2.0 * u_max / max(count - 1, 1))
@@ -369,11 +382,33 @@ class KineticModel:
         return np.asarray((np.arange(self.cells) + 0.5) * self.dx, dtype=float)
 
     def density(self, f: Array) -> Array:
-        """Grains per metre at each cell: the sum over classes."""
+        """Grains per metre at each cell: the sum over classes.
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            Shape (cells, classes).
+
+        Returns
+        -------
+        numpy.ndarray
+            Shape (cells,).
+        """
         return np.asarray(f.sum(axis=1), dtype=float)
 
     def moments(self, f: Array) -> tuple[float, float, float]:
-        """Total number, momentum and kinetic energy (per unit mass) of ``f``."""
+        """Total number, momentum and kinetic energy (per unit mass) of ``f``.
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            Shape (cells, classes).
+
+        Returns
+        -------
+        tuple of float
+            The number, the momentum and the energy.
+        """
         u = self.classes.u
         cell = f * self.dx
         return float(cell.sum()), float((cell @ u).sum()), float(0.5 * (cell @ (u * u)).sum())
@@ -405,7 +440,20 @@ class KineticModel:
         return -(flux[1:] - flux[:-1]) / self.dx
 
     def transport(self, f: Array, dt: float) -> Array:
-        """One Heun (SSP-RK2) step of the free streaming, conservative."""
+        """One Heun (SSP-RK2) step of the free streaming, conservative.
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            Shape (cells, classes).
+        dt : float
+            The step, at most :meth:`step_size`.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``f`` after the step.
+        """
         f1 = f + dt * self._transport_rate(f)
         f2 = f1 + dt * self._transport_rate(f1)
         return np.asarray(0.5 * (f + f2), dtype=float)
@@ -413,7 +461,18 @@ class KineticModel:
     # collisions --------------------------------------------------------------
     def collision_rate(self, f: Array) -> Array:
         """``df/dt`` of the collisions at ``P = 1`` (per cell and class); compiled where
-        numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit for bit)."""
+        numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit for bit).
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            Shape (cells, classes).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``df/dt``, the same shape.
+        """
         t = self.table
         if compiled.enabled():
             fast = compiled.collision_rate(np.asarray(f, dtype=float), t.j, t.k, t.g, self.gain)
@@ -427,7 +486,22 @@ class KineticModel:
         in which no class loses more than ``collision_fraction`` of its grains. Each
         stage is an Euler step that loses at most half of any class, so ``f`` stays
         >= 0; grains and momentum are kept by every stage, and the energy, linear in
-        ``f``, falls in each stage and so in their average."""
+        ``f``, falls in each stage and so in their average.
+
+        Parameters
+        ----------
+        f : numpy.ndarray
+            Shape (cells, classes).
+        dt : float
+            The time to advance.
+        p : float
+            The fraction of collisions, in [0, 1].
+
+        Returns
+        -------
+        numpy.ndarray
+            ``f`` after ``dt``.
+        """
         if p <= 0.0 or dt <= 0.0:
             return f
         done = 0.0
@@ -446,12 +520,34 @@ class KineticModel:
 
     # march -------------------------------------------------------------------
     def step_size(self) -> float:
-        """The transport step at the Courant number ``cfl`` for the fastest class."""
+        """The transport step at the Courant number ``cfl`` for the fastest class.
+
+        Returns
+        -------
+        float
+            The step (seconds).
+        """
         return self.cfl * self.dx / float(np.max(np.abs(self.classes.u)))
 
     def start(self, f0: Array) -> Array:
         """The initial data as a float array, checked: one value per cell and class,
-        finite and >= 0."""
+        finite and >= 0.
+
+        Parameters
+        ----------
+        f0 : numpy.ndarray
+            The initial data.
+
+        Returns
+        -------
+        numpy.ndarray
+            The same, shape (cells, classes), as floats.
+
+        Raises
+        ------
+        ContinuumError
+            Another shape, or a value not finite or negative.
+        """
         f = np.array(f0, dtype=float)
         if f.shape != (self.cells, self.classes.count):
             raise bad("f0", f.shape, f"an array of shape ({self.cells}, {self.classes.count})")
@@ -463,7 +559,22 @@ class KineticModel:
         """``f`` at each of ``times`` (s, increasing, >= ``t0``), from ``f0`` at ``t0``:
         Strang splitting, half a collision step, a transport step, half a collision
         step, with the step shortened to land on each output time (the loop:
-        :func:`continuum.loop.advance`)."""
+        :func:`continuum.loop.advance`).
+
+        Parameters
+        ----------
+        f0 : numpy.ndarray
+            Shape (cells, classes), ``f`` at ``t0``.
+        times : list of float or numpy.ndarray
+            The output times.
+        t0 : float
+            The start.
+
+        Returns
+        -------
+        dict
+            Output time to ``f``.
+        """
         h = self.step_size()
 
         def strang(f: Array, t: float, target: float) -> tuple[Array, float]:

@@ -98,7 +98,22 @@ class FrameKinetic(KineticModel):
     def transport_at(self, r: Array, t: float, dt: float) -> Array:
         """One Heun step of the streaming in the moving frame, from ``t``: compiled
         where numba is installed (:mod:`continuum.kinetic.compiled`, the same numbers bit
-        for bit), in numpy otherwise."""
+        for bit), in numpy otherwise.
+
+        Parameters
+        ----------
+        r : numpy.ndarray
+            Shape (cells, classes), the density in the chute's frame.
+        t : float
+            The step's start.
+        dt : float
+            The step.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``r`` after the step.
+        """
         if compiled.enabled():
             u = self.classes.u
             fast = compiled.heun_step(
@@ -111,7 +126,18 @@ class FrameKinetic(KineticModel):
         return np.asarray(0.5 * (r + r2), dtype=float)
 
     def step_size_at(self, t: float) -> float:
-        """The Courant-limited step for the fastest face speed at ``t``."""
+        """The Courant-limited step for the fastest face speed at ``t``.
+
+        Parameters
+        ----------
+        t : float
+            The time.
+
+        Returns
+        -------
+        float
+            The step.
+        """
         _, width, dl, dw = self.frame(t)
         u = self.classes.u
         fastest = max(abs(float(u.max()) - dl) + abs(dw), abs(float(u.min()) - dl) + abs(dw))
@@ -120,7 +146,22 @@ class FrameKinetic(KineticModel):
     def run(self, f0: Array, times: list[float] | Array, t0: float = 0.0) -> dict[float, Array]:
         """``R`` at each of ``times`` from ``R0 = f0`` at ``t0`` (Strang splitting as in
         :meth:`continuum.kinetic.classes.KineticModel.run`, the transport in sub-steps
-        at the Courant number of the moment; collisions at ``P / w``)."""
+        at the Courant number of the moment; collisions at ``P / w``).
+
+        Parameters
+        ----------
+        f0 : numpy.ndarray
+            Shape (cells, classes), ``R`` at ``t0``.
+        times : list of float or numpy.ndarray
+            The output times, increasing, none before ``t0``.
+        t0 : float
+            The start.
+
+        Returns
+        -------
+        dict
+            Output time to ``R``.
+        """
 
         def strang(r: Array, t: float, target: float) -> tuple[Array, float]:
             big = min(max(self.collision_dt, self.step_size_at(t)), target - t)

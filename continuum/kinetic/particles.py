@@ -112,7 +112,20 @@ class ParticleKinetic:
             raise bad("contact", self.contact, "'disks' with depth_m the diameter and copies = 1")
 
     def start(self, x: Array, y: Array, u: Array, v: Array) -> ParticleState:
-        """``copies`` particles at each grain's place and velocity."""
+        """``copies`` particles at each grain's place and velocity.
+
+        Parameters
+        ----------
+        x, y : numpy.ndarray
+            The grains' positions across and along the chute.
+        u, v : numpy.ndarray
+            Their velocities.
+
+        Returns
+        -------
+        ParticleState
+            The particles.
+        """
         arrays = [np.asarray(a, dtype=float) for a in (x, y, u, v)]
         if len({a.shape for a in arrays}) != 1 or arrays[0].ndim != 1:
             raise bad("grains", [a.shape for a in arrays], "x, y, u, v of one length each")
@@ -126,7 +139,24 @@ class ParticleKinetic:
         self, x: Array, y: Array, u: Array, v: Array, times: Sequence[float], t0: float
     ) -> dict[float, ParticleState]:
         """The particles at each of ``times`` (s, increasing, >= ``t0``) from the grains
-        ``(x, y, u, v)`` at ``t0``."""
+        ``(x, y, u, v)`` at ``t0``.
+
+        Parameters
+        ----------
+        x, y : numpy.ndarray
+            The grains' positions across and along the chute at ``t0``.
+        u, v : numpy.ndarray
+            Their velocities.
+        times : sequence of float
+            The output times.
+        t0 : float
+            The start.
+
+        Returns
+        -------
+        dict
+            Output time to the particles' state.
+        """
         s = self.start(x, y, u, v)
         px, py, pu, pv = s.x.copy(), s.y.copy(), s.u.copy(), s.v.copy()
         rng = np.random.default_rng(self.seed)

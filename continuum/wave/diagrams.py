@@ -105,23 +105,82 @@ class FundamentalDiagram:
         return self._q
 
     def q(self, rho: ArrayLike) -> Array:
-        """Upper-branch flux Q(rho) (grains per unit time)."""
+        """Upper-branch flux Q(rho) (grains per unit time).
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities in [0, rho_max].
+
+        Returns
+        -------
+        numpy.ndarray
+            Q at each.
+        """
         return np.asarray(self._q(np.asarray(rho, dtype=float)), dtype=float)
 
     def dq(self, rho: ArrayLike) -> Array:
-        """Upper-branch wave speed Q'(rho)."""
+        """Upper-branch wave speed Q'(rho).
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities in [0, rho_max].
+
+        Returns
+        -------
+        numpy.ndarray
+            Q' at each.
+        """
         return np.asarray(self._dq(np.asarray(rho, dtype=float)), dtype=float)
 
     def d2q(self, rho: ArrayLike) -> Array:
-        """Q''(rho): its sign changes at the inflexions."""
+        """Q''(rho): its sign changes at the inflexions.
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities in [0, rho_max].
+
+        Returns
+        -------
+        numpy.ndarray
+            Q'' at each.
+        """
         return np.asarray(self._d2q(np.asarray(rho, dtype=float)), dtype=float)
 
     def flux(self, rho: ArrayLike, branch: ArrayLike) -> Array:
-        """Signed flux ``branch * Q(rho)`` with branch +1 (rightward) or -1."""
+        """Signed flux ``branch * Q(rho)`` with branch +1 (rightward) or -1.
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities.
+        branch : array_like
+            +1 or -1 for each.
+
+        Returns
+        -------
+        numpy.ndarray
+            The signed flux.
+        """
         return np.asarray(branch, dtype=float) * self.q(rho)
 
     def speed(self, rho: ArrayLike, branch: ArrayLike) -> Array:
-        """Signed wave speed ``c = branch * Q'(rho)``."""
+        """Signed wave speed ``c = branch * Q'(rho)``.
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities.
+        branch : array_like
+            +1 or -1 for each.
+
+        Returns
+        -------
+        numpy.ndarray
+            The signed wave speed.
+        """
         return np.asarray(branch, dtype=float) * self.dq(rho)
 
     @property
@@ -140,6 +199,19 @@ class FundamentalDiagram:
 
         Examples
         --------
+
+        Parameters
+        ----------
+        left, right : array_like
+            The densities either side of each face.
+        branch : int
+            +1 or -1.
+
+        Returns
+        -------
+        numpy.ndarray
+            The flux through each face.
+
         >>> d = circle(2.0)
         >>> float(d.godunov(2.0, 0.0)[()]), float(d.godunov(0.0, 2.0)[()])
         (1.0, 0.0)
@@ -157,6 +229,16 @@ class FundamentalDiagram:
         checked (a bound from the end states alone is wrong for a non-convex Q).
         Where abs(Q') is unbounded at a cusp it is evaluated ``1e-4 rho_max``
         inside it; the solvers' positivity limiter covers the rest.
+
+        Parameters
+        ----------
+        a, b : array_like
+            The intervals' ends.
+
+        Returns
+        -------
+        numpy.ndarray
+            The largest speed on each interval.
         """
         lo = np.minimum(a, b).astype(float)
         hi = np.maximum(a, b).astype(float)
@@ -172,7 +254,25 @@ class FundamentalDiagram:
         return s
 
     def check_density(self, rho: ArrayLike, where: str) -> Array:
-        """Return ``rho`` as floats, or raise naming ``where`` if outside [0, rho_max]."""
+        """Return ``rho`` as floats, or raise naming ``where`` if outside [0, rho_max].
+
+        Parameters
+        ----------
+        rho : array_like
+            Densities.
+        where : str
+            What the message calls them.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``rho`` as floats.
+
+        Raises
+        ------
+        DiagramError
+            A density outside [0, rho_max] or not finite.
+        """
         r = np.asarray(rho, dtype=float)
         bad = ~np.isfinite(r) | (r < 0) | (r > self.rho_max)
         if bad.any():

@@ -13,12 +13,22 @@ from numpy.typing import NDArray
 from ..errors import ContinuumError, bad
 from . import compiled
 from .grid import Dirichlet, Flux, State, Wall
-from .problem import CUSP_TOL, DIFFUSION, LIMITERS, TIME_STEPPING, Array, Problem, diffuse, ghost
+from .problem import (
+    CUSP_TOL,
+    DIFFUSION,
+    LIMITERS,
+    TIME_STEPPING,
+    Array,
+    Problem,
+    Scheme,
+    diffuse,
+    ghost,
+)
 
 
 # -- the conservative scheme ---------------------------------------------------
 @dataclass(frozen=True, kw_only=True)
-class GodunovScheme:
+class GodunovScheme(Scheme):
     """Conservative finite volumes with the Godunov flux; one or two branches.
 
     Parameters
@@ -175,7 +185,22 @@ class GodunovScheme:
         return bl, bR
 
     def fluxes(self, problem: Problem, st: State, dt: float | None = None) -> Array:
-        """Advective flux at the n+1 faces (positive to the right)."""
+        """Advective flux at the n+1 faces (positive to the right).
+
+        Parameters
+        ----------
+        problem : Problem
+            The problem.
+        st : State
+            The state.
+        dt : float or None
+            The step, for MUSCL-Hancock's half step; None for none.
+
+        Returns
+        -------
+        numpy.ndarray
+            The fluxes, shape (cells + 1,).
+        """
         d = problem.diagram
         one = self._one_branch(problem, st)
         fast = self._compiled_fluxes(problem, st, dt, one) if (one and self.jit) else None

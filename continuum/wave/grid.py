@@ -115,6 +115,13 @@ class State:
     extra: dict[str, Array] = field(default_factory=dict)
 
     def copy(self) -> State:
+        """A state of its own, its arrays copied.
+
+        Returns
+        -------
+        State
+            The copy.
+        """
         return State(self.rho.copy(), self.branch.copy(), self.t, dict(self.extra))
 
 

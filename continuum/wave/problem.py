@@ -56,14 +56,62 @@ class Scheme(Protocol):
     @property
     def explicit(self) -> bool: ...
 
-    def max_dt(self, problem: Problem, state: State) -> float: ...
+    def max_dt(self, problem: Problem, state: State) -> float:
+        """The longest stable step from ``state``.
+
+        Parameters
+        ----------
+        problem : Problem
+            The problem.
+        state : State
+            The state the step starts from.
+
+        Returns
+        -------
+        float
+            The step (seconds); ``inf`` for a scheme with no limit.
+        """
+        ...
 
     def step(self, problem: Problem, state: State, dt: float) -> tuple[State, float]:
-        """Advance by dt; return the new state and the mass that entered (boundary flux)."""
+        """Advance by dt; return the new state and the mass that entered (boundary flux).
+
+        Parameters
+        ----------
+        problem : Problem
+            The problem.
+        state : State
+            The state at the step's start.
+        dt : float
+            The step, at most :meth:`max_dt`.
+
+        Returns
+        -------
+        tuple of (State, float)
+            The state at the step's end, and the mass that came in through the ends.
+        """
         ...
 
     def prepare(self, problem: Problem, state: State) -> State:
-        """Check the initial state suits the scheme; add scheme variables."""
+        """Check the initial state suits the scheme; add scheme variables.
+
+        Parameters
+        ----------
+        problem : Problem
+            The problem.
+        state : State
+            The initial state.
+
+        Returns
+        -------
+        State
+            The state the march starts from.
+
+        Raises
+        ------
+        ContinuumError
+            A state or problem the scheme cannot march.
+        """
         ...
 
 

@@ -53,6 +53,13 @@ class RiemannState(NamedTuple):
     branch: int
 
     def label(self) -> str:
+        """The state as ``chute riemann`` takes it, e.g. ``"2.5+"``.
+
+        Returns
+        -------
+        str
+            The density and the branch's sign.
+        """
         return f"{self.rho:g}{'+' if self.branch > 0 else '-'}"
 
 
@@ -80,6 +87,13 @@ class Wave:
         return (self.speed, self.speed)
 
     def to_dict(self) -> dict[str, object]:
+        """The wave as ``chute riemann --json`` prints it.
+
+        Returns
+        -------
+        dict
+            Its kind, and its speed or the speeds of its ends.
+        """
         out: dict[str, object] = {"kind": self.kind}
         if self.speed is not None:
             out["speed"] = _finite_or_str(self.speed)
@@ -119,7 +133,18 @@ class RiemannSolution:
     pieces: tuple[_Piece, ...]
 
     def density(self, xi: ArrayLike) -> tuple[Array, NDArray[np.int8]]:
-        """Density and branch at similarity coordinates ``xi = x / t``."""
+        """Density and branch at similarity coordinates ``xi = x / t``.
+
+        Parameters
+        ----------
+        xi : array_like
+            Similarity coordinates.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The density and the branch at each.
+        """
         x = np.asarray(xi, dtype=float)
         rho = np.full(x.shape, self.left.rho)
         br = np.full(x.shape, self.left.branch, dtype=np.int8)
@@ -144,13 +169,39 @@ class RiemannSolution:
         return rho, br
 
     def profile(self, x: ArrayLike, t: float, x0: float = 0.0) -> tuple[Array, NDArray[np.int8]]:
-        """rho(x, t) for a jump at ``x0`` at t = 0."""
+        """rho(x, t) for a jump at ``x0`` at t = 0.
+
+        Parameters
+        ----------
+        x : array_like
+            Positions.
+        t : float
+            The time, > 0.
+        x0 : float
+            Where the jump was.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            The density and the branch at each position.
+        """
         if not (t > 0):
             raise ContinuumError(f"t = {t!r} is not allowed: must be > 0")
         return self.density((np.asarray(x, dtype=float) - x0) / t)
 
     def flux(self, xi: ArrayLike) -> Array:
-        """Signed flux at ``x / t`` (the Godunov flux is ``flux(0)``)."""
+        """Signed flux at ``x / t`` (the Godunov flux is ``flux(0)``).
+
+        Parameters
+        ----------
+        xi : array_like
+            Similarity coordinates.
+
+        Returns
+        -------
+        numpy.ndarray
+            The signed flux at each.
+        """
         rho, br = self.density(xi)
         return self.diagram.flux(rho, br)
 
@@ -165,6 +216,13 @@ class RiemannSolution:
         return np.asarray(res.x, dtype=float)
 
     def to_dict(self) -> dict[str, object]:
+        """The solution as ``chute riemann --json`` prints it.
+
+        Returns
+        -------
+        dict
+            The diagram's name, both states and every wave.
+        """
         return {
             "diagram": self.diagram.name,
             "left": self.left.label(),
@@ -179,6 +237,16 @@ class RiemannSolution:
         shock speeds equal to Rankine-Hugoniot (5.13), the Oleinik chord
         condition for every shock (5.21-5.23), fan end speeds equal to the
         wave speed of their end states.
+
+        Parameters
+        ----------
+        samples : int
+            Points sampled in each fan.
+
+        Returns
+        -------
+        list of str
+            The problems found.
         """
         d = self.diagram
         problems: list[str] = []

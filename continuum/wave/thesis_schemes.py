@@ -11,7 +11,7 @@ from scipy.linalg import solve_banded
 
 from ..errors import ContinuumError, bad
 from .grid import Dirichlet, State, Wall
-from .problem import Array, Problem
+from .problem import Array, Problem, Scheme
 
 
 # -- the thesis's scheme -------------------------------------------------------
@@ -40,7 +40,7 @@ def _upwind_matrix(c: Array, dx: float, dt: float, nu: float) -> tuple[Array, Ar
 
 
 @dataclass(frozen=True, kw_only=True)
-class ThesisScheme:
+class ThesisScheme(Scheme):
     """The thesis's non-conservative scheme, exactly as (6.3-6.9).
 
     Stations are the cell centres; the boundary values sit on the end faces
@@ -106,7 +106,7 @@ class ThesisScheme:
 
 # -- the thesis's polar scheme (two-way flow, circle) --------------------------
 @dataclass(frozen=True, kw_only=True)
-class PolarScheme:
+class PolarScheme(Scheme):
     """The thesis's two-way scheme for the circular diagram (7.98-7.101).
 
     Solves ``theta_t - cot(theta) theta_x = nu theta_xx + nu cot(theta) theta_x^2``

@@ -87,7 +87,13 @@ class Parameter:
     choices: tuple[Any, ...] = ()
 
     def bounds(self) -> tuple[Any, ...]:
-        """The values at the ends of the range (every choice, for a choice)."""
+        """The values at the ends of the range (every choice, for a choice).
+
+        Returns
+        -------
+        tuple
+            The low and high ends, or the choices.
+        """
         return self.choices if self.kind == "choice" else (self.low, self.high)
 
 
@@ -102,7 +108,18 @@ class Constraint:
     max: float = math.inf
 
     def violation(self, value: float) -> float:
-        """How far ``value`` is outside (<= 0: met), as optuna's constraints take it."""
+        """How far ``value`` is outside (<= 0: met), as optuna's constraints take it.
+
+        Parameters
+        ----------
+        value : float
+            The constrained score's replicate mean, or the parameter's value.
+
+        Returns
+        -------
+        float
+            The violation.
+        """
         return max(self.min - value, value - self.max)
 
 
@@ -127,16 +144,51 @@ class Study:
     source: dict[str, Any]
 
     def settings_of(self, values: dict[str, Any]) -> dict[str, Any]:
-        """A design's settings from the sampler's values (by parameter key)."""
+        """A design's settings from the sampler's values (by parameter key).
+
+        Parameters
+        ----------
+        values : dict
+            Parameter key to the sampled value.
+
+        Returns
+        -------
+        dict
+            Configuration key (``key[i]`` for a list element) to value.
+        """
         return {p.key: values[p.key] for p in self.parameters if p.key in values}
 
     def config(self, settings: dict[str, Any], replicate: int) -> ExperimentConfig:
         """The validated configuration of one design's replicate ``replicate`` (the
-        same seeds for every design: common random numbers)."""
+        same seeds for every design: common random numbers).
+
+        Parameters
+        ----------
+        settings : dict
+            The design's settings (:meth:`settings_of`).
+        replicate : int
+            Which replicate, from 0.
+
+        Returns
+        -------
+        ExperimentConfig
+            The configuration, with the replicate's seed.
+
+        Raises
+        ------
+        ConfigError
+            A design the configuration refuses.
+        """
         return resolve(self.base, settings, replicate)
 
     def base_settings(self) -> dict[str, Any]:
-        """The base configuration's own value of every parameter (its design)."""
+        """The base configuration's own value of every parameter (its design).
+
+        Returns
+        -------
+        dict
+            Parameter key to the base configuration's value.
+        """
         return {p.key: get(self.base, p.key) for p in self.parameters}
 
 

@@ -88,7 +88,13 @@ class Sweep:
     source: dict[str, Any] = field(default_factory=dict)
 
     def points(self) -> list[SweepPoint]:
-        """Every run, in order: settings outer, replicates inner."""
+        """Every run, in order: settings outer, replicates inner.
+
+        Returns
+        -------
+        list of SweepPoint
+            The points, each with its index, settings, replicate, seed and configuration.
+        """
         return list(self._points)
 
     @functools.cached_property

@@ -109,7 +109,18 @@ class ExperimentConfig:
 
     def physics_of(self, chute: Chute) -> PhysicsConfig:
         """The physics ``chute`` runs under: the experiment's, at the chute's own
-        incline where it sets one (``chutes.<name>.incline_deg``)."""
+        incline where it sets one (``chutes.<name>.incline_deg``).
+
+        Parameters
+        ----------
+        chute : Chute
+            One of the experiment's chutes.
+
+        Returns
+        -------
+        PhysicsConfig
+            The physics at its incline.
+        """
         if chute.incline_deg is None or chute.incline_deg == self.physics.incline_deg:
             return self.physics
         return dataclasses.replace(self.physics, incline_deg=float(chute.incline_deg))
@@ -117,7 +128,18 @@ class ExperimentConfig:
     def for_chute(self, chute: Chute) -> ExperimentConfig:
         """This experiment as ``chute`` sees it: its physics at the chute's incline
         (:meth:`physics_of`), everything else the same (the feed's line count is the
-        experiment's, so equal throughput keeps its meaning)."""
+        experiment's, so equal throughput keeps its meaning).
+
+        Parameters
+        ----------
+        chute : Chute
+            One of the experiment's chutes.
+
+        Returns
+        -------
+        ExperimentConfig
+            The configuration its simulation runs under.
+        """
         physics = self.physics_of(chute)
         if physics is self.physics:
             return self
@@ -181,12 +203,34 @@ class ExperimentConfig:
 
     def chute_line_count(self, chute: Chute) -> int:
         """Grains per batch line of ``chute`` (0: its whole line), by the experiment's
-        equal-throughput rule (:func:`sandbox.config.feedline.line_counts`)."""
+        equal-throughput rule (:func:`sandbox.config.feedline.line_counts`).
+
+        Parameters
+        ----------
+        chute : Chute
+            One of the experiment's chutes.
+
+        Returns
+        -------
+        int
+            The grains per line.
+        """
         return line_counts(self.feed, self.chutes)[self._index(chute)]
 
     def chute_share(self, chute: Chute) -> float:
         """``chute``'s continuous feed rate against the configured rate: its inlet width
-        over the first chute's under ``"per_width"``, else 1."""
+        over the first chute's under ``"per_width"``, else 1.
+
+        Parameters
+        ----------
+        chute : Chute
+            One of the experiment's chutes.
+
+        Returns
+        -------
+        float
+            The factor on the feed rate.
+        """
         return width_shares(self.feed, self.chutes)[self._index(chute)]
 
     def _index(self, chute: Chute) -> int:

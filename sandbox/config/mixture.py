@@ -48,7 +48,20 @@ class Mixture:
         return sum(f * t.mass_nominal_kg for f, t in zip(self.fractions, self.types, strict=True))
 
     def restitution(self, a: str, b: str) -> float:
-        """e of a contact between types ``a`` and ``b`` (``b = "wall"``: with a wall)."""
+        """e of a contact between types ``a`` and ``b`` (``b = "wall"``: with a wall).
+
+        Parameters
+        ----------
+        a : str
+            A grain type's name.
+        b : str
+            Another's, or ``"wall"``.
+
+        Returns
+        -------
+        float
+            The coefficient of restitution.
+        """
         pairs = self.physics.restitution_pairs
         for key in (f"{a}-{b}", f"{b}-{a}"):
             if key in pairs:

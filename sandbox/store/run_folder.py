@@ -220,7 +220,31 @@ class RunFolder:
         checkpoint_every_s: float = 60.0,
     ) -> RunFolder:
         """A new run folder at ``path`` (which must not exist or be empty), locked, with
-        ``config.toml`` and a manifest that says ``running``."""
+        ``config.toml`` and a manifest that says ``running``.
+
+        Parameters
+        ----------
+        path : pathlib.Path
+            The folder.
+        config : ExperimentConfig
+            The run's configuration.
+        command : sequence of str
+            The command line, for the manifest.
+        workers : int or None
+            The worker processes asked for.
+        checkpoint_every_s : float
+            Wall time between a chute's checkpoints.
+
+        Returns
+        -------
+        RunFolder
+            The folder, its lock held.
+
+        Raises
+        ------
+        ResultsError
+            ``path`` exists and is not empty, or another writer holds it.
+        """
         status = folder_status(Path(path)) if Path(path).is_dir() else "missing"
         if status in ("running", "interrupted", "failed"):
             raise ResultsError(
@@ -243,7 +267,28 @@ class RunFolder:
     ) -> RunFolder:
         """The run folder at ``path``, which did not complete, taken up again: locked,
         its configuration checked to be ``config`` and its pymunk this one, and marked
-        ``running`` with the time it was resumed."""
+        ``running`` with the time it was resumed.
+
+        Parameters
+        ----------
+        path : pathlib.Path
+            The folder.
+        config : ExperimentConfig
+            The configuration to continue under: the folder's own.
+        checkpoint_every_s : float
+            Wall time between a chute's checkpoints.
+
+        Returns
+        -------
+        RunFolder
+            The folder, its lock held.
+
+        Raises
+        ------
+        ResultsError
+            A folder that is not a run folder, a ``config.toml`` changed since the run
+            began, another configuration or pymunk, or another writer holding it.
+        """
         path = Path(path)
         folder.lock_folder(path)  # not while another command writes it
         with _unlocked_on_error(path):
@@ -283,7 +328,19 @@ class RunFolder:
     ) -> None:
         """A run's records: ``exits.csv``, ``snapshots.npz`` and (when the configuration
         records them) ``trajectories.npz``; ``exits`` and ``trajectories`` per chute as
-        columns by name (a dict, or a structured array)."""
+        columns by name (a dict, or a structured array).
+
+        Parameters
+        ----------
+        config : ExperimentConfig
+            The run's configuration (whether it records trajectories).
+        exits : mapping
+            Per chute, its exit records.
+        snapshots : mapping
+            Per chute, time to an array of rows ``x, y, angle``.
+        trajectories : mapping
+            Per chute, its trajectory records.
+        """
         shapes = {t.name: t.shape for t in config.types}
         folder.write_atomic(
             self.path / "exits.csv", folder.exits_csv(config.name, shapes, list(exits.items()))
@@ -294,7 +351,13 @@ class RunFolder:
             folder.write_trajectories(self.path / "trajectories.npz", cols)
 
     def write_summary(self, summary: dict[str, Any]) -> None:
-        """``summary.json``."""
+        """``summary.json``.
+
+        Parameters
+        ----------
+        summary : dict
+            The content of ``summary.json``.
+        """
         folder.write_json(self.path / "summary.json", summary)
 
     def write_manifest(self) -> None:
@@ -315,7 +378,22 @@ class RunFolder:
     # -- 3. the end --------------------------------------------------------------------
     def finish(self, status: str, *, error: str | None = None, wall_s: float | None = None) -> None:
         """Write the manifest with ``status`` (one of :data:`STATUS`), the end time, the
-        wall time and, for a failure, the error."""
+        wall time and, for a failure, the error.
+
+        Parameters
+        ----------
+        status : str
+            One of :data:`STATUS`.
+        error : str or None
+            The error, for a failure.
+        wall_s : float or None
+            The run's wall time (seconds).
+
+        Raises
+        ------
+        ValueError
+            A status not in :data:`STATUS`.
+        """
         if status not in STATUS:
             raise ValueError(f"status = {status!r} is not allowed: one of {', '.join(STATUS)}")
         if error is not None:

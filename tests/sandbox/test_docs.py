@@ -102,6 +102,34 @@ def _api_functions() -> list[tuple[str, object]]:
     return out
 
 
+def _api_methods() -> list[tuple[str, object]]:
+    """The public methods of the public API's classes (a method that overrides a
+    documented one takes its documentation, as :func:`inspect.getdoc` does)."""
+    out, seen = [], set()
+    for name, cls in _api_classes():
+        if cls in seen:
+            continue
+        seen.add(cls)
+        for k, v in vars(cls).items():
+            f = v.__func__ if isinstance(v, classmethod | staticmethod) else v
+            if inspect.isfunction(f) and not k.startswith("_") and f.__name__ == k:
+                out.append((f"{name}.{k}", getattr(cls, k)))  # not a field's default function
+    return out
+
+
+def _api_classes() -> list[tuple[str, type]]:
+    out = []
+    for pkg in ("sandbox", "analysis", "continuum"):
+        module = importlib.import_module(pkg)
+        mods = [module] + [importlib.import_module(i.name) for i in
+                           pkgutil.walk_packages(module.__path__, pkg + ".")
+                           if not i.name.endswith("__main__")]  # fmt: skip
+        for mod in mods:
+            out += [(f"{mod.__name__}.{n}", getattr(mod, n)) for n in getattr(mod, "__all__", ())
+                    if inspect.isclass(getattr(mod, n))]  # fmt: skip
+    return out
+
+
 def _documented_parameters(doc: str) -> list[str]:
     """The names a numpydoc ``Parameters`` section lists (``x, t : ...`` lists two)."""
     m = re.search(r"^Parameters\n-+\n(.*?)(?=^\w[\w ]*\n-+$|\Z)", doc, re.M | re.S)
@@ -114,7 +142,11 @@ def _documented_parameters(doc: str) -> list[str]:
     return names
 
 
-@pytest.mark.parametrize("name,obj", _api_functions(), ids=[n for n, _ in _api_functions()])
+@pytest.mark.parametrize(
+    "name,obj",
+    _api_functions() + _api_methods(),
+    ids=[n for n, _ in _api_functions() + _api_methods()],
+)
 def test_every_exported_function_says_its_parameters_and_returns(name: str, obj: object) -> None:
     """numpydoc form: a Parameters section naming exactly the signature's parameters, a
     Returns section (unless it returns None), and the doctests under Examples."""
