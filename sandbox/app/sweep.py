@@ -29,11 +29,9 @@ from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
 from ..model.stop import die_with_parent, sigterm_raises, stop_pool
 from ..store.folder import (
-    LOCK_NAME,
     folder_inside,
-    lock_folder,
+    prepare_marked_folder,
     read_json,
-    regular_file_inside,
     unlock_folder,
     write_atomic,
 )
@@ -350,24 +348,7 @@ def prepare(sweep: Sweep, out_dir: Path) -> None:
         ``out_dir`` holds another sweep, is not a sweep folder, or is locked by another
         writer.
     """
-    out_dir = Path(out_dir)
-    text = sweep_toml(sweep)
-    marker = out_dir / "sweep.toml"
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ResultsError(f"{out_dir} exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    lock_folder(out_dir)
-    if regular_file_inside(out_dir, marker) is not None:
-        if marker.read_bytes() != text.encode():
-            raise ResultsError(
-                f"{out_dir} holds a different sweep (its sweep.toml differs); "
-                "use another --out folder or the same sweep file"
-            )
-    else:
-        if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
-            raise ResultsError(f"{out_dir} exists, is not empty and holds no sweep.toml")
-        write_atomic(marker, text)
-    folder_inside(out_dir, out_dir / "runs").mkdir(exist_ok=True)
+    prepare_marked_folder(out_dir, "sweep.toml", sweep_toml(sweep), "sweep", ("runs",))
 
 
 def run_sweep(

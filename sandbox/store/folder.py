@@ -312,6 +312,34 @@ def folder_inside(folder: Path, path: Path) -> Path:
     return path
 
 
+def prepare_marked_folder(
+    out_dir: Path, marker: str, text: str, what: str, inner: tuple[str, ...]
+) -> None:
+    """Make the folder of a sweep or a study, or take up one that holds the same: its
+    lock is taken (one writer at a time); its file ``marker`` must read ``text`` (a
+    folder that holds another ``what``, or is not empty and holds none, is refused);
+    the folders ``inner`` are made in it. No marker, inner folder or other name of
+    ``reached`` may be a link: a folder from someone else is never followed out of."""
+    out_dir = Path(out_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ResultsError(f"{out_dir} exists and is not a folder")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    lock_folder(out_dir)
+    path = out_dir / marker
+    if regular_file_inside(out_dir, path) is not None:
+        if path.read_bytes() != text.encode():
+            raise ResultsError(
+                f"{out_dir} holds a different {what} (its {marker} differs); "
+                f"use another --out folder or the same {what} file"
+            )
+    else:
+        if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
+            raise ResultsError(f"{out_dir} exists, is not empty and holds no {marker}")
+        write_atomic(path, text)
+    for name in inner:
+        folder_inside(out_dir, out_dir / name).mkdir(exist_ok=True)
+
+
 def regular_bytes(run_dir: Path, name: str) -> bytes:
     """The bytes of the run folder's file ``name``: a regular file inside it, never a
     link (a :class:`ResultsError` otherwise, or where it is missing)."""
