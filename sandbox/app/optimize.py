@@ -34,14 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ResultsError
 from ..model.stop import sigterm_raises
 from ..store.folder import (
-    LOCK_NAME,
-    lock_folder,
+    folder_inside,
+    prepare_marked_folder,
     regular_file_inside,
     unlock_folder,
-    write_atomic,
 )
 from . import study_file as sf
 from .study_runs import Design, Evaluation, Evaluator, SweepEvaluator, expanded
@@ -50,6 +48,8 @@ from .sweep_file import replicate_seed
 
 STUDY_DB = "study.db"
 STUDY_TOML = "study.json"
+SQLITE_SIDE_FILES = ("-journal", "-wal", "-shm")
+"""The files SQLite keeps beside a database while it writes."""
 """The study as parsed, the folder's marker (a different study is refused)."""
 
 
@@ -161,23 +161,12 @@ def open_study(study: sf.Study, out_dir: Path) -> Any:
 
 
 def prepare(study: sf.Study, out_dir: Path) -> None:
-    """Make the study folder, or check that it holds this study; take its lock."""
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ResultsError(f"{out_dir} exists and is not a folder")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    lock_folder(out_dir)
+    """Make the study folder, or check that it holds this study; take its lock. Its
+    database (and SQLite's files beside it) must be regular files inside it."""
     text = json.dumps(marker(study), indent=2, sort_keys=True) + "\n"
-    held = regular_file_inside(out_dir, out_dir / STUDY_TOML)
-    if held is not None:
-        if held.read_bytes() != text.encode():
-            raise ResultsError(f"{out_dir} holds a different study (its {STUDY_TOML} differs); "
-                               "use another --out folder or the same study file")  # fmt: skip
-    else:
-        if any(p.name != LOCK_NAME for p in out_dir.iterdir()):
-            raise ResultsError(f"{out_dir} exists, is not empty and holds no study")
-        write_atomic(out_dir / STUDY_TOML, text)
-    (out_dir / "rounds").mkdir(exist_ok=True)
+    prepare_marked_folder(out_dir, STUDY_TOML, text, "study", ("rounds",))
+    for name in (STUDY_DB, *(STUDY_DB + s for s in SQLITE_SIDE_FILES)):
+        regular_file_inside(Path(out_dir), Path(out_dir) / name)
 
 
 def marker(study: sf.Study) -> dict[str, Any]:
@@ -265,14 +254,21 @@ def _suggest(ostudy: Any, study: sf.Study, number: int, dists: dict[str, Any]) -
 
 def _ask(ostudy: Any, study: sf.Study, number: int, dists: dict[str, Any]) -> None:
     """Put trial ``number`` into the study with its parameters fixed in one write (an
-    enqueued trial), then start it; a trial enqueued before a stop is started as it is."""
+    enqueued trial), then start it."""
+    ostudy.enqueue_trial(_suggest(ostudy, study, number, dists))
+    _start_waiting(ostudy, dists)
+
+
+def _start_waiting(ostudy: Any, dists: dict[str, Any]) -> None:
+    """Start every trial enqueued and not yet started (one a stop came between), as it
+    was enqueued: a waiting trial left behind would be skipped by the count of trials
+    asked, and the next ask would start it under the next number's parameters."""
     import optuna
 
-    waiting = ostudy.get_trials(deepcopy=False, states=(optuna.trial.TrialState.WAITING,))
-    if not waiting:
-        ostudy.enqueue_trial(_suggest(ostudy, study, number, dists))
-    ostudy.sampler = optuna.samplers.RandomSampler(seed=0)  # the fixed values are all it takes
-    ostudy.ask(dists)
+    waiting = (optuna.trial.TrialState.WAITING,)
+    while ostudy.get_trials(deepcopy=False, states=waiting):
+        ostudy.sampler = optuna.samplers.RandomSampler(seed=0)  # the fixed values decide
+        ostudy.ask(dists)
 
 
 def _complete_params(ostudy: Any, dists: dict[str, Any]) -> None:
@@ -345,6 +341,7 @@ def run_study(
         asked_before = len(ostudy.get_trials(deepcopy=False))
         told = 0
         while True:
+            _start_waiting(ostudy, dists)
             trials = ostudy.get_trials(deepcopy=False)
             open_ = [t for t in trials if t.state == optuna.trial.TrialState.RUNNING]
             if not open_ and len(trials) >= study.trials:
@@ -368,7 +365,7 @@ def run_study(
                     designs.append(Design(t.number, study.settings_of(t.params)))
                 else:
                     refused[t.number] = Evaluation(error=why)
-            round_dir = out_dir / "rounds" / f"{round_no:04d}"
+            round_dir = folder_inside(out_dir, out_dir / "rounds" / f"{round_no:04d}")
             evals = evaluator(study, designs, round_dir) if designs else []
             results = {d.number: ev for d, ev in zip(designs, evals, strict=True)} | refused
             for t in todo:

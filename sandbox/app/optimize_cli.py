@@ -45,7 +45,7 @@ def _answer(args: argparse.Namespace, study: Any, trials: list[Any], out: Path, 
     """After the search: ``trials.csv``, the check on fresh seeds (``validation.json``)
     and ``best.toml``; the answer in words, the check, and the best trial."""
     from .. import config as cfgmod
-    from ..store.folder import write_atomic, write_json
+    from ..store.folder import folder_inside, write_atomic, write_json
     from . import optimize as opt
     from . import optimize_check as chk
     from . import study_file as sf
@@ -55,7 +55,8 @@ def _answer(args: argparse.Namespace, study: Any, trials: list[Any], out: Path, 
     if not args.no_validate:
         fresh = opt.SweepEvaluator(1 if executor is None else workers, executor,
                                    seed_offset=sf.VALIDATION_OFFSET)  # fmt: skip
-        check = _relative(chk.validate(study, trials, fresh, out / "validation"), out)
+        runs = folder_inside(out, out / "validation")
+        check = _relative(chk.validate(study, trials, fresh, runs), out)
         write_json(out / "validation.json", check)
     words = chk.headline(study, check) if check else (
         "Not validated on fresh seeds (--no-validate): the best in the search is trial "

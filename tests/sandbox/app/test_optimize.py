@@ -74,20 +74,23 @@ def test_a_study_killed_at_random_moments_ends_with_the_trials_of_an_unbroken_on
     argv = [sys.executable, "-c", RESUME_SCRIPT]
     whole = tmp_path / "whole"
     assert subprocess.run([*argv, str(whole)], env=env, capture_output=True).returncode == 0
-    broken = tmp_path / "broken"
     rng = random.Random(2)
-    kills = 0
-    for _ in range(60):
-        proc = subprocess.Popen([*argv, str(broken)], env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE)  # fmt: skip
-        assert proc.stdout is not None and proc.stdout.readline() == b"started\n"
-        time.sleep(rng.uniform(0.3, 1.5))  # opening the study takes ~0.7 s, a round ~0.25 s
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGKILL)
-            kills += 1
-        out, err = proc.communicate()
-        assert proc.returncode in (0, -signal.SIGKILL), err.decode()[-2000:]
-        if b"done" in out:
+    for attempt in range(4):  # a fast machine may finish before three kills land: again
+        broken = tmp_path / f"broken{attempt}"
+        kills = 0
+        for _ in range(60):
+            proc = subprocess.Popen([*argv, str(broken)], env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE)  # fmt: skip
+            assert proc.stdout is not None and proc.stdout.readline() == b"started\n"
+            time.sleep(rng.uniform(0.3, 1.5))  # opening the study takes ~0.7 s, a round ~0.25 s
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGKILL)
+                kills += 1
+            out, err = proc.communicate()
+            assert proc.returncode in (0, -signal.SIGKILL), err.decode()[-2000:]
+            if b"done" in out:
+                break
+        if kills >= 3:
             break
     assert kills >= 3, "too few kills landed for this test to mean anything"
     finished = _finished(broken)
@@ -198,3 +201,78 @@ def test_two_objectives_give_a_pareto_front_and_its_figure(tmp_path: Path) -> No
         ostudy = opt.open_study(study, tmp_path / "s")
     page = optimize_report.page(study, ostudy, out.trials, None, "words", tmp_path / "s")
     assert "Pareto front" in page and page.count("data:image/png") >= 3
+
+
+@pytest.mark.parametrize("link", ["rounds", "rounds/0000", "study.db", "study.db-journal"])
+def test_a_study_folder_that_links_out_is_refused_and_its_target_untouched(
+    tmp_path: Path, link: str
+) -> None:
+    """A study folder may come from someone else: its round folders, its database and
+    SQLite's journal beside it are never followed out of it (a link there would have
+    the study write, or SQLite read, wherever it points)."""
+    from sandbox.errors import ResultsError
+    from sandbox.store.folder import unlock_folder
+
+    study = sf.from_dict(dict(STUDY, trials=4))
+    folder = tmp_path / "s"
+    opt.prepare(study, folder)
+    unlock_folder(folder)
+    if (folder / link).is_dir():
+        (folder / link).rmdir()
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "keep.txt").write_text("mine")
+    target = outside if link.startswith("rounds") else outside / "keep.txt"
+    (folder / link).parent.mkdir(parents=True, exist_ok=True)
+    (folder / link).symlink_to(target)
+    with pytest.raises(ResultsError, match="is a symbolic link"):
+        opt.run_study(study, folder, Analytic())
+    assert sorted(p.name for p in outside.iterdir()) == ["keep.txt"]
+    assert (outside / "keep.txt").read_text() == "mine"
+
+
+class _Died(BaseException):
+    """The process dying at a storage write: nothing after it is written."""
+
+
+@pytest.mark.parametrize(
+    "method,k",
+    [("set_trial_state_values", 1), ("set_trial_state_values", 14),
+     ("set_trial_state_values", 15), ("set_trial_user_attr", 20),
+     ("set_trial_system_attr", 2), ("enqueue_trial", 8)],
+)  # fmt: skip
+def test_a_stop_at_any_write_of_the_study_resumes_to_the_unbroken_trials(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, method: str, k: int
+) -> None:
+    """Validation case 3 at chosen moments: the study dies just before its k-th call of
+    one storage write, and runs again to the end. A trial enqueued and not yet started
+    (a stop before the write that starts it) used to be skipped by the count of trials
+    asked: the next number's parameters went to it, or its empty parameters reached the
+    evaluator (a KeyError); the random-moment test above met both once in a few runs."""
+    import optuna
+    from optuna.storages import RDBStorage
+
+    study = sf.from_dict(dict(STUDY, trials=15))
+    owner = optuna.Study if method == "enqueue_trial" else RDBStorage
+
+    def trials(folder: Path) -> list[tuple[int, str, str, tuple[float, ...]]]:
+        with opt.quiet_optuna():
+            got = opt.open_study(study, folder).get_trials()
+        return [(t.number, t.state.name, json.dumps(t.params, sort_keys=True),
+                 tuple(t.values or ())) for t in got]  # fmt: skip
+
+    opt.run_study(study, tmp_path / "whole", Analytic())
+    real, calls = getattr(owner, method), [0]
+
+    def dies(*a: object, **kw: object) -> object:
+        calls[0] += 1
+        if calls[0] == k:
+            raise _Died
+        return real(*a, **kw)
+
+    with monkeypatch.context() as m:
+        m.setattr(owner, method, dies)
+        with pytest.raises(_Died):
+            opt.run_study(study, tmp_path / "broken", Analytic())
+    opt.run_study(study, tmp_path / "broken", Analytic())
+    assert trials(tmp_path / "broken") == trials(tmp_path / "whole")
