@@ -8,10 +8,10 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import inspect
-import pkgutil
 import re
 import sys
 import tomllib
+from typing import Any
 
 import pytest
 
@@ -52,18 +52,20 @@ def test_the_readme_is_short_and_says_how_to_build_the_docs() -> None:
     assert "python3 -m venv .venv && .venv/bin/pip install . && .venv/bin/chute run" in text
 
 
+PACKAGES = ("sandbox", "analysis", "continuum")
+
+
+def _modules(names: list[str]) -> list[Any]:
+    return [importlib.import_module(m) for m in names]
+
+
 def _public_objects():  # type: ignore[no-untyped-def]
-    for pkg in ("sandbox", "analysis", "continuum"):
-        root = importlib.import_module(pkg)
-        for info in pkgutil.walk_packages(root.__path__, pkg + "."):
-            if info.name.endswith("__main__"):
-                continue
-            mod = importlib.import_module(info.name)
-            names = getattr(mod, "__all__", None) or [n for n in vars(mod) if not n.startswith("_")]
-            for n in names:
-                v = getattr(mod, n, None)
-                if (inspect.isfunction(v) or inspect.isclass(v)) and v.__module__ == mod.__name__:
-                    yield f"{mod.__name__}.{n}", v
+    for mod in _modules(chute_docs.public_modules() + chute_docs.internal_modules()):
+        names = getattr(mod, "__all__", None) or [n for n in vars(mod) if not n.startswith("_")]
+        for n in names:
+            v = getattr(mod, n, None)
+            if (inspect.isfunction(v) or inspect.isclass(v)) and v.__module__ == mod.__name__:
+                yield f"{mod.__name__}.{n}", v
 
 
 def test_every_public_function_and_class_has_a_docstring() -> None:
@@ -79,26 +81,18 @@ def test_every_public_function_and_class_has_a_docstring() -> None:
 NUMPYDOC = ("Parameters", "Returns")
 
 
-def _api_functions() -> list[tuple[str, object]]:
-    """The public API's functions: every function in the ``__all__`` of the three
-    packages and of each of their modules (docs/reference/api.md states the rule: a
-    module without ``__all__`` is internal)."""
+def _exported(kind: Any, own: bool) -> list[tuple[str, Any]]:
+    """The public API's names of one ``kind`` (an :mod:`inspect` predicate): the
+    ``__all__`` of the three packages and of each of their modules (docs/reference/api.md
+    states the rule: a module without ``__all__`` is internal), as the reference pages
+    take them; with ``own``, a module's own names only (the packages' re-exports
+    count)."""
     out = []
-    for pkg in ("sandbox", "analysis", "continuum"):
-        module = importlib.import_module(pkg)
-        out += [(f"{pkg}.{n}", getattr(module, n)) for n in module.__all__
-                if inspect.isfunction(getattr(module, n))]  # fmt: skip
-        for info in pkgutil.walk_packages(module.__path__, pkg + "."):
-            if info.name.endswith("__main__"):
-                continue
-            mod = importlib.import_module(info.name)
-            out += [(f"{mod.__name__}.{n}", getattr(mod, n)) for n in getattr(mod, "__all__", ())
-                    if inspect.isfunction(getattr(mod, n))
-                    and getattr(mod, n).__module__ == mod.__name__]  # fmt: skip
-    from sandbox import RunResult  # the result's own methods, which users call
-
-    out += [(f"sandbox.RunResult.{k}", v) for k, v in vars(RunResult).items()
-            if inspect.isfunction(v) and not k.startswith("_")]  # fmt: skip
+    for mod in _modules(list(PACKAGES) + chute_docs.public_modules()):
+        for n in mod.__all__:
+            v = getattr(mod, n)
+            if kind(v) and (not own or mod.__name__ in PACKAGES or v.__module__ == mod.__name__):
+                out.append((f"{mod.__name__}.{n}", v))
     return out
 
 
@@ -106,7 +100,7 @@ def _api_methods() -> list[tuple[str, object]]:
     """The public methods of the public API's classes (a method that overrides a
     documented one takes its documentation, as :func:`inspect.getdoc` does)."""
     out, seen = [], set()
-    for name, cls in _api_classes():
+    for name, cls in _exported(inspect.isclass, own=False):
         if cls in seen:
             continue
         seen.add(cls)
@@ -117,17 +111,7 @@ def _api_methods() -> list[tuple[str, object]]:
     return out
 
 
-def _api_classes() -> list[tuple[str, type]]:
-    out = []
-    for pkg in ("sandbox", "analysis", "continuum"):
-        module = importlib.import_module(pkg)
-        mods = [module] + [importlib.import_module(i.name) for i in
-                           pkgutil.walk_packages(module.__path__, pkg + ".")
-                           if not i.name.endswith("__main__")]  # fmt: skip
-        for mod in mods:
-            out += [(f"{mod.__name__}.{n}", getattr(mod, n)) for n in getattr(mod, "__all__", ())
-                    if inspect.isclass(getattr(mod, n))]  # fmt: skip
-    return out
+API = _exported(inspect.isfunction, own=True) + _api_methods()
 
 
 def _documented_parameters(doc: str) -> list[str]:
@@ -142,11 +126,7 @@ def _documented_parameters(doc: str) -> list[str]:
     return names
 
 
-@pytest.mark.parametrize(
-    "name,obj",
-    _api_functions() + _api_methods(),
-    ids=[n for n, _ in _api_functions() + _api_methods()],
-)
+@pytest.mark.parametrize("name,obj", API, ids=[n for n, _ in API])
 def test_every_exported_function_says_its_parameters_and_returns(name: str, obj: object) -> None:
     """numpydoc form: a Parameters section naming exactly the signature's parameters, a
     Returns section (unless it returns None), and the doctests under Examples."""
