@@ -115,8 +115,9 @@ def modules_page() -> str:
            "({doc}`api`) and the names in the `__all__` of each module below; a module "
            "without `__all__` is the toolkit's own and may change without notice. "
            "This page is generated from the modules.\n"]  # fmt: skip
+    public = public_modules()
     for pkg in ("sandbox", "analysis", "continuum"):
-        mods = [m for m in public_modules() if m.split(".")[0] == pkg]
+        mods = [m for m in public if m.split(".")[0] == pkg]
         out += [f"## {pkg}\n"]
         for m in mods:
             out += [f"### `{m}`\n", "```{eval-rst}", f".. automodule:: {m}", "   :members:"]

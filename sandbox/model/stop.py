@@ -26,7 +26,7 @@ class StopRequest:
     and the run loop raises it at its next step."""
 
     exc: type[BaseException] | None = None
-    signals = 0  # how many have come since the first
+    signals = 0  # how many have come, the first included
 
 
 STOP = StopRequest()

@@ -318,8 +318,8 @@ def prepare_marked_folder(
     """Make the folder of a sweep or a study, or take up one that holds the same: its
     lock is taken (one writer at a time); its file ``marker`` must read ``text`` (a
     folder that holds another ``what``, or is not empty and holds none, is refused);
-    the folders ``inner`` are made in it. No marker, inner folder or other name of
-    ``reached`` may be a link: a folder from someone else is never followed out of."""
+    the folders ``inner`` are made in it. Neither the marker nor an inner folder may
+    be a link: a folder from someone else is never followed out of."""
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise ResultsError(f"{out_dir} exists and is not a folder")
