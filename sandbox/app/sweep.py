@@ -14,7 +14,6 @@ import io
 import multiprocessing as mp
 import os
 import shutil
-import signal
 import socket
 import sys
 import threading
@@ -27,7 +26,7 @@ from typing import Any
 
 from ..config import ExperimentConfig
 from ..errors import ConfigError, ResultsError
-from ..model.stop import die_with_parent, sigterm_raises, stop_pool
+from ..model.stop import sigterm_raises, stop_pool, submit_all, worker_started
 from ..store.folder import (
     folder_inside,
     prepare_marked_folder,
@@ -132,21 +131,15 @@ def local_pool(workers: int, *, warm: bool = False) -> ProcessPoolExecutor:
         The pool; the caller shuts it down.
     """
     pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"),
-                               initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
+                               initializer=worker_started, initargs=(os.getpid(),))  # fmt: skip
     if warm:
-        for _ in range(workers):
-            pool.submit(_ready)
+        submit_all(pool, [(_ready,)] * workers)
     return pool
 
 
 def _ready() -> None:
     """A worker's first task: the modules a run needs, imported."""
     from . import experiment  # noqa: F401
-
-
-def _init_worker(parent_pid: int) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
-    die_with_parent(parent_pid)
 
 
 def run_point(
@@ -484,17 +477,11 @@ def _run_parallel(
     dask = not isinstance(pool, ProcessPoolExecutor)
     extra: dict[str, Any] = {"pure": False} if dask else {}  # Dask: never merge two runs
     try:
-        futures: dict[Future[dict[str, Any]], SweepPoint] = {
-            pool.submit(
-                run_point,
-                p.config,
-                str(point_dir(out_dir, p)),
-                verbose,
-                p.index in resume,
-                **extra,
-            ): p
-            for p in todo
-        }
+        calls = [(run_point, p.config, str(point_dir(out_dir, p)), verbose, p.index in resume)
+                 for p in todo]  # fmt: skip
+        futures: dict[Future[dict[str, Any]], SweepPoint] = dict(
+            zip(submit_all(pool, calls, **extra), todo, strict=True)
+        )
         pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)

@@ -6,7 +6,6 @@ of them."""
 from __future__ import annotations
 
 import os
-import signal
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -17,7 +16,7 @@ from continuum.wave.diagrams import FundamentalDiagram
 
 from ..config import ExperimentConfig
 from ..geometry import Chute
-from ..model.stop import die_with_parent, stop_pool
+from ..model.stop import stop_pool, submit_all, worker_started
 from .batches import batches_meet
 from .kinetic import (
     CLASSES,
@@ -235,11 +234,6 @@ def _task(
                        diagram, options)  # fmt: skip
 
 
-def _init_worker(parent_pid: int) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
-    die_with_parent(parent_pid)
-
-
 def _run_all(tasks: list[CompareTask], workers: int) -> list[TaskResult]:
     """Every task's result in the tasks' order; in ``workers`` processes, the longest
     first, where there are several. An interrupt or an error stops every worker at
@@ -251,9 +245,10 @@ def _run_all(tasks: list[CompareTask], workers: int) -> list[TaskResult]:
 
     first = sorted(range(len(tasks)), key=lambda i: tasks[i].cost(), reverse=True)
     pool = ProcessPoolExecutor(min(workers, len(tasks)), mp_context=mp.get_context("spawn"),
-                               initializer=_init_worker, initargs=(os.getpid(),))  # fmt: skip
+                               initializer=worker_started, initargs=(os.getpid(),))  # fmt: skip
     try:
-        futures = {i: pool.submit(run_task, tasks[i]) for i in first}  # longest first
+        submitted = submit_all(pool, [(run_task, tasks[i]) for i in first])  # longest first
+        futures = dict(zip(first, submitted, strict=True))
         return [futures[i].result() for i in range(len(tasks))]
     except BaseException:
         stop_pool(pool, wait=False)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
-import signal
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
@@ -21,7 +20,7 @@ import numpy as np
 from ..config import ExperimentConfig
 from .records import ChuteResult, Progress
 from .run import simulate_chute
-from .stop import die_with_parent, stop_pool
+from .stop import stop_pool, submit_all, worker_started
 
 
 class CheckpointStore(Protocol):
@@ -57,8 +56,7 @@ _queue: Any = None
 def _init_worker(queue: Any, parent_pid: int) -> None:
     global _queue
     _queue = queue
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles interrupts
-    die_with_parent(parent_pid)
+    worker_started(parent_pid)
 
 
 def simulate_one(
@@ -141,9 +139,9 @@ def _simulate_in_pool(
         workers, mp_context=ctx, initializer=_init_worker, initargs=(queue, os.getpid())
     )
     try:
+        calls = [(_simulate_in_worker, config, i, s, checkpoints) for i, s in enumerate(streams)]
         futures: dict[Future[ChuteResult], int] = {
-            pool.submit(_simulate_in_worker, config, i, s, checkpoints): i
-            for i, s in enumerate(streams)
+            f: i for i, f in enumerate(submit_all(pool, calls))
         }
         pending = set(futures)
         while pending:

@@ -9,7 +9,8 @@ import os
 import signal
 import sys
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
@@ -111,12 +112,52 @@ def _asked(exc: type[BaseException]) -> None:
     raise exc
 
 
+STOP_WAIT_S = 10.0
+"""How long a stopped pool's workers have to end on their SIGTERM before they are
+killed: a run in a sweep's worker records its end in it (measured: 0.4-2.8 s on two
+busy cores); a worker that does not end is one whose handler cannot run."""
+
+
 def stop_pool(pool: ProcessPoolExecutor, *, wait: bool) -> None:
     """Stop a process pool now: SIGTERM to its workers (a running chute or run marks
-    itself interrupted), queued work cancelled."""
-    for proc in list(getattr(pool, "_processes", {}).values()):
+    itself interrupted), queued work cancelled; a worker still there
+    :data:`STOP_WAIT_S` later is killed, so that no exit waits on it. The workers are
+    watched through their sentinels, not reaped: the pool's own thread reaps them, and
+    with ``wait`` that thread is given as long again to end."""
+    from multiprocessing.connection import wait as wait_for
+
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)
+    for proc in procs:
         proc.terminate()
-    pool.shutdown(wait=wait, cancel_futures=True)
+    pool.shutdown(wait=False, cancel_futures=True)  # idle workers are told to end
+    deadline = time.monotonic() + STOP_WAIT_S
+    left = {proc.sentinel: proc for proc in procs}
+    while left and time.monotonic() < deadline:
+        for sentinel in wait_for(list(left), max(0.0, deadline - time.monotonic())):
+            left.pop(sentinel)
+    for proc in left.values():
+        proc.kill()
+    if left:
+        wait_for(list(left), STOP_WAIT_S)  # a killed process ends at once
+    if wait and manager is not None:
+        manager.join(STOP_WAIT_S)
+
+
+def worker_started(parent_pid: int) -> None:
+    """A pool worker's first act (its ``initializer``): Ctrl-C ignored, for the parent
+    stops the pool, and the worker ends with its parent (:func:`die_with_parent`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent_pid)
+
+
+def submit_all(pool: Any, calls: Iterable[tuple[Any, ...]], **extra: Any) -> list[Any]:
+    """Each ``(fn, *args)`` of ``calls`` submitted to ``pool``, their futures in order,
+    with a signal's stop held until all are in (:func:`signals_held`): a stop inside
+    the executor's bookkeeping could leave a worker started but not yet on its books,
+    which no stop reaches and the interpreter's exit waits for."""
+    with signals_held():
+        return [pool.submit(fn, *args, **extra) for fn, *args in calls]
 
 
 _PR_SET_PDEATHSIG = 1

@@ -39,9 +39,14 @@ def _group_alive(pgid: int) -> list[int]:
 def test_a_large_compare_stops_within_seconds(default_run: Path, tmp_path: Path, sig) -> None:  # type: ignore[no-untyped-def]
     run = tmp_path / "run"
     shutil.copytree(default_run, run)
+    # the command as ``chute`` runs it, with a dump of its threads on SIGUSR1, which is
+    # sent should it outlive the stop: a failure says where it waits
+    boot = (
+        "import faulthandler, signal, sys; faulthandler.register(signal.SIGUSR1, "
+        "all_threads=True); from sandbox.app.cli import main; sys.exit(main(sys.argv[1:]))"
+    )
     p = subprocess.Popen(
-        [sys.executable, "-m", "sandbox", "compare", str(run), "--classes", "128", "--refine",
-         "8"],
+        [sys.executable, "-c", boot, "compare", str(run), "--classes", "128", "--refine", "8"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True,
     )  # fmt: skip
     try:
@@ -49,7 +54,16 @@ def test_a_large_compare_stops_within_seconds(default_run: Path, tmp_path: Path,
         assert p.poll() is None, "the compare ended before it was stopped"
         os.killpg(p.pid, sig)
         start = time.monotonic()
-        p.wait(timeout=30)
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.kill(p.pid, signal.SIGUSR1)
+            time.sleep(1)
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+            pytest.fail(
+                "still running 30 s after the stop:\n" + p.stderr.read().decode(errors="replace")
+            )  # type: ignore[union-attr]
         took = time.monotonic() - start
         deadline = time.monotonic() + 5
         while _group_alive(p.pid) and time.monotonic() < deadline:

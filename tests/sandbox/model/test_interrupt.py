@@ -248,3 +248,74 @@ def test_two_sigterms_as_timeout_sends_them_leave_a_manifest_that_says_how_it_en
         ours = [line for line in text.splitlines() if line.startswith("chute run:")]
         if status == "interrupted":
             assert ours[-1].startswith("chute run: interrupted"), text
+
+
+class _SignallingPool:
+    """A pool's ``submit`` as far as :func:`submit_all` sees it, whose second call is
+    interrupted by a SIGINT."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[object, ...]] = []
+
+    def submit(self, fn: object, *args: object) -> tuple[object, ...]:
+        import os
+
+        self.calls.append((fn, *args))
+        if len(self.calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.05)  # time for the handler, were it not held
+        return (fn, *args)
+
+
+def test_a_stop_that_comes_while_work_is_submitted_is_raised_once_all_is_in() -> None:
+    """A stop raised inside the executor's bookkeeping could leave a worker started
+    but off its books, which the stop never reached and the interpreter's exit waited
+    for: the submits hold a stop until they are done, then raise it."""
+    import threading
+
+    from sandbox.model.stop import sigterm_raises, submit_all
+
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers live in the main thread")
+    pool = _SignallingPool()
+    with sigterm_raises(KeyboardInterrupt), pytest.raises(KeyboardInterrupt):
+        submit_all(pool, [(print, k) for k in range(4)])
+    assert pool.calls == [(print, k) for k in range(4)]
+
+
+def _deaf_to_sigterm(parent_pid: int) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def _mark_and_sleep(mark: str) -> None:
+    Path(mark).touch()
+    time.sleep(60)
+
+
+def test_a_stopped_pool_whose_worker_ignores_sigterm_is_killed_after_the_wait(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """:func:`stop_pool` sends SIGTERM; a worker that outlives it (a handler that cannot
+    run inside compiled code, or none) is killed once ``STOP_WAIT_S`` is up, so no
+    exit waits for it."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from sandbox.model import stop
+
+    monkeypatch.setattr(stop, "STOP_WAIT_S", 1.0)
+    pool = ProcessPoolExecutor(2, mp_context=mp.get_context("spawn"),
+                               initializer=_deaf_to_sigterm, initargs=(0,))  # fmt: skip
+    for k in range(3):
+        pool.submit(_mark_and_sleep, str(tmp_path / f"started{k}"))
+    deadline = time.monotonic() + 60
+    while len(list(tmp_path.glob("started*"))) < 2 and time.monotonic() < deadline:
+        time.sleep(0.05)  # both workers at work, deaf to SIGTERM
+    procs = mp.active_children()  # the pool's two workers
+    assert len(procs) == 2
+    start = time.monotonic()
+    stop.stop_pool(pool, wait=True)
+    took = time.monotonic() - start
+    assert all(not p.is_alive() for p in procs)
+    assert [p.exitcode for p in procs] == [-signal.SIGKILL] * 2, [p.exitcode for p in procs]
+    assert 1.0 <= took < 6.0
