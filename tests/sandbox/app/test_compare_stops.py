@@ -39,10 +39,13 @@ def _group_alive(pgid: int) -> list[int]:
 def test_a_large_compare_stops_within_seconds(default_run: Path, tmp_path: Path, sig) -> None:  # type: ignore[no-untyped-def]
     run = tmp_path / "run"
     shutil.copytree(default_run, run)
-    # the command as ``chute`` runs it, with a dump of its threads on SIGUSR1, which is
+    # the command as ``chute`` runs it from a terminal, where Ctrl-C reaches it (started
+    # in the background of a script, as a CI may start the suite, it inherits SIGINT
+    # ignored, keeps it so, and rightly runs on), with a dump of its threads on SIGUSR1,
     # sent should it outlive the stop: a failure says where it waits
     boot = (
-        "import faulthandler, signal, sys; faulthandler.register(signal.SIGUSR1, "
+        "import faulthandler, signal, sys; signal.signal(signal.SIGINT, "
+        "signal.default_int_handler); faulthandler.register(signal.SIGUSR1, "
         "all_threads=True); from sandbox.app.cli import main; sys.exit(main(sys.argv[1:]))"
     )
     p = subprocess.Popen(

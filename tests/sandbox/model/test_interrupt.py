@@ -252,7 +252,8 @@ def test_two_sigterms_as_timeout_sends_them_leave_a_manifest_that_says_how_it_en
 
 class _SignallingPool:
     """A pool's ``submit`` as far as :func:`submit_all` sees it, whose second call is
-    interrupted by a SIGINT."""
+    interrupted by a SIGTERM (not a SIGINT: a suite started in the background of a
+    script inherits SIGINT ignored, and Python keeps it so)."""
 
     def __init__(self) -> None:
         self.calls: list[tuple[object, ...]] = []
@@ -262,7 +263,7 @@ class _SignallingPool:
 
         self.calls.append((fn, *args))
         if len(self.calls) == 2:
-            os.kill(os.getpid(), signal.SIGINT)
+            os.kill(os.getpid(), signal.SIGTERM)
             time.sleep(0.05)  # time for the handler, were it not held
         return (fn, *args)
 
