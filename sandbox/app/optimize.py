@@ -238,8 +238,15 @@ def _tell(ostudy: Any, study: sf.Study, number: int, ev: Evaluation, round_no: i
 
 def _suggest(ostudy: Any, study: sf.Study, number: int, dists: dict[str, Any]) -> dict[str, Any]:
     """Trial ``number``'s parameters, asked of its own sampler in memory, from the trials
-    told so far: nothing is written, so a stop here leaves no trial half asked."""
+    told so far: nothing is written, so a stop here leaves no trial half asked. Trial 0
+    is the base design itself where the bounds hold it
+    (:meth:`~sandbox.app.study_file.Study.base_design`): the
+    search starts from the chute one has, and never ends worse than it on its seeds."""
     import optuna
+
+    base = study.base_design() if number == 0 else None
+    if base is not None:
+        return base
 
     told = [
         t

@@ -96,6 +96,29 @@ class Parameter:
         """
         return self.choices if self.kind == "choice" else (self.low, self.high)
 
+    def holds(self, value: Any) -> bool:
+        """Whether ``value`` is one this parameter can take.
+
+        Parameters
+        ----------
+        value : object
+            A candidate value, such as the base configuration's own.
+
+        Returns
+        -------
+        bool
+            True when it is one of the choices, or a number (a whole one for ``int``)
+            within the bounds.
+        """
+        if self.kind == "choice":
+            return value in self.choices
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            return False
+        if self.kind == "int" and value != int(value):
+            return False
+        assert self.low is not None and self.high is not None
+        return self.low <= value <= self.high
+
 
 @dataclass(frozen=True)
 class Constraint:
@@ -190,6 +213,21 @@ class Study:
             Parameter key to the base configuration's value.
         """
         return {p.key: get(self.base, p.key) for p in self.parameters}
+
+    def base_design(self) -> dict[str, Any] | None:
+        """The base configuration as a design of the study: its own value of every
+        parameter, when each lies within its parameter's bounds, else None.
+
+        Returns
+        -------
+        dict or None
+            Parameter key to value (whole numbers as ``int``), or None.
+        """
+        base = self.base_settings()
+        if not all(p.holds(base[p.key]) for p in self.parameters):
+            return None
+        return {p.key: int(base[p.key]) if p.kind == "int" else base[p.key]
+                for p in self.parameters}  # fmt: skip
 
 
 def get(data: dict[str, Any], key: str) -> Any:

@@ -44,6 +44,23 @@ def test_an_analytic_noisy_objective_is_found(tmp_path: Path) -> None:
     assert OPTIMUM  # the optimum is inside the bounds (it is what the test looks for)
 
 
+def test_the_first_trial_is_the_base_design_where_the_bounds_hold_it(tmp_path: Path) -> None:
+    """Trial 0 is the chute one has (the base's own values), so that the search never
+    ends worse than it on its seeds; where a bound leaves the base outside, trial 0 is
+    the sampler's, within the bounds."""
+    study = sf.from_dict(dict(STUDY, trials=3))
+    assert study.base_design() == {"ejector.open_time_s": 0.002, "chutes.straight.width_m": 0.05}
+    out = opt.run_study(study, tmp_path / "s", Analytic())
+    first = min(out.trials, key=lambda t: t.number)
+    assert first.number == 0 and first.params == study.base_design()
+    params = dict(STUDY["parameters"], **{"chutes.straight.width_m": {"low": 0.06, "high": 0.12}})
+    outside = sf.from_dict(dict(STUDY, trials=3, parameters=params))
+    assert outside.base_design() is None
+    out = opt.run_study(outside, tmp_path / "t", Analytic())
+    first = min(out.trials, key=lambda t: t.number)
+    assert 0.06 <= first.params["chutes.straight.width_m"] <= 0.12
+
+
 RESUME_SCRIPT = """
 import sys
 from pathlib import Path
