@@ -48,9 +48,9 @@ from .sweep_file import replicate_seed
 
 STUDY_DB = "study.db"
 STUDY_TOML = "study.json"
+"""The study as parsed, the folder's marker (a different study is refused)."""
 SQLITE_SIDE_FILES = ("-journal", "-wal", "-shm")
 """The files SQLite keeps beside a database while it writes."""
-"""The study as parsed, the folder's marker (a different study is refused)."""
 
 
 # -- the sampler ------------------------------------------------------------------------

@@ -114,7 +114,7 @@ class Parameter:
             return value in self.choices
         if isinstance(value, bool) or not isinstance(value, int | float):
             return False
-        if self.kind == "int" and value != int(value):
+        if self.kind == "int" and not float(value).is_integer():
             return False
         assert self.low is not None and self.high is not None
         return self.low <= value <= self.high

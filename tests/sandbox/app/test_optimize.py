@@ -59,6 +59,9 @@ def test_the_first_trial_is_the_base_design_where_the_bounds_hold_it(tmp_path: P
     out = opt.run_study(outside, tmp_path / "t", Analytic())
     first = min(out.trials, key=lambda t: t.number)
     assert 0.06 <= first.params["chutes.straight.width_m"] <= 0.12
+    whole = sf.Parameter("k", "int", 1, 3)  # what a base value can be, and not be
+    assert [whole.holds(v) for v in (2, 2.0, 2.5, float("inf"), True, 4)] == [
+        True, True, False, False, False, False]  # fmt: skip
 
 
 RESUME_SCRIPT = """
